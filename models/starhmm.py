@@ -1,0 +1,571 @@
+"""STARHMM: the state-based-transition autoregressive hidden Markov model (the phase model).
+
+Kroemer et al. (ICRA 2014, ICRA 2015), thesis chapter 4. A task is divided into hidden
+phases ``z_t in {0..K-1}``; within phase ``k`` the observed state evolves by linear-Gaussian
+autoregressive dynamics driven by the action,
+
+    p(s_{t+1} | s_t, a_t, z_{t+1}=k) = N(A_k s_t + B_k a_t + c_k, Sigma_k),
+
+and the phase changes by the exit/entry transitions of :mod:`models.transition_model`,
+conditioned on the transition features of the current step ``phi(f_t)`` (time index ``t``:
+the transition into ``z_{t+1}`` depends on the state *before* the step; the new phase then
+explains ``s_{t+1}`` through its dynamics). The first state of a sequence is conditioned on
+(not modelled); ``z_0`` follows ``startprob_``.
+
+Data layout: a sequence is ``(states (T, ds), actions (T, da))`` or ``(states, actions,
+features (T, df))``; ``actions[t]`` drives ``states[t] -> states[t+1]`` (the last action is
+unused); features default to the states. ``feature_map`` (a callable ``(T, df) -> (T, dphi)``)
+turns the features into transition features, which are standardised with the training mean
+and scale and get a bias column appended.
+
+Fitting is EM in log space (:mod:`models.hmm_inference`): forward-backward batched over
+sequences; weighted least squares for ``[A B c]``; residual covariance plus ``reg * I``;
+weighted L2-regularised logistic/softmax regressions for the transitions (a generalised
+M-step, warm-started L-BFGS). :class:`ARHMM` is the same model with state-independent
+transitions (bias-only features), the baseline.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from models import ar_dynamics as ar
+from models import hmm_inference as inf
+from models import phase_init as pinit
+from models.persistence import load_model, save_model
+from models.transition_model import EntryExitTransitions, check_transition_mask
+from models.validation import check_array, check_rng
+
+__all__ = ["STARHMM", "ARHMM"]
+
+_KIND, _SCHEMA = "STARHMM", 1
+_INITS = ("kmeans", "contacts", "segments", "random")
+
+
+class STARHMM:
+    """State-based-transition autoregressive HMM.
+
+    Parameters
+    ----------
+    n_phases : int
+        Number of phases K (>= 1).
+    feature_map : callable, optional
+        ``feature_map(features (T, df)) -> (T, dphi)`` transition features; identity if None.
+        A module-level function is recorded by name on save and re-imported on load.
+    transition_mask : array_like of bool, shape (K, K), optional
+        Allowed transitions ``i -> j``; diagonal True; None allows all.
+    n_restarts : int
+        EM runs from perturbed initialisations; the best log-likelihood is kept.
+    max_iter : int
+        EM iterations per run.
+    tol : float
+        Stop when the log-likelihood gain per transition falls below ``tol`` (nats).
+    reg : float
+        Ridge added to every dynamics covariance, in squared state units.
+    transition_reg : float
+        L2 penalty of the exit/entry regressions (on standardised features).
+    state_dependent : bool
+        False gives bias-only (state-independent) transitions: the plain ARHMM.
+    init : {"kmeans", "contacts", "segments", "random"} or list of ndarray
+        Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
+        (``features[:, contact_columns] > 0.5``, most frequent first); K equal consecutive
+        segments; random blocks; or one (T,) int label array per sequence.
+    contact_columns : sequence of int, optional
+        Feature columns holding contact-active flags (``init="contacts"``).
+    random_state : int or numpy.random.Generator, optional
+    callback : callable, optional
+        ``callback(restart, iteration, log_likelihood)`` after every E-step.
+
+    Attributes
+    ----------
+    dynamics_ : ndarray, shape (K, ds, ds + da + 1)
+        ``[A_k B_k c_k]`` per phase.
+    covariances_ : ndarray, shape (K, ds, ds)
+    startprob_ : ndarray, shape (K,)
+    transitions_ : EntryExitTransitions
+    feature_mean_, feature_scale_ : ndarray, shape (dphi,)
+    log_likelihood_ : float
+        Training log-likelihood of the kept run.
+    n_iter_ : int
+    converged_ : bool
+    history_ : list of float
+        Log-likelihood per iteration of the kept run.
+    """
+
+    def __init__(
+        self,
+        n_phases: int,
+        *,
+        feature_map: Callable[[np.ndarray], np.ndarray] | None = None,
+        transition_mask: object = None,
+        n_restarts: int = 3,
+        max_iter: int = 100,
+        tol: float = 1e-6,
+        reg: float = 1e-6,
+        transition_reg: float = 1e-2,
+        state_dependent: bool = True,
+        init: str | Sequence[np.ndarray] = "kmeans",
+        contact_columns: Sequence[int] | None = None,
+        random_state: int | np.random.Generator | None = None,
+        callback: Callable[[int, int, float], None] | None = None,
+    ) -> None:
+        self.n_phases = n_phases
+        self.feature_map = feature_map
+        self.transition_mask = transition_mask
+        self.n_restarts = n_restarts
+        self.max_iter = max_iter
+        self.tol = tol
+        self.reg = reg
+        self.transition_reg = transition_reg
+        self.state_dependent = state_dependent
+        self.init = init
+        self.contact_columns = contact_columns
+        self.random_state = random_state
+        self.callback = callback
+
+    # ------------------------------------------------------------------ input handling
+    def _check_params(self) -> None:
+        if not isinstance(self.n_phases, (int, np.integer)) or self.n_phases < 1:
+            raise ValueError(f"n_phases must be an integer >= 1, got {self.n_phases!r}")
+        for name in ("n_restarts", "max_iter"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        for name in ("tol", "reg", "transition_reg"):
+            if not float(getattr(self, name)) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if isinstance(self.init, str) and self.init not in _INITS:
+            raise ValueError(f"init must be one of {_INITS} or a list of label arrays")
+        if self.init == "contacts" and not self.contact_columns:
+            raise ValueError("init='contacts' needs contact_columns (feature columns of flags)")
+
+    def _check_sequence(self, seq: object, idx: int) -> tuple[np.ndarray, ...]:
+        if not isinstance(seq, (tuple, list)) or len(seq) not in (2, 3):
+            raise ValueError(
+                f"sequences[{idx}] must be a tuple (states, actions) or (states, actions, features)"
+            )
+        s = check_array(seq[0], f"sequences[{idx}] states", ndim=2, min_rows=2)
+        a = check_array(seq[1], f"sequences[{idx}] actions", ndim=2)
+        if len(a) != len(s):
+            raise ValueError(
+                f"sequences[{idx}] actions must have shape ({len(s)}, da), got {a.shape}"
+            )
+        if len(seq) == 3:
+            f = check_array(seq[2], f"sequences[{idx}] features", ndim=2)
+            if len(f) != len(s):
+                raise ValueError(
+                    f"sequences[{idx}] features must have shape ({len(s)}, df), got {f.shape}"
+                )
+            return s, a, f
+        return s, a
+
+    def _check_sequences(self, sequences: object, fitting: bool) -> list[tuple[np.ndarray, ...]]:
+        if isinstance(sequences, tuple) or not isinstance(sequences, Sequence):
+            raise ValueError("sequences must be a list of (states, actions[, features]) tuples")
+        if len(sequences) == 0:
+            raise ValueError("sequences must hold at least one sequence")
+        seqs = [self._check_sequence(q, i) for i, q in enumerate(sequences)]
+        if len({len(q) for q in seqs}) != 1:
+            raise ValueError("either every sequence has features or none has")
+        dims = [tuple(x.shape[1] for x in q) for q in seqs]
+        if fitting and len(set(dims)) != 1:
+            raise ValueError(f"sequences have different state/action/feature sizes: {set(dims)}")
+        if not fitting:
+            expected = (self.n_states_in_, self.n_actions_in_) + (
+                (self.n_features_in_,) if self.uses_features_ else ()
+            )
+            for i, d in enumerate(dims):
+                if d != expected:
+                    raise ValueError(
+                        f"sequences[{i}] has (ds, da[, df]) = {d}, the model was fit on {expected}"
+                    )
+        return seqs
+
+    def _raw_features(self, seq: tuple[np.ndarray, ...]) -> np.ndarray:
+        f = seq[2] if len(seq) == 3 else seq[0]
+        if self.feature_map is None:
+            return f
+        out = check_array(self.feature_map(f), "feature_map(features)", ndim=2)
+        if len(out) != len(f):
+            raise ValueError(f"feature_map(features) must return ({len(f)}, dphi), got {out.shape}")
+        return out
+
+    def _phi(self, raw: np.ndarray) -> np.ndarray:
+        """Standardised transition features with a bias column, shape (T, P)."""
+        ones = np.ones((len(raw), 1))
+        if not self.state_dependent:
+            return ones
+        return np.hstack([(raw - self.feature_mean_) / self.feature_scale_, ones])
+
+    def _batch(self, seqs: list[tuple[np.ndarray, ...]]) -> dict[str, np.ndarray]:
+        """Pad sequences to one length: regressors, targets, transition features, validity."""
+        lengths = np.array([len(q[0]) for q in seqs])
+        n_seq, t_max = len(seqs), int(lengths.max())
+        ds, da = seqs[0][0].shape[1], seqs[0][1].shape[1]
+        phis = [self._phi(self._raw_features(q))[:-1] for q in seqs]
+        x = np.zeros((n_seq, t_max - 1, ds + da + 1))
+        y = np.zeros((n_seq, t_max - 1, ds))
+        phi = np.zeros((n_seq, t_max - 1, phis[0].shape[1]))
+        valid = np.arange(t_max - 1)[None, :] < (lengths - 1)[:, None]
+        for n, q in enumerate(seqs):
+            m = lengths[n] - 1
+            x[n, :m] = np.hstack([q[0][:-1], q[1][:-1], np.ones((m, 1))])
+            y[n, :m] = q[0][1:]
+            phi[n, :m] = phis[n]
+        return {"x": x, "y": y, "phi": phi, "valid": valid, "lengths": lengths}
+
+    # ------------------------------------------------------------------ model terms
+    def _log_emit(self, batch: dict[str, np.ndarray]) -> np.ndarray:
+        """log N(s_{t+1}; [A B c]_k x_t, Sigma_k), shape (N, T-1, K); 0 on padding."""
+        out = ar.log_likelihoods(batch["x"], batch["y"], self.dynamics_, self.covariances_)
+        return np.where(batch["valid"][..., None], out, 0.0)
+
+    def _log_trans(self, batch: dict[str, np.ndarray]) -> np.ndarray:
+        out = self.transitions_.log_matrices(batch["phi"])
+        out[~batch["valid"]] = inf.pad_identity(self.n_phases)
+        return out
+
+    def _log_pi(self) -> np.ndarray:
+        with np.errstate(divide="ignore"):
+            return np.log(self.startprob_)
+
+    # ------------------------------------------------------------------ EM
+    def _m_step(self, batch: dict, gamma: np.ndarray, xi: np.ndarray) -> None:
+        valid = batch["valid"]
+        w = gamma[:, 1:][valid]  # (M, K): weight of z_{t+1} = k for the step t -> t+1
+        theta, cov, totals = ar.fit_weighted(batch["x"][valid], batch["y"][valid], w, self.reg)
+        alive = totals > 1e-6
+        self.dynamics_[alive], self.covariances_[alive] = theta[alive], cov[alive]
+        start = gamma[:, 0].mean(axis=0) + 1e-10
+        self.startprob_ = start / start.sum()
+        xi_valid = xi[valid] * self.transitions_.mask
+        self.transitions_.fit(batch["phi"][valid], xi_valid, float(self.transition_reg))
+
+    def _initial_labels(self, seqs: list, rng: np.random.Generator, restart: int) -> list:
+        k = self.n_phases
+        if not isinstance(self.init, str):
+            labels = [check_array(lab, "init labels", ndim=1, dtype=int) for lab in self.init]
+            if len(labels) != len(seqs) or any(
+                len(lab) != len(q[0]) for lab, q in zip(labels, seqs, strict=False)
+            ):
+                raise ValueError("init labels must be one (T,) array per sequence")
+            if any(lab.min() < 0 or lab.max() >= k for lab in labels):
+                raise ValueError(f"init labels must lie in [0, {k})")
+        elif self.init == "kmeans":
+            labels = pinit.kmeans_labels([q[0] for q in seqs], k, rng)
+        elif self.init == "segments":
+            labels = pinit.segment_labels([len(q[0]) for q in seqs], k)
+        elif self.init == "contacts":
+            feats = [q[2] if len(q) == 3 else q[0] for q in seqs]
+            labels = pinit.contact_pattern_labels(feats, list(self.contact_columns), k)
+        else:
+            labels = pinit.random_block_labels([len(q[0]) for q in seqs], k, rng)
+        deterministic = not isinstance(self.init, str) or self.init in ("contacts", "segments")
+        if restart > 0 and deterministic:
+            labels = [pinit.perturb_labels(lab, k, rng) for lab in labels]
+        return labels
+
+    def _init_params(self, seqs: list, batch: dict, rng: np.random.Generator, restart: int):
+        k, ds = self.n_phases, seqs[0][0].shape[1]
+        labels = self._initial_labels(seqs, rng, restart)
+        t_max = batch["x"].shape[1] + 1
+        gamma = np.full((len(seqs), t_max, k), 0.02 / max(k - 1, 1))
+        for n, lab in enumerate(labels):
+            gamma[n, np.arange(len(lab)), lab] = 0.98 if k > 1 else 1.0
+        gamma /= gamma.sum(axis=2, keepdims=True)
+        xi = gamma[:, :-1, :, None] * gamma[:, 1:, None, :]
+        self.dynamics_ = np.zeros((k, ds, batch["x"].shape[2]))
+        self.covariances_ = np.tile(np.eye(ds), (k, 1, 1))
+        self.transitions_ = EntryExitTransitions.initial(
+            self.transition_mask_, batch["phi"].shape[2]
+        )
+        self._m_step(batch, gamma, xi)
+
+    def fit(self, sequences: Sequence[tuple[np.ndarray, ...]]) -> STARHMM:
+        """Fit by EM.
+
+        Parameters
+        ----------
+        sequences : list of tuple
+            ``(states (T, ds), actions (T, da))`` or ``(states, actions, features (T, df))``,
+            T >= 2, the same sizes in every sequence.
+
+        Returns
+        -------
+        self
+        """
+        self._check_params()
+        seqs = self._check_sequences(sequences, fitting=True)
+        self.transition_mask_ = check_transition_mask(self.transition_mask, int(self.n_phases))
+        self.n_states_in_, self.n_actions_in_ = seqs[0][0].shape[1], seqs[0][1].shape[1]
+        self.uses_features_ = len(seqs[0]) == 3
+        self.n_features_in_ = seqs[0][2].shape[1] if self.uses_features_ else self.n_states_in_
+        raw = np.vstack([self._raw_features(q) for q in seqs])
+        self.feature_mean_ = raw.mean(axis=0)
+        scale = raw.std(axis=0)
+        self.feature_scale_ = np.where(scale > 1e-12, scale, 1.0)
+        batch = self._batch(seqs)
+        n_trans = int(batch["valid"].sum())
+        rng = check_rng(self.random_state)
+        best = None
+        for restart in range(int(self.n_restarts)):
+            self._init_params(seqs, batch, rng, restart)
+            history, converged = [], False
+            for it in range(int(self.max_iter)):
+                gamma, xi, ll = inf.posteriors(self._log_pi(), self._log_trans(batch),
+                                               self._log_emit(batch))
+                history.append(float(ll.sum()))
+                if self.callback is not None:
+                    self.callback(restart, it, history[-1])
+                if it > 0 and (history[-1] - history[-2]) < self.tol * n_trans:
+                    converged = True
+                    break
+                self._m_step(batch, gamma, xi)
+            if best is None or history[-1] > best[0]:
+                best = (history[-1], self._params_copy(), history, converged)
+        self.log_likelihood_, params, self.history_, self.converged_ = best
+        self._set_params(params)
+        self.n_iter_ = len(self.history_)
+        return self
+
+    def _params_copy(self) -> dict:
+        t = self.transitions_
+        return {"dynamics": self.dynamics_.copy(), "cov": self.covariances_.copy(),
+                "start": self.startprob_.copy(), "exit": t.exit_weights.copy(),
+                "entry": t.entry_weights.copy()}
+
+    def _set_params(self, p: dict) -> None:
+        self.dynamics_, self.covariances_, self.startprob_ = p["dynamics"], p["cov"], p["start"]
+        self.transitions_ = EntryExitTransitions(self.transition_mask_, p["exit"], p["entry"])
+
+    # ------------------------------------------------------------------ inference
+    def _single(self, states, actions, features) -> dict:
+        if not hasattr(self, "dynamics_"):
+            raise ValueError("this STARHMM is not fitted yet: call fit first")
+        seq = (states, actions) if features is None else (states, actions, features)
+        if self.uses_features_ and features is None:
+            raise ValueError("this model was fit with features: pass features (T, df)")
+        return self._batch(self._check_sequences([seq], fitting=False))
+
+    def filter(self, states, actions, features=None) -> np.ndarray:
+        """Causal phase beliefs p(z_t | s_0..t, a_0..t-1), shape (T, K); rows sum to 1."""
+        b = self._single(states, actions, features)
+        log_alpha, _ = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        return np.exp(log_alpha[0])
+
+    def predict_proba(self, states, actions, features=None) -> np.ndarray:
+        """Smoothed phase posteriors p(z_t | whole sequence), shape (T, K)."""
+        b = self._single(states, actions, features)
+        gamma, _, _ = inf.posteriors(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        return gamma[0]
+
+    def predict(self, states, actions, features=None) -> np.ndarray:
+        """Most likely phase sequence (Viterbi), shape (T,) of int."""
+        b = self._single(states, actions, features)
+        paths, _ = inf.viterbi(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        return paths[0]
+
+    def score(self, states, actions, features=None) -> float:
+        """Log-likelihood log p(s_1..T-1 | s_0, actions[, features]) in nats."""
+        b = self._single(states, actions, features)
+        _, ll = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        return float(ll[0])
+
+    def filter_step(self, log_belief, prev_state, prev_action, prev_features, state) -> np.ndarray:
+        """One online filter step, identical to a row of :meth:`filter`.
+
+        Parameters
+        ----------
+        log_belief : ndarray, shape (K,)
+            Normalised log belief at step t (``log(startprob_)`` at t = 0).
+        prev_state, prev_action : ndarray, shape (ds,), (da,)
+            s_t and a_t.
+        prev_features : ndarray, shape (df,) or None
+            f_t (None if the model uses the states as features).
+        state : ndarray, shape (ds,)
+            s_{t+1}.
+
+        Returns
+        -------
+        ndarray, shape (K,): the normalised log belief at t+1.
+        """
+        f_prev = prev_state if prev_features is None else prev_features
+        phi = self._phi(self._raw_features((f_prev[None, :],)))
+        x = np.concatenate([prev_state, prev_action, [1.0]])
+        batch = {"x": x[None, None], "y": np.asarray(state, float)[None, None],
+                 "phi": phi[None], "valid": np.ones((1, 1), bool)}
+        log_b, _ = inf.filter_step(log_belief, self._log_trans(batch)[0, 0],
+                                   self._log_emit(batch)[0, 0])
+        return log_b
+
+    # ------------------------------------------------------------------ generation
+    def sample(
+        self,
+        initial_state: np.ndarray,
+        phase: int | None,
+        controller: Callable[[int, np.ndarray], np.ndarray] | np.ndarray,
+        n_steps: int,
+        rng: int | np.random.Generator | None = None,
+        *,
+        features_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Roll the multi-phase model forward.
+
+        Parameters
+        ----------
+        initial_state : ndarray, shape (ds,)
+        phase : int or None
+            Initial phase; None samples it from ``startprob_``.
+        controller : callable or ndarray
+            ``controller(t, state) -> action (da,)``, or an action array (>= n_steps - 1, da).
+        n_steps : int
+            Number of states returned (>= 1).
+        rng : int or Generator, optional
+        features_fn : callable, optional
+            ``features_fn(state) -> (df,)`` features; required if the model was fit with
+            separate features.
+        deterministic : bool
+            Take the most likely phase and the mean next state at every step.
+
+        Returns
+        -------
+        states : ndarray, shape (n_steps, ds)
+        phases : ndarray of int, shape (n_steps,)
+        actions : ndarray, shape (n_steps - 1, da)
+        """
+        if not hasattr(self, "dynamics_"):
+            raise ValueError("this STARHMM is not fitted yet: call fit first")
+        ds, da, k = self.n_states_in_, self.n_actions_in_, self.n_phases
+        s0 = check_array(initial_state, "initial_state", shape=(ds,))
+        if int(n_steps) < 1:
+            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+        if self.uses_features_ and features_fn is None:
+            raise ValueError("this model was fit with features: pass features_fn(state)")
+        if not callable(controller):
+            acts = check_array(controller, "controller", ndim=2, min_rows=int(n_steps) - 1)
+            if acts.shape[1] != da:
+                raise ValueError(f"controller actions must have shape (n, {da}), got {acts.shape}")
+        gen = check_rng(rng)
+        chol = np.linalg.cholesky(self.covariances_)
+        states, phases = np.empty((int(n_steps), ds)), np.empty(int(n_steps), dtype=np.int64)
+        actions = np.empty((max(int(n_steps) - 1, 0), da))
+        states[0] = s0
+        if phase is None:
+            start = self.startprob_
+            phases[0] = np.argmax(start) if deterministic else gen.choice(k, p=start)
+        elif not 0 <= int(phase) < k:
+            raise ValueError(f"phase must lie in [0, {k}), got {phase}")
+        else:
+            phases[0] = int(phase)
+        for t in range(int(n_steps) - 1):
+            s = states[t]
+            a = controller(t, s.copy()) if callable(controller) else acts[t]
+            actions[t] = check_array(a, "controller(t, state)", shape=(da,))
+            f = s if features_fn is None else np.asarray(features_fn(s), float)
+            phi = self._phi(self._raw_features((f[None, :],)))[0]
+            probs = np.exp(self.transitions_.log_matrices(phi)[phases[t]])
+            probs /= probs.sum()
+            z = int(np.argmax(probs)) if deterministic else int(gen.choice(k, p=probs))
+            mean = self.dynamics_[z] @ np.concatenate([s, actions[t], [1.0]])
+            noise = 0.0 if deterministic else chol[z] @ gen.standard_normal(ds)
+            states[t + 1], phases[t + 1] = mean + noise, z
+        return states, phases, actions
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | Path) -> Path:
+        """Write the fitted model to ``path`` (npz + JSON; the feature map by name)."""
+        if not hasattr(self, "dynamics_"):
+            raise ValueError("this STARHMM is not fitted yet: call fit first")
+        fmap = None
+        if self.feature_map is not None:
+            fmap = f"{self.feature_map.__module__}:{self.feature_map.__qualname__}"
+        t = self.transitions_
+        arrays = {"dynamics": self.dynamics_, "covariances": self.covariances_,
+                  "startprob": self.startprob_, "transition_mask": self.transition_mask_,
+                  "exit_weights": t.exit_weights, "entry_weights": t.entry_weights,
+                  "feature_mean": self.feature_mean_, "feature_scale": self.feature_scale_}
+        meta = {
+            "class": type(self).__name__, "n_phases": int(self.n_phases),
+            "n_restarts": int(self.n_restarts), "max_iter": int(self.max_iter),
+            "tol": float(self.tol), "reg": float(self.reg),
+            "transition_reg": float(self.transition_reg),
+            "state_dependent": bool(self.state_dependent),
+            "init": self.init if isinstance(self.init, str) else "labels",
+            "contact_columns": None if self.contact_columns is None else
+            [int(c) for c in self.contact_columns],
+            "feature_map": fmap, "n_states_in": int(self.n_states_in_),
+            "n_actions_in": int(self.n_actions_in_), "n_features_in": int(self.n_features_in_),
+            "uses_features": bool(self.uses_features_),
+            "log_likelihood": float(self.log_likelihood_), "n_iter": int(self.n_iter_),
+            "converged": bool(self.converged_),
+        }
+        return save_model(path, _KIND, _SCHEMA, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path, feature_map: Callable | None = None) -> STARHMM:
+        """Read a model written by :meth:`save`; ``feature_map`` overrides the recorded one."""
+        arrays, meta = load_model(path, _KIND, _SCHEMA)
+        if feature_map is None and meta["feature_map"] is not None:
+            feature_map = _import_callable(meta["feature_map"])
+        init = "kmeans" if meta["init"] == "labels" else meta["init"]
+        kwargs = dict(feature_map=feature_map, transition_mask=arrays["transition_mask"],
+                      n_restarts=meta["n_restarts"], max_iter=meta["max_iter"], tol=meta["tol"],
+                      reg=meta["reg"], transition_reg=meta["transition_reg"], init=init,
+                      contact_columns=meta["contact_columns"])
+        if cls is STARHMM:
+            kwargs["state_dependent"] = meta["state_dependent"]
+        model = cls(meta["n_phases"], **kwargs)
+        model.transition_mask_ = arrays["transition_mask"].astype(bool)
+        model._set_params({"dynamics": arrays["dynamics"], "cov": arrays["covariances"],
+                           "start": arrays["startprob"], "exit": arrays["exit_weights"],
+                           "entry": arrays["entry_weights"]})
+        model.feature_mean_, model.feature_scale_ = arrays["feature_mean"], arrays["feature_scale"]
+        model.n_states_in_, model.n_actions_in_ = meta["n_states_in"], meta["n_actions_in"]
+        model.n_features_in_, model.uses_features_ = meta["n_features_in"], meta["uses_features"]
+        model.log_likelihood_, model.n_iter_ = meta["log_likelihood"], meta["n_iter"]
+        model.converged_, model.history_ = meta["converged"], []
+        return model
+
+    # convenience views
+    @property
+    def A_(self) -> np.ndarray:
+        """Dynamics matrices A_k, shape (K, ds, ds)."""
+        return self.dynamics_[:, :, : self.n_states_in_]
+
+    @property
+    def B_(self) -> np.ndarray:
+        """Action matrices B_k, shape (K, ds, da)."""
+        return self.dynamics_[:, :, self.n_states_in_ : self.n_states_in_ + self.n_actions_in_]
+
+    @property
+    def c_(self) -> np.ndarray:
+        """Offsets c_k, shape (K, ds)."""
+        return self.dynamics_[:, :, -1]
+
+
+class ARHMM(STARHMM):
+    """The plain autoregressive HMM: a STARHMM with state-independent transitions."""
+
+    def __init__(self, n_phases: int, **kwargs) -> None:
+        if "state_dependent" in kwargs:
+            raise ValueError("ARHMM has state-independent transitions; use STARHMM instead")
+        super().__init__(n_phases, state_dependent=False, **kwargs)
+
+
+def _import_callable(name: str) -> Callable:
+    module, _, qual = name.partition(":")
+    try:
+        obj = importlib.import_module(module)
+        for part in qual.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(
+            f"cannot re-import the feature map {name!r}: pass feature_map= to load"
+        ) from exc
+    if not callable(obj):
+        raise ValueError(f"{name!r} is not callable: pass feature_map= to load")
+    return obj
