@@ -1,0 +1,334 @@
+"""Contact distributions from a ``MultibodyPlant``'s contact results, one output port per body pair.
+
+For each configured :class:`ContactPair` the :class:`ContactDistributions` system outputs the
+15-vector of ``docs/ports.md``::
+
+    [active, normal_force_N, area_m2, mean (3), cov (3x3 row-major)]
+
+- Hydroelastic contact: the points are the centroids ``c_f`` of the contact-surface polygons (or
+  triangles), weighted by ``p_f A_f`` (pressure at the centroid x face area, newtons); mean and
+  covariance are the weighted moments (:func:`models.contact_kernel.weighted_moments`), so the
+  covariance describes the spread of the pressure over the patch (it omits the within-face spread,
+  ``~h^2/12`` for faces of size ``h``); ``area = sum_f A_f``.
+  ``normal_force = F_Ac_W . n``: the contact solver's total force on the patch (elastic + damping)
+  projected on the patch's pressure-weighted mean normal ``n`` (friction excluded). Not
+  ``sum_f p_f A_f``: that geometric pressure integral matches ``F_Ac_W`` for a compliant box on a
+  rigid table (0.3 %), but measured 12 % low for a compliant 2 cm ball at rest under SAP (the
+  solver's per-face force model differs from the field sampled at the reported configuration).
+- Point contact (the ``hydroelastic_with_fallback`` pairs): a point mass at the contact point with
+  weight and force equal to the normal force ``|f_Bc_W . n|``; its area counts as 0.
+- Several surfaces of one pair (e.g. a body with two collision geometries) are pooled.
+- No contact: all 15 numbers are 0 (never NaN).
+
+Mean and covariance are expressed in the pair's frame: the frame of ``body_b`` by default, the world
+with ``frame="world"``, or any named body's frame. Poses come from the ``body_poses`` input (connect
+the plant's body poses output); it may stay unconnected if every pair uses ``frame="world"``.
+
+Cost: the per-face data needs three pybind calls per face (``centroid``, ``area``, pressure
+``EvaluateCartesian``), ~1.3 us per face in pydrake 1.51 with ``map`` over bound methods (pydrake
+exposes no bulk accessor); everything else is vectorised numpy. All pairs share one pass over the
+contact results through a cache entry, so evaluating all outputs costs one extraction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, ValueProducer
+
+from models.contact_kernel import (
+    CONTACT_DISTRIBUTION_SIZE,
+    ContactDistribution,
+    distribution_vector,
+)
+
+__all__ = [
+    "CONTACT_DISTRIBUTION_SIZE",
+    "ContactDistribution",
+    "ContactDistributions",
+    "ContactPair",
+    "add_contact_distributions",
+    "resolve_body",
+]
+
+WORLD_FRAME = "world"
+_NORMAL_FACES = 8  # faces read to find a patch's mean normal
+
+
+@dataclass(frozen=True)
+class ContactPair:
+    """One pair of bodies whose contact is summarised.
+
+    Attributes
+    ----------
+    name : str
+        Pair name; the output port is ``contact.<name>`` (e.g. ``left_hand.box``).
+    body_a, body_b : str
+        Body names, either plain (must be unique in the plant) or scoped ``"model::body"``.
+    frame : str or None
+        Frame of the mean and covariance: ``None`` for ``body_b``'s frame, ``"world"``, or a body
+        name.
+    """
+
+    name: str
+    body_a: str
+    body_b: str
+    frame: str | None = None
+
+
+def resolve_body(plant: MultibodyPlant, name: str, what: str = "body"):
+    """Return the body called ``name`` (plain or ``"model::body"``); ``ValueError`` if unknown.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` when no body, or more than one body (in several model instances), has it.
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"{what} must be a non-empty body name, got {name!r}")
+    if "::" in name:
+        model_name, body_name = name.rsplit("::", 1)
+        if not plant.HasModelInstanceNamed(model_name):
+            raise ValueError(f"{what}: unknown model instance {model_name!r} in {name!r}")
+        model = plant.GetModelInstanceByName(model_name)
+        if not plant.HasBodyNamed(body_name, model):
+            raise ValueError(f"{what}: unknown body {name!r}")
+        return plant.GetBodyByName(body_name, model)
+    from pydrake.multibody.tree import BodyIndex
+
+    matches = [
+        plant.get_body(BodyIndex(i))
+        for i in range(plant.num_bodies())
+        if plant.get_body(BodyIndex(i)).name() == name
+    ]
+    if not matches:
+        raise ValueError(f"{what}: unknown body {name!r} (no body of the plant has this name)")
+    if len(matches) > 1:
+        raise ValueError(
+            f"{what}: body name {name!r} is ambiguous (in {len(matches)} model instances); "
+            "use 'model::body'"
+        )
+    return matches[0]
+
+
+class ContactDistributions(LeafSystem):
+    """Contact distributions (a Gaussian over the contact patch) for configured body pairs.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        The finalised plant (registered with a SceneGraph) whose contact results are read.
+    pairs : sequence of ContactPair
+        The pairs; names must be unique.
+
+    Ports
+    -----
+    Inputs ``contact_results`` (abstract ``ContactResults``) and ``body_poses`` (abstract, the
+    plant's ``get_body_poses_output_port()``). One output ``contact.<pair name>`` (15) per pair.
+
+    Raises
+    ------
+    ValueError
+        For an unknown or ambiguous body name (named in the message), a duplicate pair name, a
+        pair whose bodies are equal, or a pair body without collision geometry.
+    """
+
+    def __init__(self, plant: MultibodyPlant, pairs: Sequence[ContactPair]):
+        super().__init__()
+        if not plant.is_finalized():
+            raise ValueError("plant must be finalized before building ContactDistributions")
+        pairs = list(pairs)
+        if not pairs:
+            raise ValueError("pairs must hold at least one ContactPair")
+        names = [p.name for p in pairs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"pair names must be unique, got {names}")
+        self._pairs = pairs
+        # geometry-id pair (either order) -> indices of the pairs it belongs to; same for bodies
+        self._hydro_key: dict[tuple[int, int], list[int]] = {}
+        self._point_key: dict[tuple[int, int], list[int]] = {}
+        frame_bodies: list[int | None] = []
+        for k, pair in enumerate(pairs):
+            a = resolve_body(plant, pair.body_a, f"pair {pair.name!r} body_a")
+            b = resolve_body(plant, pair.body_b, f"pair {pair.name!r} body_b")
+            if a.index() == b.index():
+                raise ValueError(f"pair {pair.name!r}: body_a and body_b are the same body")
+            ga = [g.get_value() for g in plant.GetCollisionGeometriesForBody(a)]
+            gb = [g.get_value() for g in plant.GetCollisionGeometriesForBody(b)]
+            for body, geoms in ((a, ga), (b, gb)):
+                if not geoms:
+                    raise ValueError(
+                        f"pair {pair.name!r}: body {body.name()!r} has no collision geometry"
+                    )
+            for i in ga:
+                for j in gb:
+                    _add_key(self._hydro_key, i, j, k)
+            ia, ib = int(a.index()), int(b.index())
+            _add_key(self._point_key, ia, ib, k)
+            if pair.frame is None:
+                frame_bodies.append(ib)
+            elif pair.frame == WORLD_FRAME:
+                frame_bodies.append(None)
+            else:
+                frame_bodies.append(
+                    int(resolve_body(plant, pair.frame, f"pair {pair.name!r} frame").index())
+                )
+        self._frame_bodies = frame_bodies
+        self._needs_poses = any(f is not None for f in frame_bodies)
+
+        self._contact_port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
+        n = len(pairs)
+        self._cache = self.DeclareCacheEntry(
+            "contact distributions of all pairs",
+            ValueProducer(
+                allocate=AbstractValue.Make(np.zeros((n, CONTACT_DISTRIBUTION_SIZE))).Clone,
+                calc=self._calc_all,
+            ),
+            prerequisites_of_calc={
+                self.input_port_ticket(self._contact_port.get_index()),
+                self.input_port_ticket(self._poses_port.get_index()),
+            },
+        )
+        for k, pair in enumerate(pairs):
+            self.DeclareVectorOutputPort(
+                f"contact.{pair.name}",
+                CONTACT_DISTRIBUTION_SIZE,
+                lambda context, output, k=k: output.SetFromVector(self._cache.Eval(context)[k]),
+                prerequisites_of_calc={self._cache.ticket()},
+            )
+        self.set_name("contact_distributions")
+
+    @property
+    def pairs(self) -> list[ContactPair]:
+        """The configured pairs, in output-port order."""
+        return list(self._pairs)
+
+    def get_contact_results_input_port(self):
+        return self._contact_port
+
+    def get_body_poses_input_port(self):
+        return self._poses_port
+
+    def get_pair_output_port(self, name: str):
+        """The ``contact.<name>`` output port; ``ValueError`` naming ``name`` if unknown."""
+        port_name = f"contact.{name}"
+        if not self.HasOutputPort(port_name):
+            known = [p.name for p in self._pairs]
+            raise ValueError(f"no contact pair named {name!r}; pairs: {known}")
+        return self.GetOutputPort(port_name)
+
+    # ------------------------------------------------------------------ extraction
+    def _calc_all(self, context: Context, value: AbstractValue) -> None:
+        value.set_value(self.compute(context))
+
+    def compute(self, context: Context) -> np.ndarray:
+        """All pairs' 15-vectors, shape (n_pairs, 15), from this system's context."""
+        results: ContactResults = self._contact_port.Eval(context)
+        n = len(self._pairs)
+        points: list[list[np.ndarray]] = [[] for _ in range(n)]
+        weights: list[list[np.ndarray]] = [[] for _ in range(n)]
+        force = np.zeros(n)
+        area = np.zeros(n)
+        hydro_key = self._hydro_key
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            ks = hydro_key.get((surface.id_M().get_value(), surface.id_N().get_value()))
+            if ks is None:
+                continue
+            nf = surface.num_faces()
+            if nf == 0:
+                continue
+            faces = range(nf)
+            centroids = list(map(surface.centroid, faces))
+            field = surface.tri_e_MN() if surface.is_triangle() else surface.poly_e_MN()
+            pressure = np.fromiter(map(field.EvaluateCartesian, faces, centroids), float, nf)
+            areas = np.fromiter(map(surface.area, faces), float, nf)
+            w = np.maximum(pressure, 0.0) * areas
+            P = np.array(centroids).reshape(nf, 3)
+            fn = _normal_force(info.F_Ac_W().translational(), surface, w)
+            total_area = areas.sum()
+            for k in ks:
+                points[k].append(P)
+                weights[k].append(w)
+                force[k] += fn
+                area[k] += total_area
+        point_key = self._point_key
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            ks = point_key.get((int(info.bodyA_index()), int(info.bodyB_index())))
+            if ks is None:
+                continue
+            fn = abs(float(info.contact_force() @ info.point_pair().nhat_BA_W))
+            for k in ks:
+                points[k].append(info.contact_point().reshape(1, 3))
+                weights[k].append(np.array([fn]))
+                force[k] += fn
+
+        out = np.zeros((n, CONTACT_DISTRIBUTION_SIZE))
+        poses = None
+        for k in range(n):
+            if not points[k]:
+                continue
+            P = points[k][0] if len(points[k]) == 1 else np.concatenate(points[k])
+            W = weights[k][0] if len(weights[k]) == 1 else np.concatenate(weights[k])
+            body = self._frame_bodies[k]
+            if body is not None:
+                if poses is None:
+                    poses = self._poses_port.Eval(context)
+                X_WF = poses[body]
+                # p_F = R_WF' (p_W - p_WF), row-wise.
+                P = (P - X_WF.translation()) @ X_WF.rotation().matrix()
+            out[k] = distribution_vector(P, W, force[k], area[k])
+        return out
+
+
+def _normal_force(f_Ac_W: np.ndarray, surface, weights: np.ndarray) -> float:
+    """``F_Ac_W . n``, ``n`` the unit pressure-weighted mean normal of the most loaded faces.
+
+    Face normals point out of N into M and ``F_Ac_W`` acts on M's body, so a pushing contact gives
+    a positive value. Only the ``_NORMAL_FACES`` faces with the largest ``p A`` are read (the mean
+    normal of a patch is dominated by them; exact for flat patches).
+    """
+    nf = len(weights)
+    if nf > _NORMAL_FACES:
+        faces = np.argpartition(weights, nf - _NORMAL_FACES)[nf - _NORMAL_FACES :]
+    else:
+        faces = np.arange(nf)
+    normals = np.array([surface.face_normal(int(f)) for f in faces]).reshape(len(faces), 3)
+    n = weights[faces] @ normals
+    norm = float(np.linalg.norm(n))
+    if not norm > 0:
+        n = normals.sum(axis=0)
+        norm = float(np.linalg.norm(n))
+        if not norm > 0:
+            return 0.0
+    return float(f_Ac_W @ n) / norm
+
+
+def _add_key(table: dict[tuple[int, int], list[int]], i: int, j: int, k: int) -> None:
+    for key in {(i, j), (j, i)}:
+        entry = table.setdefault(key, [])
+        if k not in entry:
+            entry.append(k)
+
+
+def add_contact_distributions(
+    builder: DiagramBuilder, plant: MultibodyPlant, pairs: Sequence[ContactPair]
+) -> ContactDistributions:
+    """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs."""
+    system = builder.AddSystem(ContactDistributions(plant, pairs))
+    builder.Connect(
+        plant.get_contact_results_output_port(), system.get_contact_results_input_port()
+    )
+    builder.Connect(plant.get_body_poses_output_port(), system.get_body_poses_input_port())
+    return system

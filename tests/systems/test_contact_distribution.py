@@ -1,0 +1,257 @@
+"""ContactDistributions on small plants built here: a compliant box on a rigid table, a compliant
+ball resting on the box's top face, and a point-contact (non-hydroelastic) pebble on the table."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from models.contact_kernel import ContactDistribution
+from systems.contact_distribution import (
+    ContactDistributions,
+    ContactPair,
+    add_contact_distributions,
+)
+
+G = 9.81
+M_BOX, M_BALL, M_PEBBLE = 1.0, 0.5, 0.2
+BALL_XY = (0.02, -0.01)
+
+_PROPS_MU = "<drake:mu_dynamic>0.8</drake:mu_dynamic><drake:mu_static>0.8</drake:mu_static>"
+
+
+def _inertial(mass, i):
+    return (
+        f"<inertial><mass>{mass}</mass><inertia><ixx>{i}</ixx><iyy>{i}</iyy><izz>{i}</izz>"
+        "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>"
+    )
+
+
+def scene_sdf(box_yaw: float = 0.0) -> str:
+    return f"""<?xml version="1.0"?>
+<sdf version="1.9"><model name="scene">
+ <link name="table"><pose>0 0 -0.05 0 0 0</pose>
+  <collision name="c"><geometry><box><size>0.6 0.6 0.1</size></box></geometry>
+   <drake:proximity_properties><drake:rigid_hydroelastic/>{_PROPS_MU}</drake:proximity_properties>
+  </collision></link>
+ <joint name="table_weld" type="fixed"><parent>world</parent><child>table</child></joint>
+ <link name="box"><pose>0 0 0.0499 0 0 {box_yaw}</pose>{_inertial(M_BOX, 0.00167)}
+  <collision name="c"><geometry><box><size>0.1 0.1 0.1</size></box></geometry>
+   <drake:proximity_properties><drake:compliant_hydroelastic/>
+    <drake:hydroelastic_modulus>1e6</drake:hydroelastic_modulus>
+    <drake:mesh_resolution_hint>0.02</drake:mesh_resolution_hint>{_PROPS_MU}
+   </drake:proximity_properties></collision></link>
+ <link name="ball"><pose>{BALL_XY[0]} {BALL_XY[1]} 0.1195 0 0 0</pose>{_inertial(M_BALL, 8e-5)}
+  <collision name="c"><geometry><sphere><radius>0.02</radius></sphere></geometry>
+   <drake:proximity_properties><drake:compliant_hydroelastic/>
+    <drake:hydroelastic_modulus>1e6</drake:hydroelastic_modulus>
+    <drake:mesh_resolution_hint>0.005</drake:mesh_resolution_hint>{_PROPS_MU}
+   </drake:proximity_properties></collision></link>
+ <link name="pebble"><pose>0.2 0.2 0.01 0 0 0</pose>{_inertial(M_PEBBLE, 1e-5)}
+  <collision name="c"><geometry><sphere><radius>0.01</radius></sphere></geometry>
+   <drake:proximity_properties>{_PROPS_MU}</drake:proximity_properties></collision></link>
+</model></sdf>"""
+
+
+PAIRS = [
+    ContactPair("box.table", "table", "box"),  # expressed in the box frame
+    ContactPair("ball.box", "ball", "box"),
+    ContactPair("ball.box.world", "ball", "box", frame="world"),
+    ContactPair("ball.table", "ball", "table"),  # never touches
+    ContactPair("pebble.table", "pebble", "scene::table"),  # point contact, table frame
+]
+
+
+def build(box_yaw=0.0, pairs=PAIRS):
+    builder = DiagramBuilder()
+    config = MultibodyPlantConfig(
+        time_step=1e-3,
+        discrete_contact_approximation="sap",
+        contact_model="hydroelastic_with_fallback",
+        contact_surface_representation="polygon",
+    )
+    plant, _ = AddMultibodyPlant(config, builder)
+    Parser(plant).AddModelsFromString(scene_sdf(box_yaw), "sdf")
+    plant.Finalize()
+    dist = add_contact_distributions(builder, plant, pairs)
+    return builder.Build(), plant, dist
+
+
+@pytest.fixture(scope="module")
+def settled():
+    """The scene after 0.6 s of settling (box yawed by 0.4 rad to exercise the frame change)."""
+    diagram, plant, dist = build(box_yaw=0.4)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(0.6)
+    root = sim.get_context()
+    return diagram, plant, dist, root
+
+
+def read(dist, root, name):
+    ctx = dist.GetMyContextFromRoot(root)
+    return ContactDistribution.from_vector(dist.get_pair_output_port(name).Eval(ctx))
+
+
+def f_ac_w_normal(plant, root, body_a, body_b):
+    """Total normal (z) force between two bodies from the plant's F_Ac_W, for flat contacts."""
+    ctx = plant.GetMyContextFromRoot(root)
+    cr = plant.get_contact_results_output_port().Eval(ctx)
+    ga = {g.get_value() for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body_a))}
+    gb = {g.get_value() for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body_b))}
+    total = 0.0
+    for i in range(cr.num_hydroelastic_contacts()):
+        info = cr.hydroelastic_contact_info(i)
+        s = info.contact_surface()
+        ids = {s.id_M().get_value(), s.id_N().get_value()}
+        if ids & ga and ids & gb:
+            total += abs(info.F_Ac_W().translational()[2])
+    return total
+
+
+def loop_reference(plant, root, body_a, body_b, frame_body):
+    """Pressure x area weighted moments of face centroids, with a plain loop (the slow way)."""
+    ctx = plant.GetMyContextFromRoot(root)
+    cr = plant.get_contact_results_output_port().Eval(ctx)
+    ga = {g.get_value() for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body_a))}
+    gb = {g.get_value() for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body_b))}
+    pts, w = [], []
+    for i in range(cr.num_hydroelastic_contacts()):
+        s = cr.hydroelastic_contact_info(i).contact_surface()
+        ids = {s.id_M().get_value(), s.id_N().get_value()}
+        if not (ids & ga and ids & gb):
+            continue
+        for f in range(s.num_faces()):
+            c = s.centroid(f)
+            pts.append(c)
+            w.append(s.area(f) * s.poly_e_MN().EvaluateCartesian(f, c))
+    X_WF = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(frame_body))
+    pts_F = np.array([X_WF.inverse() @ p for p in pts])
+    w = np.array(w)
+    mean = np.average(pts_F, axis=0, weights=w)
+    cov = np.cov(pts_F.T, aweights=w, bias=True)
+    return mean, cov
+
+
+def test_box_on_table_force_area_and_mean_on_bottom_face(settled):
+    _, plant, dist, root = settled
+    d = read(dist, root, "box.table")
+    assert d.active
+    weight = (M_BOX + M_BALL) * G
+    assert d.normal_force == pytest.approx(weight, rel=0.05)
+    assert d.normal_force == pytest.approx(f_ac_w_normal(plant, root, "box", "table"), rel=0.05)
+    assert d.area == pytest.approx(0.01, rel=0.05)
+    # box frame: the bottom face is z = -0.05; the ball sits off-centre, so the centre of pressure
+    # is the combined centre of mass of box and ball, projected on the bottom face
+    assert abs(d.mean[2] + 0.05) < 0.005
+    ctx = plant.GetMyContextFromRoot(root)
+    X_WB = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("box"))
+    p_WS = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("ball")).translation()
+    p_W_com = (M_BOX * X_WB.translation() + M_BALL * p_WS) / (M_BOX + M_BALL)
+    p_B_com = X_WB.inverse() @ p_W_com
+    assert np.linalg.norm(p_B_com[:2]) > 0.005  # the shift is real ...
+    assert_allclose(d.mean[:2], p_B_com[:2], atol=0.002)  # ... and matched within 2 mm
+    # a 10 cm square patch under near-uniform pressure: the variance of the face centroids is
+    # 0.1^2/12 minus the within-face spread of the ~2-5 cm faces
+    assert 0.6 * 0.1**2 / 12 < d.cov[0, 0] < 0.1**2 / 12
+    assert 0.6 * 0.1**2 / 12 < d.cov[1, 1] < 0.1**2 / 12
+    assert abs(d.cov[2, 2]) < 1e-6
+    # and exactly the moments of a plain per-face loop over the plant's contact surface
+    mean_ref, cov_ref = loop_reference(plant, root, "box", "table", frame_body="box")
+    assert_allclose(d.mean, mean_ref, atol=1e-12)
+    assert_allclose(d.cov, cov_ref, atol=1e-12)
+
+
+def test_ball_on_box_mean_on_top_face_in_box_frame(settled):
+    _, plant, dist, root = settled
+    d = read(dist, root, "ball.box")
+    assert d.active
+    assert d.normal_force == pytest.approx(M_BALL * G, rel=0.05)
+    assert d.normal_force == pytest.approx(f_ac_w_normal(plant, root, "ball", "box"), rel=0.05)
+    # the ball's position in the box frame, projected on the top face z = +0.05
+    ctx = plant.GetMyContextFromRoot(root)
+    X_WB = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("box"))
+    X_WS = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName("ball"))
+    p_BS = X_WB.inverse() @ X_WS.translation()
+    assert abs(d.mean[2] - 0.05) < 0.005
+    assert_allclose(d.mean[:2], p_BS[:2], atol=0.005)
+    # the patch is a small disc: covariance is small, positive in-plane
+    assert 0 < d.cov[0, 0] < 1e-4 and 0 < d.cov[1, 1] < 1e-4
+    assert np.all(np.linalg.eigvalsh(d.cov) > -1e-12)
+
+
+def test_world_frame_pair_is_the_rotated_box_frame_pair(settled):
+    _, plant, dist, root = settled
+    d_box = read(dist, root, "ball.box")
+    d_world = read(dist, root, "ball.box.world")
+    X_WB = plant.EvalBodyPoseInWorld(
+        plant.GetMyContextFromRoot(root), plant.GetBodyByName("box")
+    )
+    R = X_WB.rotation().matrix()
+    assert_allclose(d_world.mean, X_WB @ d_box.mean, atol=1e-12)
+    assert_allclose(d_world.cov, R @ d_box.cov @ R.T, atol=1e-14)
+    assert d_world.normal_force == d_box.normal_force
+
+
+def test_empty_pair_is_explicit_zero(settled):
+    _, _, dist, root = settled
+    v = dist.get_pair_output_port("ball.table").Eval(dist.GetMyContextFromRoot(root))
+    assert v.shape == (15,)
+    assert np.all(v == 0.0)
+
+
+def test_point_contact_fallback(settled):
+    _, _, dist, root = settled
+    d = read(dist, root, "pebble.table")
+    assert d.active
+    assert d.normal_force == pytest.approx(M_PEBBLE * G, rel=0.05)
+    assert d.area == 0.0
+    # table frame: its top face is z = +0.05; the pebble sits at (0.2, 0.2)
+    assert abs(d.mean[2] - 0.05) < 0.005
+    assert_allclose(d.mean[:2], [0.2, 0.2], atol=0.005)
+    assert_allclose(d.cov, 0.0)
+
+
+def test_before_contact_settles_no_nan_and_ports_named():
+    diagram, plant, dist = build()
+    ctx = diagram.CreateDefaultContext()
+    names = [dist.get_output_port(i).get_name() for i in range(dist.num_output_ports())]
+    assert names == [f"contact.{p.name}" for p in PAIRS]
+    all_vectors = dist.compute(dist.GetMyContextFromRoot(ctx))
+    assert all_vectors.shape == (len(PAIRS), 15)
+    assert np.all(np.isfinite(all_vectors))
+
+
+def test_bad_configuration_errors():
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    Parser(plant).AddModelsFromString(scene_sdf(), "sdf")
+    with pytest.raises(ValueError, match="finalized"):
+        ContactDistributions(plant, PAIRS)
+    plant.Finalize()
+    with pytest.raises(ValueError, match="'left_palm'"):
+        ContactDistributions(plant, [ContactPair("hand.box", "left_palm", "box")])
+    with pytest.raises(ValueError, match="'nowhere'"):
+        ContactDistributions(plant, [ContactPair("ball.box", "ball", "box", frame="nowhere")])
+    with pytest.raises(ValueError, match="unknown model instance 'robot'"):
+        ContactDistributions(plant, [ContactPair("ball.box", "robot::ball", "box")])
+    with pytest.raises(ValueError, match="unique"):
+        ContactDistributions(plant, [ContactPair("a", "ball", "box")] * 2)
+    with pytest.raises(ValueError, match="same body"):
+        ContactDistributions(plant, [ContactPair("a", "ball", "ball")])
+    with pytest.raises(ValueError, match="no collision geometry"):
+        ContactDistributions(plant, [ContactPair("a", "ball", "world")])
+    dist = ContactDistributions(plant, [ContactPair("a", "ball", "box")])
+    with pytest.raises(ValueError, match="'b'"):
+        dist.get_pair_output_port("b")
+
+
+def test_rigid_transform_helper_consistency():
+    # the frame change used inside compute(): p_F = (p_W - p_WF) @ R_WF
+    X = RigidTransform(RollPitchYaw(0.3, -0.2, 1.1), [0.1, -0.4, 0.2])
+    p_W = np.array([[0.3, 0.1, -0.2], [0.0, 0.5, 0.7]])
+    p_F = (p_W - X.translation()) @ X.rotation().matrix()
+    assert_allclose(p_F, (X.inverse() @ p_W.T).T, atol=1e-15)
