@@ -1,13 +1,15 @@
 """The hand model: fingers, frames, the tactile pin, and the hand welded to an arm's flange."""
 
+import numpy as np
 from numpy.testing import assert_allclose
 from pydrake.geometry import Box, Cylinder, Role, Sphere
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import JointActuatorIndex
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantVectorSource
 
 from sdf import model_path
+from sdf.objects import BOX_VARIANTS, write_box_sdf
 from tests.sdf.helpers import add_model, make_builder_plant
 
 
@@ -106,3 +108,68 @@ def test_hand_welded_to_the_arm_flange():
     context = plant.CreateDefaultContext()
     X_WC = plant.GetFrameByName("palm_contact", hand).CalcPoseInWorld(context)
     assert_allclose(X_WC.translation(), [0, 0, 1.306 + 0.03], atol=1e-9)
+
+
+def _hand_facing_down(z_tip):
+    """A free hand above the welded table, approach axis down, pin apex at height ``z_tip``."""
+    builder, plant, scene_graph = make_builder_plant()
+    table = add_model(plant, model_path("table"))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("table", table))
+    hand = add_model(plant, model_path("hand"), "left_hand")
+    plant.Finalize()
+    X_WP = RigidTransform(RollPitchYaw(np.pi, 0, 0), [0, 0, z_tip + 0.0785])
+    plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName("palm", hand), X_WP)
+    return plant, scene_graph, builder
+
+
+def _contacts(plant, builder):
+    """Contact results after two 1 ms steps (a discrete plant reports the last step's contacts)."""
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.002)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    return plant.get_contact_results_output_port().Eval(plant_context)
+
+
+def test_pin_makes_hydroelastic_contact_with_the_table():
+    plant, scene_graph, builder = _hand_facing_down(0.75 - 5e-4)  # 0.5 mm into the table
+    results = _contacts(plant, builder)
+    assert results.num_point_pair_contacts() == 0
+    assert results.num_hydroelastic_contacts() == 1
+    info = results.hydroelastic_contact_info(0)
+    inspector = scene_graph.model_inspector()
+    surface = info.contact_surface()
+    names = {inspector.GetName(surface.id_M()), inspector.GetName(surface.id_N())}
+    assert "left_hand::pin_tip_collision" in names
+    # a 0.5 mm indentation of a 2.5 mm compliant sphere: a contact patch of ~ 1.6 mm radius
+    area = surface.total_area()
+    assert 1e-6 < area < np.pi * 0.0025**2
+    force = info.F_Ac_W().translational()
+    if inspector.GetName(surface.id_M()) != "left_hand::pin_tip_collision":
+        force = -force  # F_Ac_W acts on the body of geometry M: make it the force on the pin
+    # Hertz-like estimate: mean pressure ~ E * depth / r / 2 = 1e6 Pa over ~ 6e-6 m^2 -> ~ 6 N
+    assert 2.0 < force[2] < 20.0
+
+
+def test_fingertips_and_pin_press_a_compliant_box():
+    builder, plant, scene_graph = make_builder_plant()
+    box = add_model(plant, write_box_sdf(**BOX_VARIANTS["medium"].kwargs()))
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("box", box))
+    hand = add_model(plant, model_path("hand"), "left_hand")
+    plant.Finalize()
+    # a free hand, fingertips (z = 0.07 in the palm frame) 2 mm into the box top (z = 0.075)
+    X_WP = RigidTransform(RollPitchYaw(np.pi, 0, 0), [0, 0, 0.075 + 0.07 - 0.002])
+    plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName("palm", hand), X_WP)
+    results = _contacts(plant, builder)
+    inspector = scene_graph.model_inspector()
+    touching = set()
+    for i in range(results.num_hydroelastic_contacts()):
+        surface = results.hydroelastic_contact_info(i).contact_surface()
+        touching |= {inspector.GetName(surface.id_M()), inspector.GetName(surface.id_N())}
+    assert results.num_point_pair_contacts() == 0
+    assert {
+        "left_hand::finger_left_collision",
+        "left_hand::finger_right_collision",
+        "left_hand::pin_tip_collision",
+        "left_hand::pin_stalk_collision",
+    } <= touching
+    assert "left_hand::pad_collision" not in touching  # the pad is 4 cm behind the fingertips
