@@ -85,6 +85,7 @@ def load_model(
         raise ValueError(f"{path} holds a {meta.get('kind')!r} model, expected {kind!r}")
     if meta.get("schema_version") != schema_version:
         raise ValueError(
-            f"{path} has schema version {meta.get('schema_version')}, this code reads {schema_version}"
+            f"{path} has schema version {meta.get('schema_version')}, "
+            f"this code reads {schema_version}"
         )
     return arrays, meta

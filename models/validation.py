@@ -85,7 +85,9 @@ def check_positive(value: object, name: str, *, allow_zero: bool = False) -> np.
 def check_same_length(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
     """Raise if two arrays do not have the same number of rows."""
     if len(a) != len(b):
-        raise ValueError(f"{name_a} and {name_b} must have the same length, got {len(a)} and {len(b)}")
+        raise ValueError(
+            f"{name_a} and {name_b} must have the same length, got {len(a)} and {len(b)}"
+        )
 
 
 def check_rng(seed: int | np.random.Generator | None) -> np.random.Generator:

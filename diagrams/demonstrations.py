@@ -1,0 +1,310 @@
+"""Scripted demonstrations of the bimanual grasp-and-lift (seed 5.5.2), logged as arrays.
+
+A demonstration plays a :mod:`diagrams.teacher` plan through the ``bimanual_box`` station with a
+randomised box (pose, size, mass), timing and way-point noise, and logs at the control period:
+
+``t`` (T,), palm poses ``left_pose`` / ``right_pose`` (T, 7), palm positions relative to the box in
+the box frame ``left_rel`` / ``right_rel`` (T, 3), the commanded palm velocities ``action`` (T, 6),
+``box_pose`` (T, 7), the contact distributions ``contact.<pair>`` (T, 15), the vibration signal
+``vibration`` (Tv,) at ``vibration_rate`` with ``vibration_rms`` (T,) over each log period, and the
+ground-truth contact ``phase`` (T,) in {0 no contact, 1 left hand, 2 right hand, 3 both hands,
+4 lifted}, derived from which body pairs touch. The phase is for evaluation only.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from diagrams.scenario import Scenario, load_scenario
+from diagrams.station import make_station
+from diagrams.teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
+from models.persistence import load_model, save_model
+from systems.pose_vector import vector_to_pose
+
+__all__ = [
+    "CONTACT_PAIRS",
+    "Demonstration",
+    "DemonstrationConfig",
+    "generate_demonstrations",
+    "ground_truth_phase",
+    "run_demonstration",
+    "touching",
+]
+
+CONTACT_PAIRS = ("left_hand.box", "right_hand.box", "box.table")
+_SCHEMA = 1
+
+
+@dc.dataclass
+class DemonstrationConfig:
+    """Randomisation of one demonstration (metres, kilograms, degrees)."""
+
+    seed: int = 0
+    scenario: str = "bimanual_box"
+    box_x: tuple[float, float] = (0.57, 0.63)
+    box_y: tuple[float, float] = (-0.06, 0.06)
+    box_yaw_deg: tuple[float, float] = (-8.0, 8.0)
+    box_size_x: tuple[float, float] = (0.16, 0.22)
+    box_size_y: tuple[float, float] = (0.26, 0.32)
+    box_size_z: tuple[float, float] = (0.12, 0.16)
+    box_mass: tuple[float, float] = (0.5, 1.5)
+    teacher: TeacherConfig = dc.field(default_factory=TeacherConfig)
+    contact_on_force: float = 0.5  # N: a pair starts touching above it ...
+    contact_off_force: float = 0.05  # N: ... and stops below it (hysteresis against stick-slip)
+
+
+@dc.dataclass
+class Demonstration:
+    """Logged arrays (see the module docstring) and metadata of one demonstration."""
+
+    arrays: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    def lift_height(self) -> np.ndarray:
+        """Box height above its initial height over time (T,), metres."""
+        z = self.arrays["box_pose"][:, 2]
+        return z - z[0]
+
+    def succeeded(self, min_lift: float = 0.08, hold: float = 1.0) -> bool:
+        """Whether the box stayed >= ``min_lift`` above its start for the last ``hold`` s."""
+        t = self.arrays["t"]
+        last = t >= t[-1] - hold
+        return bool(np.all(self.lift_height()[last] >= min_lift))
+
+    def table_penetration(self) -> float:
+        """Deepest box corner below the table top over the run (m, >= 0)."""
+        return float(self.meta["max_table_penetration"])
+
+    def summary(self) -> str:
+        phases = self.arrays["phase"]
+        order = [int(phases[0])] + [int(p) for i, p in enumerate(phases[1:]) if p != phases[i]]
+        names = " -> ".join(PHASE_NAMES[p] for p in order)
+        return (
+            f"demonstration seed {self.meta['seed']}: first hand {self.meta['first_hand']}, "
+            f"box mass {self.meta['box_mass']:.2f} kg\n"
+            f"  phases seen: {names}\n"
+            f"  box lifted {100 * self.lift_height()[-1]:.1f} cm (held: {self.succeeded()}), "
+            f"max table penetration {1000 * self.table_penetration():.2f} mm, "
+            f"real-time factor {self.meta['real_time_factor']:.2f}"
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` (arrays + JSON metadata, no pickle)."""
+        return save_model(path, "Demonstration", _SCHEMA, self.arrays, self.meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Demonstration:
+        arrays, meta = load_model(path, "Demonstration", _SCHEMA)
+        return cls(arrays, meta)
+
+
+def touching(distribution: np.ndarray, on_force: float, off_force: float) -> np.ndarray:
+    """Whether a pair touches at each step, from its (T, 15) distributions, with hysteresis:
+    contact is made when the normal force exceeds ``on_force`` and broken when it falls below
+    ``off_force`` (N), so stick-slip chatter does not flip the phase."""
+    force = np.where(distribution[:, 0] > 0, distribution[:, 1], 0.0)
+    state = np.zeros(len(force), dtype=bool)
+    on = False
+    for i, f in enumerate(force):
+        on = f > off_force if on else f > on_force
+        state[i] = on
+    return state
+
+
+def ground_truth_phase(
+    left: np.ndarray,
+    right: np.ndarray,
+    table: np.ndarray,
+    on_force: float = 0.5,
+    off_force: float = 0.05,
+) -> np.ndarray:
+    """Contact phase per step from the pairs' 15-vectors (T, 15) each.
+
+    0 no hand touches, 1 left only, 2 right only, 3 both with the box on the table,
+    4 both with the box off the table (lifted).
+    """
+    lt, rt, tt = (touching(d, on_force, off_force) for d in (left, right, table))
+    phase = np.where(lt & rt, 3, np.where(lt, 1, np.where(rt, 2, 0)))
+    return np.where((phase == 3) & ~tt, 4, phase).astype(np.int64)
+
+
+def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) -> Scenario:
+    scenario = load_scenario(config.scenario)
+    box = scenario.boxes[0]
+    size = [
+        rng.uniform(*config.box_size_x),
+        rng.uniform(*config.box_size_y),
+        rng.uniform(*config.box_size_z),
+    ]
+    table_z = scenario.table.top_xyz[2] if scenario.table else 0.0
+    box.size = size
+    box.mass = float(rng.uniform(*config.box_mass))
+    box.xyz = [rng.uniform(*config.box_x), rng.uniform(*config.box_y), table_z + 0.5 * size[2]]
+    box.yaw_deg = float(rng.uniform(*config.box_yaw_deg))
+    return scenario
+
+
+def _box_corners_min_z(box_pose: np.ndarray, size: np.ndarray) -> np.ndarray:
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    corners = 0.5 * signs * size  # (8, 3)
+    q = box_pose[:, 3:]
+    w, x, y, z = q.T
+    # third row of the rotation matrix of each quaternion
+    r2 = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
+    return box_pose[:, 2] + (r2 @ corners.T).min(axis=1)
+
+
+def run_demonstration(
+    config: DemonstrationConfig | None = None, meshcat=None, record: bool = False
+) -> Demonstration:
+    """Simulate one scripted grasp-and-lift and return its log."""
+    import time
+
+    config = config or DemonstrationConfig()
+    rng = np.random.default_rng(config.seed)
+    scenario = _randomised_scenario(config, rng)
+    box_cfg = scenario.boxes[0]
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, np.radians(box_cfg.yaw_deg)), box_cfg.xyz)
+
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario, meshcat=meshcat))
+    start = {}
+    context = station.CreateDefaultContext()
+    for hand in ("left_hand", "right_hand"):
+        start[hand] = station.GetOutputPort(f"{hand}.pose").Eval(context).copy()
+    plan = plan_grasp_and_lift(
+        X_WB,
+        np.array(box_cfg.size),
+        start["left_hand"],
+        start["right_hand"],
+        rng,
+        config.teacher,
+        dt=scenario.control_period,
+    )
+    values = np.vstack([plan.left.T, plan.right.T, plan.grip[None], plan.grip[None]])
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, values)))
+    source.set_name("teacher")
+    demux = builder.AddSystem(Demultiplexer([7, 7, 1, 1]))
+    demux.set_name("teacher.split")
+    builder.Connect(source.get_output_port(), demux.get_input_port())
+    for i, name in enumerate(
+        (
+            "left_hand.pose_desired",
+            "right_hand.pose_desired",
+            "left_hand.grip_desired",
+            "right_hand.grip_desired",
+        )
+    ):
+        builder.Connect(demux.get_output_port(i), station.GetInputPort(name))
+    period = scenario.control_period
+    logged = ["left_hand.pose", "right_hand.pose", "box.pose"] + [
+        f"contact.{p}" for p in CONTACT_PAIRS
+    ]
+    loggers = {n: LogVectorOutput(station.GetOutputPort(n), builder, period) for n in logged}
+    has_vibration = station.HasOutputPort("vibration.signal")
+    if has_vibration:
+        vib_rate = scenario.vibration.rate_hz
+        loggers["vibration"] = LogVectorOutput(
+            station.GetOutputPort("vibration.signal"), builder, 1.0 / vib_rate
+        )
+    diagram = builder.Build()
+    diagram.set_name("demonstration")
+    simulator = Simulator(diagram)
+    if meshcat is not None and record:
+        meshcat.StartRecording()
+    wall = time.perf_counter()
+    simulator.AdvanceTo(plan.t[-1])
+    wall = time.perf_counter() - wall
+    if meshcat is not None and record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+
+    ctx = simulator.get_context()
+    logs = {n: lg.FindLog(ctx) for n, lg in loggers.items()}
+    t = logs["box.pose"].sample_times()
+    arrays: dict[str, np.ndarray] = {"t": t}
+    for n in logged:
+        arrays[n.replace(".pose", "_pose") if n.endswith(".pose") else n] = logs[n].data().T
+    arrays["left_pose"] = arrays.pop("left_hand_pose")
+    arrays["right_pose"] = arrays.pop("right_hand_pose")
+    box_pose = arrays["box_pose"]
+    R_BW = np.stack([vector_to_pose(p).rotation().matrix().T for p in box_pose])
+    for side in ("left", "right"):
+        d = arrays[f"{side}_pose"][:, :3] - box_pose[:, :3]
+        arrays[f"{side}_rel"] = np.einsum("tij,tj->ti", R_BW, d)
+    t_plan = np.clip(t, plan.t[0], plan.t[-1])
+    arrays["action"] = np.hstack(
+        [
+            np.stack([np.interp(t_plan, plan.t, plan.left_velocity[:, k]) for k in range(3)], 1),
+            np.stack([np.interp(t_plan, plan.t, plan.right_velocity[:, k]) for k in range(3)], 1),
+        ]
+    )
+    if has_vibration:
+        v = logs["vibration"].data()[0]
+        arrays["vibration"] = v
+        n_per = max(1, round(period * vib_rate))
+        padded = np.concatenate([np.zeros(n_per), v])
+        idx = np.clip(np.round(t * vib_rate).astype(int), 0, len(v))
+        csum = np.concatenate([[0.0], np.cumsum(padded**2)])
+        arrays["vibration_rms"] = np.sqrt((csum[idx + n_per] - csum[idx]) / n_per)
+    arrays["phase"] = ground_truth_phase(
+        arrays["contact.left_hand.box"],
+        arrays["contact.right_hand.box"],
+        arrays["contact.box.table"],
+        config.contact_on_force,
+        config.contact_off_force,
+    )
+    table_z = scenario.table.top_xyz[2]
+    penetration = max(
+        0.0, float(table_z - _box_corners_min_z(box_pose, np.array(box_cfg.size)).min())
+    )
+    meta = {
+        "seed": config.seed,
+        "first_hand": plan.first_hand,
+        "box_size": list(map(float, box_cfg.size)),
+        "box_mass": float(box_cfg.mass),
+        "box_xyz": list(map(float, box_cfg.xyz)),
+        "box_yaw_deg": float(box_cfg.yaw_deg),
+        "segment_times": plan.segment_times.tolist(),
+        "control_period": period,
+        "vibration_rate": float(scenario.vibration.rate_hz) if has_vibration else 0.0,
+        "max_table_penetration": penetration,
+        "real_time_factor": float(plan.t[-1] / wall),
+        "phase_names": list(PHASE_NAMES),
+    }
+    return Demonstration(arrays, meta)
+
+
+def _run_and_save(args: tuple[int, str]) -> str:
+    seed, out = args
+    demo = run_demonstration(DemonstrationConfig(seed=seed))
+    return str(demo.save(Path(out) / f"demo_{seed:04d}.npz"))
+
+
+def generate_demonstrations(
+    out: str | Path, n: int = 30, seed: int = 0, processes: int = 2
+) -> list[Path]:
+    """Run ``n`` demonstrations (seeds ``seed`` to ``seed + n - 1``) in parallel into ``out``."""
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    jobs = [(seed + i, str(out)) for i in range(n)]
+    with get_context("spawn").Pool(processes) as pool:
+        paths = list(tqdm(pool.imap(_run_and_save, jobs), total=n, desc="demonstrations"))
+    return [Path(p) for p in paths]

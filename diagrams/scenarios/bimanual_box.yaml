@@ -1,0 +1,45 @@
+# Two arms with hands facing a box on a table: the bimanual grasp-and-lift of seed 5.5.2.
+# World: z up, the robot looks along +x, "left" is +y. Lengths in metres.
+name: bimanual_box
+time_step: 0.001
+discrete_contact_approximation: sap
+contact_model: hydroelastic_with_fallback
+contact_surface_representation: polygon
+control_period: 0.01
+arms:
+  - name: left_arm
+    hand_name: left_hand
+    base_xyz: [0.0, 0.32, 0.75]
+    base_rpy_deg: [0.0, 0.0, 0.0]
+    initial_hand_xyz: [0.6, 0.32, 1.0]
+    initial_hand_rpy_deg: [0.0, 180.0, 0.0]
+    joint_seed: [0.0, 0.7, 0.0, -1.3, 0.0, 1.1, 0.0]
+    initial_grip: 0.0
+  - name: right_arm
+    hand_name: right_hand
+    base_xyz: [0.0, -0.32, 0.75]
+    base_rpy_deg: [0.0, 0.0, 0.0]
+    initial_hand_xyz: [0.6, -0.32, 1.0]
+    initial_hand_rpy_deg: [180.0, 0.0, 0.0]
+    joint_seed: [0.0, 0.7, 0.0, -1.3, 0.0, 1.1, 0.0]
+    initial_grip: 0.0
+table:
+  model: table.sdf
+  top_xyz: [0.6, 0.0, 0.75]
+boxes:
+  - name: box
+    size: [0.2, 0.3, 0.15]
+    mass: 1.0
+    mu: 1.0
+    xyz: [0.6, 0.0, 0.825]
+    yaw_deg: 0.0
+    compliant: true
+    hydroelastic_modulus: 5.0e6
+contact_pairs:
+  - {name: left_hand.box, body_a: "left_hand::finger_right", body_b: "box::box"}
+  - {name: right_hand.box, body_a: "right_hand::finger_right", body_b: "box::box"}
+  - {name: box.table, body_a: "box::box", body_b: "table::table", frame_body: "box::box"}
+vibration:
+  pin_body: "left_hand::finger_right"
+  rate_hz: 1000.0
+  window_s: 0.05

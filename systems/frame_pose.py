@@ -1,0 +1,51 @@
+"""Poses of named frames as 7-vectors, computed from the plant's ``body_poses`` output."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame
+from pydrake.systems.framework import LeafSystem
+
+from systems.pose_vector import POSE_SIZE, pose_to_vector
+
+__all__ = ["FramePoses"]
+
+
+class FramePoses(LeafSystem):
+    """Outputs the world pose of each given frame as ``[x y z qw qx qy qz]``.
+
+    Input port ``body_poses`` takes the plant's ``body_poses`` output (one RigidTransform per
+    body). One output port per frame, named as given (e.g. ``left_hand.pose``). Outputs are
+    computed on demand only (no events), so an unused port costs nothing.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        The finalised plant.
+    frames : dict of str to Frame
+        Output port name -> frame of ``plant``.
+    """
+
+    def __init__(self, plant: MultibodyPlant, frames: dict[str, Frame]) -> None:
+        super().__init__()
+        self._body_poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        for name, frame in frames.items():
+            body_index = int(frame.body().index())
+            X_BF = frame.GetFixedPoseInBodyFrame()
+            self.DeclareVectorOutputPort(
+                name,
+                POSE_SIZE,
+                lambda context, out, i=body_index, X=X_BF: out.SetFromVector(
+                    self._pose(context, i, X)
+                ),
+                prerequisites_of_calc={self._body_poses.ticket()},
+            )
+
+    def _pose(self, context, body_index: int, X_BF: RigidTransform) -> np.ndarray:
+        X_WB = self._body_poses.Eval(context)[body_index]
+        return pose_to_vector(X_WB @ X_BF)

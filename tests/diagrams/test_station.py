@@ -1,0 +1,148 @@
+"""The station builder: scenarios, ports, holding posture, tracking and bounded squeezing."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from diagrams.scenario import load_scenario, scenario_names
+from diagrams.station import make_station
+
+
+@pytest.fixture(scope="module")
+def bimanual():
+    return make_station("bimanual_box")
+
+
+def test_builtin_scenarios_load():
+    names = scenario_names()
+    assert {"bimanual_box", "tactile_bench"} <= set(names)
+    s = load_scenario("bimanual_box")
+    assert s.time_step == 1e-3 and s.discrete_contact_approximation == "sap"
+    assert s.contact_model == "hydroelastic_with_fallback"
+    assert s.contact_surface_representation == "polygon"
+    assert [a.name for a in s.arms] == ["left_arm", "right_arm"]
+
+
+def test_ports_have_dotted_names_and_sizes(bimanual):
+    inputs = {
+        bimanual.get_input_port(i).get_name(): bimanual.get_input_port(i).size()
+        for i in range(bimanual.num_input_ports())
+    }
+    assert inputs == {
+        "left_hand.pose_desired": 7,
+        "left_hand.grip_desired": 1,
+        "right_hand.pose_desired": 7,
+        "right_hand.grip_desired": 1,
+    }
+    for name, size in [
+        ("left_arm.position", 7),
+        ("right_arm.velocity", 7),
+        ("left_hand.pose", 7),
+        ("box.pose", 7),
+        ("contact.left_hand.box", 15),
+        ("contact.box.table", 15),
+        ("vibration.signal", 1),
+    ]:
+        assert bimanual.GetOutputPort(name).size() == size, name
+    assert bimanual.get_name() == "station.bimanual_box"
+
+
+def test_holds_posture_with_nothing_connected(bimanual):
+    simulator = Simulator(bimanual)
+    context = simulator.get_mutable_context()
+    left0 = bimanual.GetOutputPort("left_hand.pose").Eval(context).copy()
+    box0 = bimanual.GetOutputPort("box.pose").Eval(context).copy()
+    simulator.AdvanceTo(1.0)
+    left1 = bimanual.GetOutputPort("left_hand.pose").Eval(context)
+    box1 = bimanual.GetOutputPort("box.pose").Eval(context)
+    assert np.linalg.norm(left1[:3] - left0[:3]) < 1e-3
+    assert_allclose(box1[:2], box0[:2], atol=1e-4)
+    # the box rests on the table: its weight is carried, it barely sinks
+    table = bimanual.GetOutputPort("contact.box.table").Eval(context)
+    assert table[0] == 1.0
+    assert abs(box1[2] - box0[2]) < 1e-3
+
+
+def _with_commands(scenario, left_pose, left_grip=0.0):
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario))
+    src = builder.AddSystem(ConstantVectorSource(left_pose))
+    builder.Connect(src.get_output_port(), station.GetInputPort("left_hand.pose_desired"))
+    grip = builder.AddSystem(ConstantVectorSource([left_grip]))
+    builder.Connect(grip.get_output_port(), station.GetInputPort("left_hand.grip_desired"))
+    return builder.Build(), station
+
+
+def test_tracks_a_hand_pose_within_joint_limits():
+    scenario = load_scenario("bimanual_box")
+    scenario.boxes = []
+    scenario.contact_pairs = []
+    scenario.vibration = None
+    probe = make_station(scenario)
+    target = probe.GetOutputPort("left_hand.pose").Eval(probe.CreateDefaultContext()).copy()
+    target[:3] += [0.05, -0.03, -0.04]
+    diagram, station = _with_commands(scenario, target)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(2.0)
+    sc = station.GetMyContextFromRoot(simulator.get_context())
+    reached = station.GetOutputPort("left_hand.pose").Eval(sc)
+    assert np.linalg.norm(reached[:3] - target[:3]) < 3e-3
+    plant = station.GetSubsystemByName("plant")
+    q = station.GetOutputPort("left_arm.position").Eval(sc)
+    arm = plant.GetModelInstanceByName("left_arm")
+    lower = plant.GetPositionLowerLimits()[plant.GetJointByName("joint1", arm).position_start() :][
+        :7
+    ]
+    upper = plant.GetPositionUpperLimits()[plant.GetJointByName("joint1", arm).position_start() :][
+        :7
+    ]
+    assert np.all(q >= lower) and np.all(q <= upper)
+
+
+def test_pressing_a_box_builds_a_bounded_force():
+    """The inner finger commanded into the box face: the force grows with the commanded depth
+    and stays bounded (joint impedance, not a position-controlled crush)."""
+    from pydrake.math import RigidTransform
+
+    from diagrams.teacher import palm_rotation
+    from systems.pose_vector import pose_to_vector
+
+    forces = []
+    for depth in (0.005, 0.015):
+        scenario = load_scenario("bimanual_box")
+        box = scenario.boxes[0]
+        X_WB = RigidTransform(box.xyz)
+        # pin the box against a second push: the right hand holds still, so press gently
+        p = np.array(box.xyz) + [0.0, 0.5 * box.size[1] + 0.014 - depth, 0.5 * box.size[2] + 0.004]
+        pose = pose_to_vector(RigidTransform(palm_rotation("left", X_WB), p))
+        box.mass = 5.0  # heavy enough not to slide far
+        diagram, station = _with_commands(dc.replace(scenario), pose)
+        simulator = Simulator(diagram)
+        simulator.AdvanceTo(2.0)
+        sc = station.GetMyContextFromRoot(simulator.get_context())
+        forces.append(station.GetOutputPort("contact.left_hand.box").Eval(sc)[1])
+    assert 0.5 < forces[0] < forces[1] < 300.0
+
+
+def test_bad_scenarios_give_clear_errors(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nbogus_field: 1\n")
+    with pytest.raises(ValueError, match="bogus_field"):
+        load_scenario(bad)
+    with pytest.raises(ValueError, match="unknown scenario 'nope'"):
+        load_scenario("nope")
+    with pytest.raises(ValueError, match="time_step"):
+        load_scenario("bimanual_box", time_step=0.0)
+    s = load_scenario("bimanual_box")
+    s.arms[0].arm_model = "missing_arm.sdf"
+    with pytest.raises(FileNotFoundError, match="missing_arm.sdf"):
+        make_station(s)
+    s = load_scenario("bimanual_box")
+    s.contact_pairs[0].body_b = "box::no_such_body"
+    with pytest.raises(ValueError, match="no_such_body"):
+        make_station(s)
