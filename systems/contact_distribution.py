@@ -124,6 +124,12 @@ class ContactDistributions(LeafSystem):
         The finalised plant (registered with a SceneGraph) whose contact results are read.
     pairs : sequence of ContactPair
         The pairs; names must be unique.
+    update_period : float or None
+        ``None`` (default): outputs are computed from the current contact results whenever they are
+        evaluated (once per context change, shared by all ports). A period in seconds (e.g. 0.005):
+        the distributions are sampled by a periodic discrete update and held in the discrete state
+        (``n_pairs x 15`` numbers), so a 1 ms simulation pays the extraction only every
+        ``update_period`` (outputs lag by up to one period).
 
     Ports
     -----
@@ -134,11 +140,21 @@ class ContactDistributions(LeafSystem):
     ------
     ValueError
         For an unknown or ambiguous body name (named in the message), a duplicate pair name, a
-        pair whose bodies are equal, or a pair body without collision geometry.
+        pair whose bodies are equal, a pair body without collision geometry, or a non-positive
+        ``update_period``.
     """
 
-    def __init__(self, plant: MultibodyPlant, pairs: Sequence[ContactPair]):
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        pairs: Sequence[ContactPair],
+        update_period: float | None = None,
+    ):
         super().__init__()
+        if update_period is not None and not (
+            np.isfinite(update_period) and update_period > 0
+        ):
+            raise ValueError(f"update_period must be None or > 0 s, got {update_period!r}")
         if not plant.is_finalized():
             raise ValueError("plant must be finalized before building ContactDistributions")
         pairs = list(pairs)
@@ -198,13 +214,32 @@ class ContactDistributions(LeafSystem):
                 self.input_port_ticket(self._poses_port.get_index()),
             },
         )
-        for k, pair in enumerate(pairs):
-            self.DeclareVectorOutputPort(
-                f"contact.{pair.name}",
-                CONTACT_DISTRIBUTION_SIZE,
-                lambda context, output, k=k: output.SetFromVector(self._cache.Eval(context)[k]),
-                prerequisites_of_calc={self._cache.ticket()},
-            )
+        self._update_period = update_period
+        if update_period is None:
+            for k, pair in enumerate(pairs):
+                self.DeclareVectorOutputPort(
+                    f"contact.{pair.name}",
+                    CONTACT_DISTRIBUTION_SIZE,
+                    lambda context, output, k=k: output.SetFromVector(
+                        self._cache.Eval(context)[k]
+                    ),
+                    prerequisites_of_calc={self._cache.ticket()},
+                )
+        else:
+            size = CONTACT_DISTRIBUTION_SIZE
+            self._state_index = self.DeclareDiscreteState(n * size)
+            self.DeclarePeriodicDiscreteUpdateEvent(update_period, 0.0, self._sample)
+            for k, pair in enumerate(pairs):
+                self.DeclareVectorOutputPort(
+                    f"contact.{pair.name}",
+                    size,
+                    lambda context, output, k=k: output.SetFromVector(
+                        context.get_discrete_state(self._state_index).value()[
+                            k * size : (k + 1) * size
+                        ]
+                    ),
+                    prerequisites_of_calc={self.xd_ticket()},
+                )
         self.set_name("contact_distributions")
 
     @property
@@ -227,6 +262,9 @@ class ContactDistributions(LeafSystem):
         return self.GetOutputPort(port_name)
 
     # ------------------------------------------------------------------ extraction
+    def _sample(self, context: Context, discrete_state) -> None:
+        discrete_state.set_value(self._state_index, self._cache.Eval(context).ravel())
+
     def _calc_all(self, context: Context, value: AbstractValue) -> None:
         value.set_value(self.compute(context))
 
@@ -323,10 +361,13 @@ def _add_key(table: dict[tuple[int, int], list[int]], i: int, j: int, k: int) ->
 
 
 def add_contact_distributions(
-    builder: DiagramBuilder, plant: MultibodyPlant, pairs: Sequence[ContactPair]
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    pairs: Sequence[ContactPair],
+    update_period: float | None = None,
 ) -> ContactDistributions:
     """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs."""
-    system = builder.AddSystem(ContactDistributions(plant, pairs))
+    system = builder.AddSystem(ContactDistributions(plant, pairs, update_period))
     builder.Connect(
         plant.get_contact_results_output_port(), system.get_contact_results_input_port()
     )

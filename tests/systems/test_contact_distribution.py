@@ -66,7 +66,7 @@ PAIRS = [
 ]
 
 
-def build(box_yaw=0.0, pairs=PAIRS):
+def build(box_yaw=0.0, pairs=PAIRS, update_period=None):
     builder = DiagramBuilder()
     config = MultibodyPlantConfig(
         time_step=1e-3,
@@ -77,7 +77,7 @@ def build(box_yaw=0.0, pairs=PAIRS):
     plant, _ = AddMultibodyPlant(config, builder)
     Parser(plant).AddModelsFromString(scene_sdf(box_yaw), "sdf")
     plant.Finalize()
-    dist = add_contact_distributions(builder, plant, pairs)
+    dist = add_contact_distributions(builder, plant, pairs, update_period)
     return builder.Build(), plant, dist
 
 
@@ -244,6 +244,8 @@ def test_bad_configuration_errors():
         ContactDistributions(plant, [ContactPair("a", "ball", "ball")])
     with pytest.raises(ValueError, match="no collision geometry"):
         ContactDistributions(plant, [ContactPair("a", "ball", "world")])
+    with pytest.raises(ValueError, match="update_period"):
+        ContactDistributions(plant, [ContactPair("a", "ball", "box")], update_period=0.0)
     dist = ContactDistributions(plant, [ContactPair("a", "ball", "box")])
     with pytest.raises(ValueError, match="'b'"):
         dist.get_pair_output_port("b")
@@ -255,3 +257,22 @@ def test_rigid_transform_helper_consistency():
     p_W = np.array([[0.3, 0.1, -0.2], [0.0, 0.5, 0.7]])
     p_F = (p_W - X.translation()) @ X.rotation().matrix()
     assert_allclose(p_F, (X.inverse() @ p_W.T).T, atol=1e-15)
+
+
+def test_sampled_variant_holds_the_last_sample(settled):
+    """With update_period, outputs are the distributions sampled at the last period boundary."""
+    _, _, dist_direct, root_direct = settled
+    diagram, _, dist = build(box_yaw=0.4, update_period=0.005)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(0.6)  # a multiple of the period: the last sample was taken at t = 0.6
+    ctx = dist.GetMyContextFromRoot(sim.get_context())
+    for pair in ("box.table", "ball.box", "pebble.table"):
+        held = dist.get_pair_output_port(pair).Eval(ctx)
+        direct = dist_direct.get_pair_output_port(pair).Eval(
+            dist_direct.GetMyContextFromRoot(root_direct)
+        )
+        assert held[0] == 1.0
+        # same physics, sampled up to one 5 ms period earlier: forces and means agree closely
+        assert held[1] == pytest.approx(direct[1], rel=0.02)
+        assert_allclose(held[3:6], direct[3:6], atol=5e-4)
+    assert np.all(dist.get_pair_output_port("ball.table").Eval(ctx) == 0.0)
