@@ -1,13 +1,12 @@
 """The station builder: scenarios, ports, holding posture, tracking and bounded squeezing."""
 
-import dataclasses as dc
-
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.scenario import load_scenario, scenario_names
 from diagrams.station import make_station
@@ -68,10 +67,17 @@ def test_holds_posture_with_nothing_connected(bimanual):
     assert abs(box1[2] - box0[2]) < 1e-3
 
 
-def _with_commands(scenario, left_pose, left_grip=0.0):
+def _with_commands(scenario, left_poses, times=None, left_grip=0.0):
+    """The station with the left hand following pose way-points (linear interpolation)."""
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario))
-    src = builder.AddSystem(ConstantVectorSource(left_pose))
+    poses = np.atleast_2d(left_poses)
+    if times is None:
+        src = builder.AddSystem(ConstantVectorSource(poses[0]))
+    else:
+        src = builder.AddSystem(
+            TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, poses.T))
+        )
     builder.Connect(src.get_output_port(), station.GetInputPort("left_hand.pose_desired"))
     grip = builder.AddSystem(ConstantVectorSource([left_grip]))
     builder.Connect(grip.get_output_port(), station.GetInputPort("left_hand.grip_desired"))
@@ -117,13 +123,18 @@ def test_pressing_a_box_builds_a_bounded_force():
         scenario = load_scenario("bimanual_box")
         box = scenario.boxes[0]
         X_WB = RigidTransform(box.xyz)
-        # pin the box against a second push: the right hand holds still, so press gently
         p = np.array(box.xyz) + [0.0, 0.5 * box.size[1] + 0.014 - depth, 0.5 * box.size[2] + 0.004]
         pose = pose_to_vector(RigidTransform(palm_rotation("left", X_WB), p))
         box.mass = 5.0  # heavy enough not to slide far
-        diagram, station = _with_commands(dc.replace(scenario), pose)
+        start = make_station(scenario).GetOutputPort("left_hand.pose")
+        start = start.Eval(start.get_system().CreateDefaultContext())
+        outside = pose.copy()
+        outside[1] += 0.06
+        diagram, station = _with_commands(
+            scenario, [start, outside, pose, pose], times=[0.0, 1.0, 2.0, 3.0]
+        )
         simulator = Simulator(diagram)
-        simulator.AdvanceTo(2.0)
+        simulator.AdvanceTo(3.0)
         sc = station.GetMyContextFromRoot(simulator.get_context())
         forces.append(station.GetOutputPort("contact.left_hand.box").Eval(sc)[1])
     assert 0.5 < forces[0] < forces[1] < 300.0

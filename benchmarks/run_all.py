@@ -1,0 +1,83 @@
+"""Run every benchmark, then the slow experiment tests, and assemble ``BENCHMARKS.md``.
+
+Each benchmark script writes ``benchmarks/results/<name>.md`` (self-contained, with the command
+that produced it) and ``.json``; this script concatenates the markdown files in a fixed order.
+Usage: ``python benchmarks/run_all.py [--quick] [--only NAME ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+RESULTS = HERE / "results"
+
+# (script, extra arguments for a full run)
+BENCHMARKS = [
+    ("station_speed.py", []),
+    ("contact_extraction.py", []),
+    ("dmp_benchmark.py", []),
+    ("phase_estimation.py", []),
+    ("npdp_table51.py", []),
+    ("npdp_scaling.py", []),
+    ("tactile_experiments.py", []),
+]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="pass --quick to every script")
+    parser.add_argument("--only", nargs="*", default=None, help="script stems to run")
+    parser.add_argument("--no-slow-tests", action="store_true")
+    args = parser.parse_args()
+    failures = []
+    for script, extra in BENCHMARKS:
+        stem = Path(script).stem
+        if args.only and stem not in args.only:
+            continue
+        if not (HERE / script).exists():
+            print(f"[skip] {script}: not present")
+            continue
+        cmd = [sys.executable, str(HERE / script), *extra] + (["--quick"] if args.quick else [])
+        print(f"[run] {' '.join(cmd)}", flush=True)
+        start = time.perf_counter()
+        code = subprocess.call(cmd, cwd=ROOT)
+        print(f"[done] {script}: exit {code} in {time.perf_counter() - start:.0f} s", flush=True)
+        if code:
+            failures.append(script)
+    if not args.no_slow_tests and not args.only:
+        code = subprocess.call(
+            [sys.executable, "-m", "pytest", "-q", "-m", "slow", "tests"], cwd=ROOT
+        )
+        if code not in (0, 5):
+            failures.append("pytest -m slow")
+    assemble()
+    if failures:
+        print("failed:", ", ".join(failures))
+    return 1 if failures else 0
+
+
+def assemble() -> Path:
+    """Concatenate ``benchmarks/results/*.md`` into ``BENCHMARKS.md`` at the repository root."""
+    order = [Path(s).stem for s, _ in BENCHMARKS]
+    files = sorted(RESULTS.glob("*.md"), key=lambda p: (order.index(p.stem)
+                                                        if p.stem in order else 99, p.stem))
+    parts = [
+        "# Benchmarks\n",
+        "Measured on the project's reference machine (2 cores, no GPU). Regenerate everything with "
+        "`make bench` (`python benchmarks/run_all.py`); each section names the command that "
+        "produced it. Speed figures are ratios or medians measured side by side in one run.\n",
+    ]
+    parts += [p.read_text().strip() + "\n" for p in files]
+    out = ROOT / "BENCHMARKS.md"
+    out.write_text("\n".join(parts))
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(main())
