@@ -1,0 +1,168 @@
+"""Task frames for primitives and the unit-quaternion / pose-vector algebra they need (numpy only).
+
+Poses are 7-vectors ``[x, y, z, qw, qx, qy, qz]`` (docs/ports.md); quaternions are ``(..., 4)``
+arrays in ``w, x, y, z`` order. Two kinds of task frame are used by the DMP source:
+
+- the *object frame*: positions relative to the object pose, so a primitive learned next to one
+  box pose replays next to any other box pose, approaching from the same side of the box;
+- the *approach frame* of the thesis (figure 2.4): origin at the start ``s``, ``X`` along the
+  desired approach direction ``a``, ``Y`` perpendicular to ``X`` and pointing from ``s`` towards
+  the goal ``g``, ``Z = X x Y``. A reach expressed in it keeps its approach direction for every
+  start and goal (:func:`approach_frame`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from models.validation import check_array
+
+__all__ = [
+    "approach_frame",
+    "from_frame",
+    "pose_compose",
+    "pose_inverse",
+    "quat_conjugate",
+    "quat_exp",
+    "quat_from_matrix",
+    "quat_log",
+    "quat_multiply",
+    "quat_to_matrix",
+    "to_frame",
+]
+
+
+def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Hamilton product ``p q`` of quaternions, shapes (..., 4) (broadcast)."""
+    pw, px, py, pz = np.moveaxis(np.asarray(p, dtype=float), -1, 0)
+    qw, qx, qy, qz = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ],
+        axis=-1,
+    )
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugate (inverse of a unit quaternion), shape (..., 4)."""
+    return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_log(q: np.ndarray) -> np.ndarray:
+    """Logarithm of unit quaternions, (..., 4) -> (..., 3): half the rotation vector.
+
+    Uses the shorter rotation (``q`` and ``-q`` give the same result).
+    """
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    angle = np.arctan2(s, q[..., :1])
+    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 1.0)
+    return v * scale
+
+
+def quat_exp(v: np.ndarray) -> np.ndarray:
+    """Exponential of pure quaternions, (..., 3) -> unit quaternions (..., 4)."""
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    sinc = np.where(n > 1e-12, np.sin(n) / np.maximum(n, 1e-300), 1.0)
+    return np.concatenate([np.cos(n), v * sinc], axis=-1)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of (not necessarily normalised) quaternions (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        axis=-2,
+    )
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (4,) with ``w >= 0`` of a rotation matrix (3, 3) (Shepperd's method)."""
+    R = check_array(R, "R", shape=(3, 3))
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    q = np.asarray(q, dtype=float)
+    return -q if q[0] < 0 else q
+
+
+def pose_inverse(pose: np.ndarray) -> np.ndarray:
+    """Inverse of a pose 7-vector (or (..., 7) array)."""
+    pose = np.asarray(pose, dtype=float)
+    q_inv = quat_conjugate(pose[..., 3:])
+    p_inv = -np.einsum("...ij,...j->...i", quat_to_matrix(q_inv), pose[..., :3])
+    return np.concatenate([p_inv, q_inv], axis=-1)
+
+
+def pose_compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Composition ``a * b`` of pose 7-vectors (frames: ``X_AC = X_AB * X_BC``)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    p = a[..., :3] + np.einsum("...ij,...j->...i", quat_to_matrix(a[..., 3:]), b[..., :3])
+    q = quat_multiply(a[..., 3:], b[..., 3:])
+    return np.concatenate([p, q / np.linalg.norm(q, axis=-1, keepdims=True)], axis=-1)
+
+
+def to_frame(points: np.ndarray, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Express world points (..., 3) in a frame with axes ``R`` (columns) at ``origin``."""
+    return (np.asarray(points, dtype=float) - origin) @ R
+
+
+def from_frame(points: np.ndarray, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`to_frame`: frame coordinates (..., 3) to world points."""
+    return np.asarray(points, dtype=float) @ R.T + origin
+
+
+def approach_frame(start: object, goal: object, approach: object) -> np.ndarray:
+    """Rotation of the approach frame of figure 2.4 (axes as columns, world coordinates).
+
+    Parameters
+    ----------
+    start, goal : array_like, shape (3,)
+        Start ``s`` and goal ``g`` of the reach, metres.
+    approach : array_like, shape (3,)
+        Desired approach direction ``a`` (need not be normalised).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        Columns ``X`` (along ``a``), ``Y`` (perpendicular to ``X``, towards ``g`` from ``s``) and
+        ``Z = X x Y``. When ``g - s`` is parallel to ``a`` any perpendicular ``Y`` is used.
+    """
+    s = check_array(start, "start", shape=(3,))
+    g = check_array(goal, "goal", shape=(3,))
+    a = check_array(approach, "approach", shape=(3,))
+    na = np.linalg.norm(a)
+    if na < 1e-12:
+        raise ValueError("approach must be a non-zero direction of shape (3,)")
+    x = a / na
+    d = g - s
+    y = d - x * (x @ d)
+    if np.linalg.norm(y) < 1e-9 * max(1.0, np.linalg.norm(d)):
+        helper = np.eye(3)[int(np.argmin(np.abs(x)))]
+        y = helper - x * (x @ helper)
+    y /= np.linalg.norm(y)
+    return np.column_stack([x, y, np.cross(x, y)])
