@@ -23,12 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
+from scipy.special import expit
 
 from models.hmm_inference import logsumexp
 
 __all__ = ["EntryExitTransitions", "check_transition_mask"]
 
-_MIN_WEIGHT = 1e-8
+_MIN_WEIGHT = 1e-6
 
 
 def check_transition_mask(mask: object, n_phases: int) -> np.ndarray:
@@ -82,7 +83,7 @@ def _softplus(x: np.ndarray) -> np.ndarray:
 
 
 def _sigmoid(x: np.ndarray) -> np.ndarray:
-    return np.exp(-np.logaddexp(0.0, -x))
+    return expit(x)
 
 
 @dataclass
@@ -152,7 +153,7 @@ class EntryExitTransitions:
         can_exit = self.off_mask.any(axis=1)
         return np.where(can_exit, _sigmoid(phi @ self.exit_weights.T), 0.0)
 
-    def fit(self, phi: np.ndarray, xi: np.ndarray, reg: float, max_iter: int = 100) -> None:
+    def fit(self, phi: np.ndarray, xi: np.ndarray, reg: float, max_iter: int = 30) -> None:
         """Generalised M-step: refit every exit and entry regression in place (warm start).
 
         Parameters
