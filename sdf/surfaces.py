@@ -116,6 +116,17 @@ MATERIALS: dict[str, SurfaceSpec] = {
 }
 
 
+def _grid_shape(size, resolution: float) -> tuple[int, int, float]:
+    """Numbers of grid points (nx, ny) and spacing of a plate's top grid."""
+    size = check_array(size, "size", shape=(2,))
+    check_positive(size, "size")
+    resolution = float(check_positive(resolution, "resolution"))
+    nx = max(int(round(size[0] / resolution)), 1) + 1
+    dx = size[0] / (nx - 1)
+    ny = max(int(round(size[1] / dx)), 1) + 1
+    return nx, ny, dx
+
+
 def surface_grid(size=(0.06, 0.015), resolution: float = 2.5e-4):
     """Grid of the plate's top, centred on the origin.
 
@@ -132,12 +143,7 @@ def surface_grid(size=(0.06, 0.015), resolution: float = 2.5e-4):
     x, y : numpy.ndarray, shape (ny, nx)
         ``meshgrid`` coordinates, m.
     """
-    size = check_array(size, "size", shape=(2,))
-    check_positive(size, "size")
-    resolution = float(check_positive(resolution, "resolution"))
-    nx = max(int(round(size[0] / resolution)), 1) + 1
-    dx = size[0] / (nx - 1)
-    ny = max(int(round(size[1] / dx)), 1) + 1
+    nx, ny, dx = _grid_shape(size, resolution)
     xs = (np.arange(nx) - (nx - 1) / 2) * dx
     ys = (np.arange(ny) - (ny - 1) / 2) * dx
     return np.meshgrid(xs, ys)
@@ -227,15 +233,15 @@ def slab_mesh(x, y, h, thickness: float) -> trimesh.Trimesh:
 
 def _top_grid(spec: SurfaceSpec, size, resolution: float, max_triangles: int):
     """Grid and relief of a plate's top, refusing meshes over ``max_triangles``."""
-    x, y = surface_grid(size, resolution)
-    ny, nx = x.shape
+    nx, ny, dx = _grid_shape(size, resolution)
     n_triangles = 2 * (nx - 1) * (ny - 1) + 6 * (nx + ny - 2)
     if n_triangles > max_triangles:
         raise ValueError(
-            f"a {x[0, -1] - x[0, 0]:g} x {y[-1, 0] - y[0, 0]:g} m plate at "
+            f"a {(nx - 1) * dx:g} x {(ny - 1) * dx:g} m plate at "
             f"resolution {resolution:g} m has {n_triangles} triangles > max_triangles = "
             f"{max_triangles}: crop size to the stroke area or coarsen the resolution"
         )
+    x, y = surface_grid(size, resolution)
     return x, y, height_field(spec, x, y)
 
 
