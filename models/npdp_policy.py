@@ -74,6 +74,8 @@ class NPDPPolicyIteration:
         ``r(s_i, a) + gamma E[V(s')]`` under the final value function.
     rewards_ : ndarray, shape (n, A)
     terminal_actions_ : ndarray of int
+    bandwidth_ : ndarray, shape (d_continuous,)
+        Kernel standard deviations of the continuous dimensions.
     n_iter_ : int
     converged_ : bool
     policy_history_ : list of ndarray
@@ -224,6 +226,7 @@ class NPDPPolicyIteration:
         self._space = KernelSpace.build(self.bandwidth, self.discrete_dims, protos.shape[1],
                                         "bandwidth")
         self._space.fit_codes(protos)
+        self.bandwidth_ = self._space.bandwidth
         return self
 
     # ------------------------------------------------------------------ prediction
@@ -279,4 +282,5 @@ class NPDPPolicyIteration:
         obj._space = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
                                        obj.prototypes_.shape[1], "bandwidth")
         obj._space.fit_codes(obj.prototypes_)
+        obj.bandwidth_ = obj._space.bandwidth
         return obj
