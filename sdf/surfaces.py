@@ -2,8 +2,9 @@
 
 A plate is a slab whose top is the relief of a :class:`SurfaceSpec` (see :mod:`sdf.heightfields`)
 over the stroke area ``size = (Lx, Ly)``, with flat sides and a flat bottom. Its frame (body
-``plate``) is at the centre of the top, z up: the highest point of the relief is at z = 0 and the
-bottom at z = -thickness. :func:`write_surface_sdf` writes into :func:`sdf.cache_dir`
+``plate``, and frame ``top`` equal to it) is at the centre of the top, z up: the highest point of
+the relief is at z = 0 and the bottom at z = -thickness. :func:`write_surface_sdf` writes into
+:func:`sdf.cache_dir`
 
 - ``<stem>_collision.obj``: the full-resolution slab, a *rigid hydroelastic* mesh (a rigid
   ``.obj`` keeps its texture in Drake, a compliant one would be replaced by its convex hull);
@@ -22,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +52,7 @@ _KINDS = {
     "grains": (heightfields.grains, True),
     "mosaic": (heightfields.mosaic, True),
 }
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _FORMAT_VERSION = 1  # bump when the generated files change for the same arguments
 
 
@@ -314,6 +317,7 @@ def write_surface_sdf(
     texture_seed: int = 0,
     directory: str | Path | None = None,
     max_triangles: int = 100_000,
+    name: str | None = None,
 ) -> Path:
     """Generate (or reuse) a plate's meshes and SDF in the cache; return the SDF path.
 
@@ -335,11 +339,14 @@ def write_surface_sdf(
         ``albedo_variation``.
     directory : str or Path, optional
         Output directory; default :func:`sdf.cache_dir`.
+    name : str, optional
+        Model name (an identifier); default ``surface_<hash>``.
 
     Returns
     -------
     pathlib.Path
-        The ``.sdf`` file (model ``surface_<hash>``, body ``plate``).
+        The ``.sdf`` file: body ``plate`` and frame ``top`` at the centre of the top
+        (the highest point of the relief at z = 0).
     """
     if not isinstance(spec, SurfaceSpec):
         raise ValueError(f"spec must be a SurfaceSpec, got {type(spec).__name__}")
@@ -359,7 +366,10 @@ def write_surface_sdf(
         "visual_max_triangles": visual_max_triangles,
         "color": color.tolist(),
         "texture": [bool(texture), float(albedo_variation), int(texture_seed)] if texture else 0,
+        "name": name,
     }
+    if name is not None and not (isinstance(name, str) and _NAME.match(name)):
+        raise ValueError(f"name must be an identifier (letters, digits, _), got {name!r}")
     stem = "surface_" + hashlib.sha1(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
     out_dir = Path(directory) if directory is not None else cache_dir()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -419,7 +429,7 @@ def write_surface_sdf(
      collision triangles, {len(visual.faces)} visual triangles. Body `plate`: origin at the centre
      of the top, highest point at z = 0, bottom at z = -{thickness:g}. -->
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
-  <model name="{stem}">
+  <model name="{name or stem}">
     <link name="plate">
       <pose>0 0 0 0 0 0</pose>
       <inertial>
@@ -441,6 +451,9 @@ def write_surface_sdf(
         </drake:proximity_properties>
       </collision>
     </link>
+    <frame name="top" attached_to="plate">
+      <pose relative_to="plate">0 0 0 0 0 0</pose>
+    </frame>
   </model>
 </sdf>
 """

@@ -126,6 +126,22 @@ def test_write_surface_sdf_parses_as_rigid_hydroelastic(tmp_path):
     assert len(inspector.GetGeometries(inspector.GetFrameId(geometry), Role.kIllustration)) == 1
 
 
+def test_named_plate_has_a_top_frame(tmp_path):
+    path = write_surface_sdf(MATERIALS["knurl"], size=(0.02, 0.01), name="plate_3",
+                             directory=tmp_path)
+    builder, plant, scene_graph = make_builder_plant()
+    plate = add_model(plant, path)
+    assert plant.GetModelInstanceName(plate) == "plate_3"
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("top", plate),
+                     RigidTransform([0.6, 0.0, 0.75]))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    X_WP = plant.GetBodyByName("plate", plate).EvalPoseInWorld(context)
+    assert_allclose(X_WP.translation(), [0.6, 0.0, 0.75])
+    with pytest.raises(ValueError, match="name"):
+        write_surface_sdf(MATERIALS["knurl"], name="plate 3", directory=tmp_path)
+
+
 def test_textured_visual_has_a_diffuse_map(tmp_path):
     path = write_surface_sdf(MATERIALS["mosaic"], texture=True, color=(0.7, 0.5, 0.3),
                              directory=tmp_path)
