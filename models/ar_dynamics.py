@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["regressors", "log_likelihoods", "fit_weighted"]
+__all__ = ["regressors", "whitening", "log_likelihoods", "log_likelihoods_whitened", "fit_weighted"]
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
@@ -18,6 +18,21 @@ def regressors(states: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """``[s_t, a_t, 1]`` for t = 0..T-2, shape (T-1, ds + da + 1)."""
     m = len(states) - 1
     return np.hstack([states[:-1], actions[:-1], np.ones((m, 1))])
+
+
+def whitening(covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse Cholesky factors (K, ds, ds) and log-determinants (K,) of the covariances."""
+    chol = np.linalg.cholesky(covariances)
+    return np.linalg.inv(chol), 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
+
+
+def log_likelihoods_whitened(
+    x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, chol_inv: np.ndarray, log_det: np.ndarray
+) -> np.ndarray:
+    """:func:`log_likelihoods` with precomputed :func:`whitening` (the online filter's path)."""
+    resid = y[..., None, :] - np.einsum("...d,ked->...ke", x, dynamics)
+    white = np.einsum("kij,...kj->...ki", chol_inv, resid)
+    return -0.5 * (np.sum(white * white, axis=-1) + log_det + y.shape[-1] * _LOG_2PI)
 
 
 def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covariances: np.ndarray):
@@ -37,12 +52,8 @@ def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covarian
     ndarray, shape (..., K)
         ``log N(y; Theta_k x, Sigma_k)`` in nats.
     """
-    chol = np.linalg.cholesky(covariances)
-    chol_inv = np.linalg.inv(chol)
-    log_det = 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
-    resid = y[..., None, :] - np.einsum("...d,ked->...ke", x, dynamics)
-    white = np.einsum("kij,...kj->...ki", chol_inv, resid)
-    return -0.5 * (np.sum(white * white, axis=-1) + log_det + y.shape[-1] * _LOG_2PI)
+    chol_inv, log_det = whitening(covariances)
+    return log_likelihoods_whitened(x, y, dynamics, chol_inv, log_det)
 
 
 def fit_weighted(
