@@ -256,9 +256,10 @@ def mosaic(
     if cement_width >= tile_size:
         raise ValueError(f"cement_width ({cement_width:g}) must be below tile_size ({tile_size:g})")
     cement_depth = float(check_positive(cement_depth, "cement_depth"))
-    row = np.floor(y / tile_size).astype(int)
+    # tile (row 0, column 0) is centred on the origin, so a stroke along y = 0 crosses tiles
+    row = np.floor(y / tile_size + 0.5).astype(int)
     shift = (row % 2) * 0.5 * tile_size if running_bond else 0.0
-    col = np.floor((x + shift) / tile_size).astype(int)
+    col = np.floor((x + shift) / tile_size + 0.5).astype(int)
     r0, c0 = row.min(), col.min()
     nr, nc = row.max() - r0 + 1, col.max() - c0 + 1
     offset = rng.normal(0.0, tile_height_jitter, size=(nr, nc)) if tile_height_jitter > 0 else (
@@ -266,8 +267,8 @@ def mosaic(
     )
     tilt = rng.normal(0.0, tile_tilt, size=(2, nr, nc)) if tile_tilt > 0 else np.zeros((2, nr, nc))
     # local coordinates in the tile, centred
-    u = (x + shift) - (col + 0.5) * tile_size
-    v = y - (row + 0.5) * tile_size
+    u = (x + shift) - col * tile_size
+    v = y - row * tile_size
     ri, ci = row - r0, col - c0
     tile_face = offset[ri, ci] + tilt[0, ri, ci] * u + tilt[1, ri, ci] * v
     tile_face = tile_face + grains(x, y, rng, rms=tile_rms, correlation_length=grain_length)

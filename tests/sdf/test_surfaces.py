@@ -205,3 +205,13 @@ def test_bad_surface_input_is_named():
         make_surface_mesh(MATERIALS["smooth"], size=(0.05,))
     with pytest.raises(ValueError, match="profile"):
         height_field(SurfaceSpec("ridges", {"profile": "zigzag"}), *surface_grid((0.01, 0.01)))
+
+
+def test_gallery_figure_is_written(tmp_path):
+    from sdf.gallery import plot_materials
+
+    subset = {k: MATERIALS[k] for k in ("ridges_2mm", "mosaic")}
+    out = plot_materials(tmp_path / "gallery.png", subset, size=(0.02, 0.01), resolution=2e-4)
+    image = np.asarray(Image.open(out))
+    assert image.shape[0] > 200 and image.shape[1] > 500
+    assert image[..., :3].std() > 10  # not blank
