@@ -70,6 +70,10 @@ class STARHMM:
         L2 penalty of the exit/entry regressions (on standardised features).
     state_dependent : bool
         False gives bias-only (state-independent) transitions: the plain ARHMM.
+    transition_actions : bool
+        Also condition the transition t -> t+1 on the action ``a_t`` (appended to the
+        transition features; an input-output HMM extension: a commanded lift is visible in
+        ``a_t`` one step before it shows in the state). False is the thesis form.
     init : {"kmeans", "contacts", "segments", "random"} or list of ndarray
         Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
         (``features[:, contact_columns] > 0.5``, most frequent first); K equal consecutive
@@ -108,6 +112,7 @@ class STARHMM:
         reg: float = 1e-6,
         transition_reg: float = 1e-2,
         state_dependent: bool = True,
+        transition_actions: bool = False,
         init: str | Sequence[np.ndarray] = "kmeans",
         contact_columns: Sequence[int] | None = None,
         random_state: int | np.random.Generator | None = None,
@@ -122,6 +127,7 @@ class STARHMM:
         self.reg = reg
         self.transition_reg = transition_reg
         self.state_dependent = state_dependent
+        self.transition_actions = transition_actions
         self.init = init
         self.contact_columns = contact_columns
         self.random_state = random_state
@@ -185,13 +191,17 @@ class STARHMM:
         return seqs
 
     def _raw_features(self, seq: tuple[np.ndarray, ...]) -> np.ndarray:
+        """Unstandardised transition inputs of every step: ``feature_map(features)`` (features
+        default to the states), followed by the actions if ``transition_actions``."""
         f = seq[2] if len(seq) == 3 else seq[0]
-        if self.feature_map is None:
-            return f
-        out = check_array(self.feature_map(f), "feature_map(features)", ndim=2)
-        if len(out) != len(f):
-            raise ValueError(f"feature_map(features) must return ({len(f)}, dphi), got {out.shape}")
-        return out
+        if self.feature_map is not None:
+            out = check_array(self.feature_map(f), "feature_map(features)", ndim=2)
+            if len(out) != len(f):
+                raise ValueError(
+                    f"feature_map(features) must return ({len(f)}, dphi), got {out.shape}"
+                )
+            f = out
+        return np.hstack([f, seq[1]]) if self.transition_actions else f
 
     def _phi(self, raw: np.ndarray) -> np.ndarray:
         """Standardised transition features with a bias column, shape (T, P)."""
@@ -393,7 +403,7 @@ class STARHMM:
         ndarray, shape (K,): the normalised log belief at t+1.
         """
         f_prev = prev_state if prev_features is None else prev_features
-        phi = self._phi(self._raw_features((f_prev[None, :],)))
+        phi = self._phi(self._raw_features((None, prev_action[None, :], f_prev[None, :])))
         x = np.concatenate([prev_state, prev_action, [1.0]])
         batch = {"x": x[None, None], "y": np.asarray(state, float)[None, None],
                  "phi": phi[None], "valid": np.ones((1, 1), bool)}
@@ -466,7 +476,7 @@ class STARHMM:
             a = controller(t, s.copy()) if callable(controller) else acts[t]
             actions[t] = check_array(a, "controller(t, state)", shape=(da,))
             f = s if features_fn is None else np.asarray(features_fn(s), float)
-            phi = self._phi(self._raw_features((f[None, :],)))[0]
+            phi = self._phi(self._raw_features((s, actions[t][None, :], f[None, :])))[0]
             probs = np.exp(self.transitions_.log_matrices(phi)[phases[t]])
             probs /= probs.sum()
             z = int(np.argmax(probs)) if deterministic else int(gen.choice(k, p=probs))
@@ -494,6 +504,7 @@ class STARHMM:
             "tol": float(self.tol), "reg": float(self.reg),
             "transition_reg": float(self.transition_reg),
             "state_dependent": bool(self.state_dependent),
+            "transition_actions": bool(self.transition_actions),
             "init": self.init if isinstance(self.init, str) else "labels",
             "contact_columns": None if self.contact_columns is None else
             [int(c) for c in self.contact_columns],
@@ -515,7 +526,8 @@ class STARHMM:
         kwargs = dict(feature_map=feature_map, transition_mask=arrays["transition_mask"],
                       n_restarts=meta["n_restarts"], max_iter=meta["max_iter"], tol=meta["tol"],
                       reg=meta["reg"], transition_reg=meta["transition_reg"], init=init,
-                      contact_columns=meta["contact_columns"])
+                      contact_columns=meta["contact_columns"],
+                      transition_actions=meta["transition_actions"])
         if cls is STARHMM:
             kwargs["state_dependent"] = meta["state_dependent"]
         model = cls(meta["n_phases"], **kwargs)

@@ -55,6 +55,7 @@ class OnlinePhaseFilter:
         self.transitions = model.transitions_
         self.feature_map = model.feature_map
         self.state_dependent = bool(model.state_dependent)
+        self.transition_actions = bool(model.transition_actions)
         self.feature_mean, self.feature_scale = model.feature_mean_, model.feature_scale_
         with np.errstate(divide="ignore"):
             self.log_startprob = np.log(model.startprob_)
@@ -76,6 +77,8 @@ class OnlinePhaseFilter:
             raw = prev_state if prev_features is None else prev_features
             if self.feature_map is not None:
                 raw = np.asarray(self.feature_map(raw[None, :]), dtype=float)[0]
+            if self.transition_actions:
+                raw = np.concatenate((raw, prev_action))
             phi = np.concatenate(((raw - self.feature_mean) / self.feature_scale, self._one))
         else:
             phi = self._one

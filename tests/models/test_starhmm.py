@@ -178,7 +178,8 @@ def test_arhmm_transitions_are_state_independent(fitted):
 
 def test_save_load_roundtrip(tmp_path, fitted):
     _, _, seqs, _ = fitted
-    est = STARHMM(3, feature_map=first_two_columns, n_restarts=1, max_iter=10,
+    est = STARHMM(3, feature_map=first_two_columns, transition_actions=True, n_restarts=1,
+                  max_iter=10,
                   random_state=1).fit(seqs[:6])
     path = est.save(tmp_path / "model")
     loaded = STARHMM.load(path)

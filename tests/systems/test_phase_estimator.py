@@ -70,7 +70,8 @@ def test_with_features_and_feature_map_matches_offline():
     _, seqs, _ = sample_data(6, 120, seed=5)
     rng = np.random.default_rng(0)
     data = [(s, a, s + 0.01 * rng.normal(size=s.shape)) for s, a in seqs]
-    model = STARHMM(3, feature_map=squared, n_restarts=1, max_iter=5, random_state=0).fit(data)
+    model = STARHMM(3, feature_map=squared, transition_actions=True, n_restarts=1, max_iter=5,
+                    random_state=0).fit(data)
     s, a, f = data[0]
     beliefs, _, est = run_in_diagram(model, s, a, f)
     assert est.num_input_ports() == 3 and est.GetInputPort("features").size() == 2
