@@ -1,0 +1,182 @@
+"""Time-optimal retiming of a joint path within velocity and acceleration limits (toppra).
+
+The waypoints are joined by a C2 cubic spline (clamped: zero path velocity at both ends) over
+the cumulative joint-space distance; toppra (Pham and Pham 2018, TOPP-RA) computes the fastest
+path-velocity profile at ``grid_points`` grid points and the ``ParametrizeConstAccel``
+parametriser turns it into a trajectory. TOPP-RA enforces the acceleration limit only at the grid
+points, so the result is sampled densely and, if a limit is exceeded by more than
+``tolerance``, the limits are scaled down by the violation and the problem solved again (at most
+``max_refinements`` times). Position limits are not part of TOPP-RA: the spline itself is checked
+against them. Failures raise :class:`RetimingError` with the reason.
+
+``joint_limits_from_plant`` reads the limits of a Drake ``MultibodyPlant`` by duck typing (this
+package does not import pydrake).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from models.validation import check_array
+
+__all__ = ["RetimedPath", "RetimingError", "joint_limits_from_plant", "retime_joint_path"]
+
+
+class RetimingError(RuntimeError):
+    """Raised when a path cannot be retimed within the limits."""
+
+
+@dataclass
+class RetimedPath:
+    """A retimed joint trajectory.
+
+    Attributes
+    ----------
+    duration : float
+        Seconds.
+    trajectory : object
+        toppra's parametrised path; ``trajectory(t, order)`` gives q, qd or qdd.
+    path_s : ndarray, shape (N,)
+        Path coordinate of each waypoint.
+    scale : float
+        Factor (<= 1) the limits were scaled by to keep the dense samples inside them.
+    """
+
+    duration: float
+    trajectory: Any
+    path_s: np.ndarray
+    scale: float
+
+    def sample(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions, velocities and accelerations at times ``t`` (shape (T,)) -> each (T, n)."""
+        t = np.clip(check_array(t, "t", ndim=1), 0.0, self.duration)
+        return (np.atleast_2d(self.trajectory(t, 0)), np.atleast_2d(self.trajectory(t, 1)),
+                np.atleast_2d(self.trajectory(t, 2)))  # fmt: skip
+
+    def sample_uniform(self, dt: float) -> tuple[np.ndarray, ...]:
+        """``t, q, qd, qdd`` on a uniform grid of step ``dt`` including both ends."""
+        n = max(2, int(np.ceil(self.duration / dt)) + 1)
+        t = np.linspace(0.0, self.duration, n)
+        return (t, *self.sample(t))
+
+
+def joint_limits_from_plant(
+    plant: Any, acceleration_limits: object = None
+) -> dict[str, np.ndarray]:
+    """Position, velocity and acceleration limits of a Drake ``MultibodyPlant``.
+
+    Parameters
+    ----------
+    plant : pydrake.multibody.plant.MultibodyPlant
+        Finalised plant (only its ``Get*Limits`` methods are used).
+    acceleration_limits : array_like, shape (n,), optional
+        Used where the plant has no finite acceleration limit (SDFormat has no such tag).
+
+    Returns
+    -------
+    dict with ``position_lower``, ``position_upper``, ``velocity`` and ``acceleration``
+        (symmetric magnitudes for the last two), each shape (n,).
+    """
+    v_lo, v_hi = plant.GetVelocityLowerLimits(), plant.GetVelocityUpperLimits()
+    a_lo, a_hi = plant.GetAccelerationLowerLimits(), plant.GetAccelerationUpperLimits()
+    vel = np.minimum(np.abs(v_lo), np.abs(v_hi))
+    acc = np.minimum(np.abs(a_lo), np.abs(a_hi))
+    if not np.all(np.isfinite(acc)):
+        if acceleration_limits is None:
+            raise ValueError("the plant has no finite acceleration limits: pass "
+                             "acceleration_limits of shape (n,)")  # fmt: skip
+        given = check_array(acceleration_limits, "acceleration_limits", shape=(len(acc),))
+        acc = np.where(np.isfinite(acc), acc, given)
+    return {"position_lower": np.asarray(plant.GetPositionLowerLimits()),
+            "position_upper": np.asarray(plant.GetPositionUpperLimits()),
+            "velocity": vel, "acceleration": acc}  # fmt: skip
+
+
+def _path_coordinates(Q: np.ndarray) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    if np.any(seg < 1e-9):
+        k = int(np.argmax(seg < 1e-9))
+        raise ValueError(f"waypoints {k} and {k + 1} coincide; remove repeated waypoints")
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    return s / s[-1]
+
+
+def retime_joint_path(
+    waypoints: object,
+    velocity_limits: object,
+    acceleration_limits: object,
+    *,
+    position_limits: tuple[object, object] | None = None,
+    grid_points: int = 1000,
+    tolerance: float = 0.01,
+    max_refinements: int = 3,
+    check_dt: float = 1e-3,
+) -> RetimedPath:
+    """Retime a joint path as fast as the limits allow, starting and ending at rest.
+
+    Parameters
+    ----------
+    waypoints : ndarray, shape (N, n)
+        Joint positions (rad), N >= 2, consecutive ones distinct.
+    velocity_limits, acceleration_limits : ndarray, shape (n,)
+        Symmetric limits (rad/s, rad/s^2), > 0.
+    position_limits : (lower, upper), each shape (n,), optional
+        The spline through the waypoints must stay inside them.
+    grid_points : int
+        TOPP-RA grid size (>= 10).
+    tolerance : float
+        Allowed relative excess over a limit on the dense samples.
+    max_refinements : int
+        Re-solves with scaled-down limits when the dense check fails.
+    check_dt : float
+        Step of the dense check, seconds.
+
+    Returns
+    -------
+    RetimedPath
+    """
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    Q = check_array(waypoints, "waypoints", ndim=2, min_rows=2)
+    n = Q.shape[1]
+    vmax = check_array(velocity_limits, "velocity_limits", shape=(n,))
+    amax = check_array(acceleration_limits, "acceleration_limits", shape=(n,))
+    if np.any(vmax <= 0) or np.any(amax <= 0):
+        raise ValueError("velocity_limits and acceleration_limits must be > 0")
+    if int(grid_points) != grid_points or grid_points < 10:
+        raise ValueError(f"grid_points must be an integer >= 10, got {grid_points!r}")
+    s = _path_coordinates(Q)
+    path = toppra.SplineInterpolator(s, Q, bc_type="clamped")
+    if position_limits is not None:
+        lo = check_array(position_limits[0], "position_limits[0]", shape=(n,))
+        hi = check_array(position_limits[1], "position_limits[1]", shape=(n,))
+        dense = path(np.linspace(0.0, 1.0, 20 * len(Q) + 200))
+        bad = (dense < lo - 1e-9) | (dense > hi + 1e-9)
+        if np.any(bad):
+            j = int(np.argmax(bad.any(axis=0)))
+            raise RetimingError(f"the spline through the waypoints leaves the position limits "
+                                f"of joint {j} ([{lo[j]:.3f}, {hi[j]:.3f}] rad)")  # fmt: skip
+    gridpoints = np.linspace(0.0, 1.0, int(grid_points))
+    scale = 1.0
+    for _ in range(max_refinements + 1):
+        v_c = constraint.JointVelocityConstraint(np.column_stack([-vmax, vmax]) * scale)
+        a_c = constraint.JointAccelerationConstraint(np.column_stack([-amax, amax]) * scale)
+        solver = algo.TOPPRA([v_c, a_c], path, gridpoints=gridpoints,
+                             parametrizer="ParametrizeConstAccel")  # fmt: skip
+        traj = solver.compute_trajectory(0.0, 0.0)
+        if traj is None:
+            raise RetimingError("toppra found no feasible parametrisation within the limits "
+                                "(check the limits and that the path is smooth)")  # fmt: skip
+        result = RetimedPath(float(traj.duration), traj, s, scale)
+        _, _, qd, qdd = result.sample_uniform(check_dt)
+        excess = max(np.max(np.abs(qd) / vmax), np.max(np.abs(qdd) / amax))
+        if excess <= 1.0 + tolerance:
+            return result
+        scale *= (1.0 - 0.5 * tolerance) / excess
+    raise RetimingError(f"the retimed path exceeds the limits by {100 * (excess - 1):.1f}% after "
+                        f"{max_refinements} refinements; use more grid_points")  # fmt: skip
