@@ -39,7 +39,10 @@ deterministic given ``seed``: white sequences are tables drawn once from a seede
 
 At update rates below twice a resonance (e.g. 1 kHz in ``bimanual_box``) the bilinear map compresses
 that resonance towards Nyquist: stable and alias-free, which is what sensing making/breaking contact
-needs; ``oversample`` runs the filter at ``oversample x`` the update rate with the input held.
+needs. ``oversample`` (default 4) runs the filter at ``oversample x`` the update rate with the
+input held (free at run time: the sub-steps are folded into one matrix at construction); at 10 kHz
+it brings the response at 2.5-3 kHz to within 2 % of the continuous model times the input hold's
+``sinc(f T)`` (single-step Tustin: -40 %).
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ __all__ = [
     "SensorParameters",
     "VibrationSensor",
     "discrete_sensor_matrix",
+    "frequency_response",
     "hum_phases",
     "robot_hum",
     "sensor_state_space",
@@ -175,8 +179,18 @@ def sensor_state_space(
     return A, B, C, D
 
 
+def frequency_response(params: SensorParameters, freqs_hz: object) -> np.ndarray:
+    """Continuous-model response ``C (j w I - A)^-1 B + D`` at ``freqs_hz`` (Hz), shape (n,)."""
+    f = check_array(freqs_hz, "freqs_hz", ndim=1)
+    A, B, C, D = sensor_state_space(params)
+    eye = np.eye(A.shape[0])
+    return np.array(
+        [(C @ np.linalg.solve(2j * np.pi * fi * eye - A, B) + D)[0, 0] for fi in f]
+    )
+
+
 def discrete_sensor_matrix(
-    params: SensorParameters, period: float, oversample: int = 1
+    params: SensorParameters, period: float, oversample: int = 4
 ) -> np.ndarray:
     """Tustin-discretised sensor as one matrix ``M`` with ``[x+; y] = M [x; u]``.
 
@@ -247,7 +261,7 @@ def simulate_sensor(
     force: object,
     period: float,
     params: SensorParameters | None = None,
-    oversample: int = 1,
+    oversample: int = 4,
 ) -> np.ndarray:
     """Run the discrete sensor offline on a force sequence (no noise): the reference filter.
 
@@ -296,7 +310,7 @@ class VibrationSensor(LeafSystem):
     axis : array_like, shape (3,), or None
         World-frame sensing axis (normalised); ``None`` senses ``|F|``.
     oversample : int
-        Filter sub-steps per sample.
+        Filter sub-steps per sample (default 4; no run-time cost).
 
     Ports
     -----
@@ -316,7 +330,7 @@ class VibrationSensor(LeafSystem):
         params: SensorParameters | None = None,
         robot_noise: RobotNoise | None = None,
         axis: object | None = (0.0, 0.0, 1.0),
-        oversample: int = 1,
+        oversample: int = 4,
     ):
         super().__init__()
         rate_hz = float(check_positive(rate_hz, "rate_hz"))
