@@ -152,7 +152,8 @@ def grid_transition_matrix(
     flat = next_states.reshape(n * m, d)
     psi = np.ones((n * m, 1))
     for k, ck in enumerate(cont):
-        g1 = np.exp(-0.5 * ((flat[:, ck, None] - axes[k][None, :]) / next_state_bandwidth[k]) ** 2)
+        arg = -0.5 * ((flat[:, ck, None] - axes[k][None, :]) / next_state_bandwidth[k]) ** 2
+        g1 = np.exp(np.maximum(arg, -300.0))  # no subnormals (slow BLAS); max node ~ 0
         psi = (psi[:, :, None] * g1[:, None, :]).reshape(n * m, -1)
     psi *= (point_weights.reshape(-1) / psi.sum(axis=1))[:, None]
     grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)

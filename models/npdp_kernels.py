@@ -21,6 +21,7 @@ from models.validation import check_positive
 __all__ = ["KernelSpace", "normalised_weights", "sparse_normalised_weights"]
 
 _TINY = 1e-280
+_LOG_FLOOR = -300.0  # relative to the row maximum: exp(-300) ~ 5e-131
 _PAIRS_PER_CHUNK = 4_000_000
 
 
@@ -171,18 +172,19 @@ def normalised_weights(space: KernelSpace, x: np.ndarray, centres: np.ndarray,
         Multiply each normalised row by this weight (quadrature weights).
     """
     K = _log_kernel(space, x, centres)
+    mx = K.max(axis=1)
+    lost = ~np.isfinite(mx)
+    _unmatched(np.flatnonzero(lost), unmatched, name)
+    mx[lost] = 0.0
+    mismatch = np.isneginf(K) if len(space.discrete) else None
+    K -= mx[:, None]
+    # floor relative to the row maximum: exp never returns subnormals (10-100x slower BLAS)
+    np.maximum(K, _LOG_FLOOR, out=K)
+    if mismatch is not None:
+        K[mismatch] = -np.inf
     np.exp(K, out=K)
     s = K.sum(axis=1)
-    bad = np.flatnonzero(s < _TINY)
-    if len(bad):
-        Lb = _log_kernel(space, x[bad], centres)
-        maxs = Lb.max(axis=1)
-        lost = ~np.isfinite(maxs)
-        _unmatched(bad[lost], unmatched, name)
-        maxs[lost] = 0.0
-        K[bad] = np.exp(Lb - maxs[:, None])
-        s[bad] = K[bad].sum(axis=1)
-        s[bad[lost]] = 1.0
+    s[lost] = 1.0
     scale = 1.0 / s if row_scale is None else row_scale / s
     K *= scale[:, None]
     return K

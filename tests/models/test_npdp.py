@@ -209,3 +209,12 @@ def test_bad_input_raises_naming_argument(rng, kwargs, args, match):
     params = {"bandwidth": 0.1, "gamma": 0.9, **kwargs}
     with pytest.raises(ValueError, match=match):
         NPDP(params.pop("bandwidth"), params.pop("gamma"), **params).fit(s, r, ns, terminal=term)
+
+
+def test_far_queries_are_finite_nearest_kernel(rng):
+    """Far from every kernel the normalisation stays exact (no 0/0): the nearest sample wins."""
+    s, r, ns = _linear_data(rng)
+    for solver in ("dense", "sparse"):
+        m = NPDP(0.01, 0.9, solver=solver).fit(s, r, ns)
+        v = m.value(np.array([[50.0], [-50.0]]))
+        assert_allclose(v, m.theta_[[np.argmax(s[:, 0]), np.argmin(s[:, 0])]], rtol=1e-12)
