@@ -24,6 +24,9 @@ Mean and covariance are expressed in the pair's frame: the frame of ``body_b`` b
 with ``frame="world"``, or any named body's frame. Poses come from the ``body_poses`` input (connect
 the plant's body poses output); it may stay unconnected if every pair uses ``frame="world"``.
 
+:class:`PinContactForce` is the light sibling: the net contact force (3) on one body (the tactile
+pin), one ``F_Ac_W`` per surface, for :class:`systems.vibration_sensor.VibrationSensor`.
+
 Cost: the per-face data needs three pybind calls per face (``centroid``, ``area``, pressure
 ``EvaluateCartesian``), ~1.3 us per face in pydrake 1.51 with ``map`` over bound methods (pydrake
 exposes no bulk accessor); everything else is vectorised numpy. All pairs share one pass over the
@@ -38,7 +41,14 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
-from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiagramBuilder,
+    LeafSystem,
+    ValueProducer,
+)
 
 from models.contact_kernel import (
     CONTACT_DISTRIBUTION_SIZE,
@@ -51,6 +61,7 @@ __all__ = [
     "ContactDistribution",
     "ContactDistributions",
     "ContactPair",
+    "PinContactForce",
     "add_contact_distributions",
     "resolve_body",
 ]
@@ -98,8 +109,6 @@ def resolve_body(plant: MultibodyPlant, name: str, what: str = "body"):
         if not plant.HasBodyNamed(body_name, model):
             raise ValueError(f"{what}: unknown body {name!r}")
         return plant.GetBodyByName(body_name, model)
-    from pydrake.multibody.tree import BodyIndex
-
     matches = [
         plant.get_body(BodyIndex(i))
         for i in range(plant.num_bodies())
@@ -373,3 +382,64 @@ def add_contact_distributions(
     )
     builder.Connect(plant.get_body_poses_output_port(), system.get_body_poses_input_port())
     return system
+
+
+class PinContactForce(LeafSystem):
+    """The net contact force on one body (N, world frame) from the plant's ``ContactResults``.
+
+    Sums ``F_Ac_W`` of every hydroelastic surface touching the body's collision geometries (negated
+    where the body is the surface's N side) and the point-contact forces (negated where the body is
+    A). One ``F_Ac_W`` call per surface: no per-face work.
+
+    Parameters
+    ----------
+    plant : MultibodyPlant
+        Finalised plant.
+    body_name : str
+        The pin body (plain or ``"model::body"``); ``ValueError`` naming it if unknown.
+
+    Ports
+    -----
+    Input ``contact_results`` (abstract); output ``pin.contact_force`` (3).
+    """
+
+    def __init__(self, plant: MultibodyPlant, body_name: str):
+        super().__init__()
+        if not plant.is_finalized():
+            raise ValueError("plant must be finalized before building PinContactForce")
+        body = resolve_body(plant, body_name, "body_name")
+        self._geoms = {g.get_value() for g in plant.GetCollisionGeometriesForBody(body)}
+        if not self._geoms:
+            raise ValueError(f"body_name: body {body_name!r} has no collision geometry")
+        self._body = int(body.index())
+        self._port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        self.DeclareVectorOutputPort("pin.contact_force", 3, self._calc)
+        self.set_name("pin_contact_force")
+
+    def get_contact_results_input_port(self):
+        return self._port
+
+    def force(self, context: Context) -> np.ndarray:
+        """The net contact force on the body, shape (3,)."""
+        results: ContactResults = self._port.Eval(context)
+        F = np.zeros(3)
+        geoms = self._geoms
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            s = info.contact_surface()
+            if s.id_M().get_value() in geoms:
+                F += info.F_Ac_W().translational()
+            elif s.id_N().get_value() in geoms:
+                F -= info.F_Ac_W().translational()
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            if int(info.bodyB_index()) == self._body:
+                F += info.contact_force()
+            elif int(info.bodyA_index()) == self._body:
+                F -= info.contact_force()
+        return F
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.force(context))
