@@ -79,31 +79,55 @@ def make_control_plant(
 
 
 def solve_initial_posture(
-    control_plant: MultibodyPlant, X_W_target: RigidTransform, seed: np.ndarray, arm_name: str
+    control_plant: MultibodyPlant,
+    X_W_target: RigidTransform,
+    seed: np.ndarray,
+    arm_name: str,
+    restarts: int = 12,
 ) -> np.ndarray:
-    """Joint positions that put ``palm_contact`` at ``X_W_target`` (position 0.1 mm, 1 mrad)."""
-    ik = InverseKinematics(control_plant)
+    """Joint positions that put ``palm_contact`` at ``X_W_target`` (position 0.1 mm, 1 mrad).
+
+    Solves from ``seed`` and, if that fails, from ``restarts`` seeded perturbations of it; among
+    the solutions the one closest to ``seed`` wins, so the posture is deterministic.
+    """
     frame = control_plant.GetFrameByName(PALM_CONTACT)
     p = X_W_target.translation()
-    ik.AddPositionConstraint(frame, np.zeros(3), control_plant.world_frame(), p - 1e-4, p + 1e-4)
-    ik.AddOrientationConstraint(
-        frame,
-        RigidTransform().rotation(),
-        control_plant.world_frame(),
-        X_W_target.rotation(),
-        1e-3,
-    )
-    q = ik.q()
-    prog = ik.get_mutable_prog()
-    prog.AddQuadraticErrorCost(1e-2 * np.eye(len(seed)), seed, q)
-    prog.SetInitialGuess(q, seed)
-    result = Solve(prog)
-    if not result.is_success():
+    lower = control_plant.GetPositionLowerLimits()
+    upper = control_plant.GetPositionUpperLimits()
+    rng = np.random.default_rng(0)
+    guesses = [seed] + [
+        np.clip(seed + rng.normal(0.0, 0.6, len(seed)), lower, upper) for _ in range(restarts)
+    ]
+    best = None
+    for guess in guesses:
+        ik = InverseKinematics(control_plant)
+        ik.AddPositionConstraint(
+            frame, np.zeros(3), control_plant.world_frame(), p - 1e-4, p + 1e-4
+        )
+        ik.AddOrientationConstraint(
+            frame,
+            RigidTransform().rotation(),
+            control_plant.world_frame(),
+            X_W_target.rotation(),
+            1e-3,
+        )
+        q = ik.q()
+        prog = ik.get_mutable_prog()
+        prog.AddQuadraticErrorCost(np.eye(len(seed)), seed, q)
+        prog.SetInitialGuess(q, guess)
+        result = Solve(prog)
+        if result.is_success():
+            sol = result.GetSolution(q)
+            if best is None or np.linalg.norm(sol - seed) < np.linalg.norm(best - seed):
+                best = sol
+            if np.linalg.norm(sol - seed) < 1.0:
+                break
+    if best is None:
         raise ValueError(
             f"initial hand pose of {arm_name!r} is not reachable: xyz={p.tolist()}, "
             f"rpy={RollPitchYaw(X_W_target.rotation()).vector().tolist()}"
         )
-    return result.GetSolution(q)
+    return best
 
 
 def add_arm_control(

@@ -110,16 +110,28 @@ class Demonstration:
         return cls(arrays, meta)
 
 
-def touching(distribution: np.ndarray, on_force: float, off_force: float) -> np.ndarray:
-    """Whether a pair touches at each step, from its (T, 15) distributions, with hysteresis:
-    contact is made when the normal force exceeds ``on_force`` and broken when it falls below
-    ``off_force`` (N), so stick-slip chatter does not flip the phase."""
+def touching(
+    distribution: np.ndarray, on_force: float, off_force: float, min_steps: int = 5
+) -> np.ndarray:
+    """Whether a pair touches at each step, from its (T, 15) distributions.
+
+    Hysteresis: contact is made when the normal force exceeds ``on_force`` and broken when it
+    falls below ``off_force`` (N). Debouncing: a run of fewer than ``min_steps`` samples (micro
+    bounces of a stiff contact, stick-slip) is merged into the state before it.
+    """
     force = np.where(distribution[:, 0] > 0, distribution[:, 1], 0.0)
     state = np.zeros(len(force), dtype=bool)
     on = False
     for i, f in enumerate(force):
         on = f > off_force if on else f > on_force
         state[i] = on
+    if min_steps > 1 and len(state):
+        edges = np.flatnonzero(np.diff(state.astype(np.int8))) + 1
+        starts = np.concatenate([[0], edges])
+        ends = np.concatenate([edges, [len(state)]])
+        for a, b in zip(starts[1:], ends[1:], strict=True):
+            if b - a < min_steps and b < len(state):
+                state[a:b] = state[a - 1]
     return state
 
 
@@ -129,13 +141,14 @@ def ground_truth_phase(
     table: np.ndarray,
     on_force: float = 0.5,
     off_force: float = 0.05,
+    min_steps: int = 5,
 ) -> np.ndarray:
     """Contact phase per step from the pairs' 15-vectors (T, 15) each.
 
     0 no hand touches, 1 left only, 2 right only, 3 both with the box on the table,
     4 both with the box off the table (lifted).
     """
-    lt, rt, tt = (touching(d, on_force, off_force) for d in (left, right, table))
+    lt, rt, tt = (touching(d, on_force, off_force, min_steps) for d in (left, right, table))
     phase = np.where(lt & rt, 3, np.where(lt, 1, np.where(rt, 2, 0)))
     return np.where((phase == 3) & ~tt, 4, phase).astype(np.int64)
 

@@ -92,10 +92,21 @@ def _add_models(scenario: Scenario, plant: MultibodyPlant) -> dict[str, ModelIns
         from sdf.surfaces import SurfaceSpec, write_surface_sdf
 
         spec = SurfaceSpec(kind=plate.kind, params=dict(plate.params), seed=plate.seed)
-        path = write_surface_sdf(spec, size=tuple(plate.size), name=plate.name)
+        path = write_surface_sdf(
+            spec,
+            size=tuple(plate.size),
+            resolution=plate.resolution,
+            mu=plate.mu,
+            color=tuple(plate.color),
+            texture=plate.texture,
+            texture_seed=plate.texture_seed,
+            name=plate.name,
+        )
         p = _add_model(parser, plant, path, plate.name)
         plant.WeldFrames(
-            plant.world_frame(), plant.GetFrameByName("top", p), _pose(plate.xyz, [0, 0, 0])
+            plant.world_frame(),
+            plant.GetFrameByName("top", p),
+            _pose(plate.xyz, [0, 0, plate.yaw_deg]),
         )
         instances[plate.name] = p
     return instances
@@ -200,19 +211,43 @@ def _add_contact_sensing(
     builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario
 ) -> None:
     """Contact distributions for the configured pairs and the tactile pin's vibration sensor."""
-    if not scenario.contact_pairs and scenario.vibration is None:
-        return
     from systems.contact_distribution import ContactDistributions, ContactPair
 
-    pairs = [
-        ContactPair(p.name, p.body_a, p.body_b, frame=p.frame_body or None)
-        for p in scenario.contact_pairs
-    ]
-    contacts = builder.AddSystem(ContactDistributions(plant, pairs))
-    contacts.set_name("contact_distributions")
-    builder.Connect(
-        plant.get_contact_results_output_port(), contacts.GetInputPort("contact_results")
-    )
-    builder.Connect(plant.get_body_poses_output_port(), contacts.GetInputPort("body_poses"))
-    for p in scenario.contact_pairs:
-        builder.ExportOutput(contacts.GetOutputPort(f"contact.{p.name}"), f"contact.{p.name}")
+    if scenario.contact_pairs:
+        pairs = [
+            ContactPair(p.name, p.body_a, p.body_b, frame=p.frame_body or None)
+            for p in scenario.contact_pairs
+        ]
+        contacts = builder.AddSystem(ContactDistributions(plant, pairs))
+        contacts.set_name("contact_distributions")
+        builder.Connect(
+            plant.get_contact_results_output_port(), contacts.GetInputPort("contact_results")
+        )
+        builder.Connect(plant.get_body_poses_output_port(), contacts.GetInputPort("body_poses"))
+        for p in scenario.contact_pairs:
+            builder.ExportOutput(contacts.GetOutputPort(f"contact.{p.name}"), f"contact.{p.name}")
+    if scenario.vibration is not None:
+        from systems.vibration_sensor import PinContactForce, RobotNoise, VibrationSensor
+
+        v = scenario.vibration
+        pin = builder.AddSystem(PinContactForce(plant, v.pin_body))
+        pin.set_name("pin_contact_force")
+        noise = None
+        if v.robot_hum_amplitudes or v.robot_broadband_std > 0:
+            noise = RobotNoise(
+                hum_fundamental_hz=v.robot_hum_hz,
+                hum_amplitudes=tuple(v.robot_hum_amplitudes),
+                broadband_std=v.robot_broadband_std,
+                seed=v.noise_seed,
+            )
+        sensor = builder.AddSystem(
+            VibrationSensor(
+                v.rate_hz, v.window_s, robot_noise=noise, axis=tuple(v.axis) if v.axis else None
+            )
+        )
+        sensor.set_name("vibration_sensor")
+        builder.Connect(plant.get_contact_results_output_port(), pin.get_input_port())
+        builder.Connect(pin.get_output_port(), sensor.GetInputPort("pin.contact_force"))
+        builder.ExportOutput(sensor.GetOutputPort("vibration.signal"), "vibration.signal")
+        builder.ExportOutput(sensor.GetOutputPort("vibration.window"), "vibration.window")
+        builder.ExportOutput(pin.get_output_port(), "pin.contact_force")

@@ -31,20 +31,16 @@ class TeacherConfig:
     """How the teacher shows the task. Lengths in metres, times in seconds."""
 
     clearance: float = 0.08  # palm distance from the box face before the approach
-    press_depth: float = 0.010  # first hand: commanded this far inside the face
+    press_depth: float = 0.004  # a hand touching: commanded this far inside the face
     squeeze_depth: float = 0.014  # both hands at the end of the squeeze
+    squeeze_press_down: float = 0.003  # hands this much lower while squeezing
     lift_height: float = 0.11  # commanded; the box rises a little less (compliance, slip)
     hold_time: float = 1.2
     grip: float = 0.0  # finger opening while grasping (closed: the inner finger presses)
-    durations: tuple[float, ...] = (
-        1.0,
-        1.1,
-        1.1,
-        0.6,
-        1.6,
-    )  # pre-approach, 1st, 2nd, squeeze, lift
+    # segment durations: pre-approach, first hand, second hand, squeeze, lift
+    durations: tuple[float, ...] = (1.0, 1.1, 1.1, 0.8, 1.6)
     timing_jitter: float = 0.15  # relative, uniform
-    noise: float = 0.002  # way-point noise (m)
+    noise: float = 0.002  # per-hand way-point offset (m), constant over a demonstration
     rule_probability: float = 0.85  # approach first with the hand on the box's side
 
 
@@ -118,12 +114,18 @@ def plan_grasp_and_lift(
 
     lateral = finger_offset + 0.5 * cfg.grip
     # the pad sits just above the box top, so the fingers cover the top of the side face
-    pad_height = 0.5 * float(box_size[2]) + max(0.004, finger_length - 0.5 * float(box_size[2]))
+    pad_height = 0.5 * float(box_size[2]) + max(0.007, finger_length - 0.5 * float(box_size[2]))
+
+    # A constant offset per hand: a teacher is not exact, but does not jitter either (a
+    # vertical jitter while squeezing would lift the box early by friction).
+    offset = {
+        side: rng.normal(0.0, cfg.noise, 3) * np.array([1.0, 0.3, 0.5])
+        for side in ("left", "right")
+    }
 
     def palm_in_box(side: str, depth: float, dz: float) -> np.ndarray:
         sign = 1.0 if side == "left" else -1.0
-        noise = rng.normal(0.0, cfg.noise, 3) * np.array([1.0, 0.3, 0.5])
-        p_B = np.array([0.0, sign * (half_width + lateral - depth), pad_height + dz]) + noise
+        p_B = np.array([0.0, sign * (half_width + lateral - depth), pad_height + dz]) + offset[side]
         X = RigidTransform(palm_rotation(side, X_WB), X_WB @ p_B)
         return pose_to_vector(X)
 
@@ -138,7 +140,9 @@ def plan_grasp_and_lift(
     way[f] += [palm_in_box(f, cfg.press_depth, 0.0)] * 2
     way[s] += [way[s][-1], palm_in_box(s, cfg.press_depth, 0.0)]
     for side in ("left", "right"):
-        squeeze = palm_in_box(side, sq, 0.0)
+        # squeeze with a slight downward bias: the arm's compliance under the squeezing load
+        # must not drag a light box up by friction before the lift
+        squeeze = palm_in_box(side, sq, -cfg.squeeze_press_down)
         lifted = squeeze.copy()
         lifted[2] += lift
         way[side] += [squeeze, lifted, lifted]

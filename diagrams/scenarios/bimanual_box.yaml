@@ -34,12 +34,13 @@ boxes:
     xyz: [0.6, 0.0, 0.825]
     yaw_deg: 0.0
     compliant: true
-    hydroelastic_modulus: 5.0e6
+    hydroelastic_modulus: 1.0e6
 contact_pairs:
   - {name: left_hand.box, body_a: "left_hand::finger_right", body_b: "box::box"}
   - {name: right_hand.box, body_a: "right_hand::finger_right", body_b: "box::box"}
   - {name: box.table, body_a: "box::box", body_b: "table::table", frame_body: "box::box"}
 vibration:
   pin_body: "left_hand::finger_right"
+  axis: []
   rate_hz: 1000.0
   window_s: 0.05

@@ -1,0 +1,37 @@
+# One arm whose hand carries the tactile pin, over a row of textured plates (seed 6.4.1).
+# The plant runs at the sensor rate (5 kHz): the pin's contact force is sampled every step.
+name: tactile_bench
+time_step: 0.0002
+discrete_contact_approximation: sap
+contact_model: hydroelastic_with_fallback
+contact_surface_representation: polygon
+control_period: 0.002
+arms:
+  - name: arm
+    hand_name: hand
+    base_xyz: [0.0, 0.0, 0.75]
+    base_rpy_deg: [0.0, 0.0, 0.0]
+    # palm facing down; the pin tip is 4.85 cm below the palm pad and 8 mm to its +y side:
+    # here 1 mm above the first plate
+    initial_hand_xyz: [0.57, -0.008, 0.8055]
+    initial_hand_rpy_deg: [180.0, 0.0, 180.0]
+    joint_seed: [0.0, 1.0, 0.0, -1.5, 0.0, 0.6, 0.0]
+    initial_grip: 0.0
+table:
+  model: table.sdf
+  top_xyz: [0.6, 0.0, 0.75]
+plates:
+  - {name: ridges_2mm, kind: ridges, params: {period: 0.002, depth: 0.0003}, xyz: [0.6, 0.0, 0.756]}
+  - {name: ridges_4mm, kind: ridges, params: {period: 0.004, depth: 0.0004}, xyz: [0.6, 0.03, 0.756]}
+  - {name: mosaic, kind: mosaic, params: {tile_size: 0.01}, seed: 4, xyz: [0.6, -0.03, 0.756]}
+contact_pairs:
+  - {name: pin.surface, body_a: "hand::pin", body_b: "ridges_2mm::plate", frame_body: "ridges_2mm::plate"}
+vibration:
+  pin_body: "hand::pin"
+  rate_hz: 5000.0
+  window_s: 0.05
+  axis: [0.0, 0.0, 1.0]
+  robot_hum_hz: 120.0
+  robot_hum_amplitudes: [0.004, 0.002, 0.001]
+  robot_broadband_std: 0.001
+  noise_seed: 0
