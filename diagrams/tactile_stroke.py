@@ -122,15 +122,12 @@ def stroke_scenario(
     scenario.arms = [arm] + scenario.arms[1:]
     if only_plate:
         scenario.plates = [plate]
-    pairs = []
-    for pair in scenario.contact_pairs:
-        pair = dc.replace(pair)
-        pair.body_b = (
-            pair.body_b.split("::")[0] == plate.name and pair.body_b or f"{plate.name}::plate"
-        )
-        pair.frame_body = f"{plate.name}::plate" if pair.frame_body else ""
-        pairs.append(pair)
-    scenario.contact_pairs = pairs
+    # the pin-surface pair follows the stroked plate (its distribution in the plate's frame)
+    plate_body = f"{plate.name}::plate"
+    scenario.contact_pairs = [
+        dc.replace(pair, body_b=plate_body, frame_body=plate_body)
+        for pair in scenario.contact_pairs
+    ]
     return scenario.validate()
 
 

@@ -202,7 +202,9 @@ def solve_theta(
         A[np.diag_indices(n)] += 1.0
         lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
         return sla.lu_solve(lu, rewards, check_finite=False), 0
-    A = (sp.identity(n, format="csr", dtype=float) - gamma * P).tocsr()
+    P = P.tocsr()
+    # matrix-free I - gamma P: no second copy of the (large) sparse matrix
+    A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (P @ x), dtype=float)
     count = [0]
 
     def _cb(_xk: np.ndarray) -> None:

@@ -11,11 +11,10 @@ Pure numpy/scipy. The numerical core is made of functions (:func:`segment_signal
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.cluster.vq import kmeans2, vq
+from scipy.cluster.vq import vq
 
 from models.persistence import load_model, save_model
 from models.validation import check_array, check_positive, check_rng
@@ -118,11 +117,21 @@ def power_cepstrum(segments: np.ndarray, n_coefficients: int | None = None,
     return ceps[:, start:stop]
 
 
+def _sq_dists(f: np.ndarray, f_sq: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distances (n, k) by one matrix product."""
+    return np.maximum(f_sq[:, None] - 2.0 * f @ c.T + (c * c).sum(1)[None, :], 0.0)
+
+
 def fit_codebook(
     features: np.ndarray, n_words: int, *, n_iter: int = 20,
     random_state: int | np.random.Generator | None = None,
 ) -> np.ndarray:
-    """k-means codebook (``scipy.cluster.vq.kmeans2``, k-means++ initialisation).
+    """k-means codebook: k-means++ seeding, then Lloyd iterations (vectorised numpy).
+
+    ``scipy.cluster.vq.kmeans2`` gives the same clustering but its k-means++ seeding recomputes all
+    distances for every new centre: with the seed's 1000 words it took minutes on 7000 segments.
+    Here the seeding keeps the running minimum distance (O(k n d) in total) and each Lloyd step is
+    one matrix product.
 
     Parameters
     ----------
@@ -131,22 +140,41 @@ def fit_codebook(
     n_words : int
         Number of words (seed: 1000). Must not exceed the number of samples.
     n_iter : int
-        Lloyd iterations.
+        Maximum Lloyd iterations (stops earlier when no assignment changes).
     random_state : int or Generator, optional
 
     Returns
     -------
     numpy.ndarray, shape (n_words, n_dims)
-        The codebook. Empty clusters keep their k-means++ seed point.
+        The codebook. An empty cluster keeps its previous centre.
     """
     f = check_array(features, "features", ndim=2)
-    if not 1 <= n_words <= f.shape[0]:
+    k = int(n_words)
+    if not 1 <= k <= f.shape[0]:
         raise ValueError(f"n_words must be in [1, {f.shape[0]}] (number of samples), got {n_words}")
     rng = check_rng(random_state)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "One of the clusters is empty": expected with 1000 words
-        centroids, _ = kmeans2(f, int(n_words), iter=int(n_iter), minit="++", rng=rng)
-    return centroids
+    n = f.shape[0]
+    f_sq = (f * f).sum(1)
+    centres = np.empty((k, f.shape[1]))
+    centres[0] = f[rng.integers(n)]
+    best = np.maximum(f_sq - 2.0 * f @ centres[0] + centres[0] @ centres[0], 0.0)
+    for i in range(1, k):
+        total = best.sum()
+        j = rng.choice(n, p=best / total) if total > 0 else rng.integers(n)
+        centres[i] = f[j]
+        best = np.minimum(best, np.maximum(f_sq - 2.0 * f @ f[j] + f_sq[j], 0.0))
+    labels = np.full(n, -1)
+    for _ in range(int(n_iter)):
+        new = _sq_dists(f, f_sq, centres).argmin(axis=1)
+        if np.array_equal(new, labels):
+            break
+        labels = new
+        counts = np.bincount(labels, minlength=k)
+        sums = np.zeros_like(centres)
+        np.add.at(sums, labels, f)
+        used = counts > 0
+        centres[used] = sums[used] / counts[used, None]
+    return centres
 
 
 def word_histograms(features_per_stroke: Sequence[np.ndarray], codebook: np.ndarray) -> np.ndarray:
