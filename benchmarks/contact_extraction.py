@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -198,6 +199,8 @@ def main() -> None:
         "command": "python benchmarks/contact_extraction.py" + (" --quick" if args.quick else ""),
         "drake": pydrake.__version__ if hasattr(pydrake, "__version__") else "1.51",
         "machine": platform.processor() or platform.machine(),
+        "load_average_1min": os.getloadavg()[0],
+        "cpus": os.cpu_count(),
         "faces": faces,
         "extraction_us": results,
         "sim_seconds": sim_seconds,
@@ -212,8 +215,9 @@ def main() -> None:
     lines = [
         "# Contact distribution extraction cost",
         "",
-        f"Command: `{data['command']}` (median of 5 batches of {repeats} calls; machine noise "
-        "~15%).",
+        f"Command: `{data['command']}` (median of 5 batches of {repeats} calls; "
+        f"load average {data['load_average_1min']:.1f} on {data['cpus']} CPUs at the end: "
+        "absolute times on a loaded machine are inflated, compare rows).",
         "",
         "Scene: 1 kg palm with a compliant pad (9 x 9 x 1 cm, 2e6 Pa, 1 cm resolution) resting on "
         "a "
@@ -237,6 +241,11 @@ def main() -> None:
         f"Target: <= 50 us per step for a typical hand-box contact: palm.box extraction "
         f"{results['vectorised, palm.box only']:.1f} us "
         f"({'met' if results['vectorised, palm.box only'] <= 50 else 'NOT met'}).",
+        "",
+        "Floor: pydrake 1.51 exposes no bulk accessor for contact-surface faces, so the extraction "
+        "makes three pybind calls per face (centroid, area, pressure), ~1.2-1.5 us per face on an "
+        "idle core; the rest is numpy. A hand-box contact of ~50 faces therefore costs ~70-100 us "
+        "per evaluation; `update_period=0.005` amortises it to a fifth per 1 ms step.",
         "",
         f"palm.box distribution: force {vectors[0][1]:.2f} N (palm weight 9.81 N), area "
         f"{vectors[0][2] * 1e4:.1f} cm^2, mean (box frame) "
