@@ -18,9 +18,12 @@ computed by Gauss-Hermite quadrature (``p_method="quadrature"``), a shared trape
 quadrature point's weights are normalised exactly, so the rows of ``P`` sum to one (minus the
 probability of reaching an absorbing terminal state, see ``terminal`` in :meth:`NPDP.fit`).
 
-For small ``n`` ``P`` is dense and solved directly; for large ``n`` the kernels are truncated at
-``truncate`` bandwidths, ``P`` is a ``scipy.sparse`` CSR matrix (memory O(n x neighbours)) and
-``theta`` comes from BiCGSTAB (``I - gamma P`` is well conditioned: cond <= (1+gamma)/(1-gamma)).
+For small ``n`` ``P`` is dense and solved directly; for large ``n`` (``solver="sparse"``) the
+kernels are truncated at ``truncate`` bandwidths and ``theta`` comes from matrix-free BiCGSTAB
+(``I - gamma P`` is well conditioned: cond <= (1+gamma)/(1-gamma)). With 1-2 continuous
+dimensions (``p_method="auto"``/``"grid"``) ``P`` stays factored as ``Psi @ W`` on a shared grid
+(:mod:`models.npdp_grid`, memory O(grid nodes x neighbours + n x nodes per psi)); otherwise it is
+a ``scipy.sparse`` CSR matrix from Gauss-Hermite points (memory O(n x neighbours)).
 """
 
 from __future__ import annotations
@@ -33,6 +36,12 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from models.npdp_grid import (
+    FactoredTransition,
+    GridTooLargeError,
+    grid_transition_matrix,
+    sparse_grid_transition,
+)
 from models.npdp_kernels import KernelSpace, normalised_weights, sparse_normalised_weights
 from models.persistence import load_model, save_model
 from models.validation import check_array, check_positive, check_rng, check_same_length
@@ -43,10 +52,6 @@ __all__ = ["NPDP", "GridTooLargeError", "grid_transition_matrix", "quadrature_po
 _KIND = "NPDP"
 _SCHEMA = 1
 _P_METHODS = ("auto", "quadrature", "grid", "sampling", "approx")
-
-
-class GridTooLargeError(ValueError):
-    """The shared quadrature grid of ``p_method="grid"`` would exceed ``max_grid`` nodes."""
 
 
 def quadrature_points(
@@ -105,88 +110,9 @@ def quadrature_points(
     return pts.reshape(n, m * q, d), weights
 
 
-def grid_transition_matrix(
-    space: KernelSpace,
-    next_states: np.ndarray,
-    point_weights: np.ndarray,
-    next_state_bandwidth: np.ndarray,
-    centres: np.ndarray,
-    unmatched: str,
-    *,
-    spacing: float = 1.0 / 3.0,
-    max_grid: int = 20_000,
-) -> np.ndarray:
-    """Dense ``P`` by a shared tensor grid: ``P = Psi @ W`` (fast for 1-3 continuous dims).
-
-    ``Psi[i, g]`` is ``psi_i`` discretised on the grid (rows normalised, times the point
-    weights) and ``W[g, j]`` the normalised kernel weights at grid node ``g``; the weights
-    ``W`` do not depend on ``i``, so they are computed once per grid node instead of once per
-    quadrature node of every sample. The trapezoid rule converges exponentially for these
-    smooth integrands; the node spacing is ``spacing * min(bandwidth, next_state_bandwidth)``.
-
-    Parameters
-    ----------
-    next_states : ndarray, shape (n, m, d)
-    point_weights : ndarray, shape (n, m)
-        Weight of each sample in ``psi_i`` (``1/m``, zero for terminal samples).
-    next_state_bandwidth : ndarray, shape (dc,)
-    centres : ndarray, shape (n, d)
-
-    Returns
-    -------
-    ndarray, shape (n, n)
-    """
-    n, m, d = next_states.shape
-    cont = space.continuous
-    step = spacing * np.minimum(space.bandwidth, next_state_bandwidth)
-    axes = []
-    for k, ck in enumerate(cont):
-        lo = next_states[:, :, ck].min() - 5.0 * next_state_bandwidth[k]
-        hi = next_states[:, :, ck].max() + 5.0 * next_state_bandwidth[k]
-        axes.append(np.arange(lo, hi + step[k], step[k]))
-    n_grid = int(np.prod([len(a) for a in axes]))
-    if n_grid > max_grid:
-        raise GridTooLargeError(f"p_method='grid' needs {n_grid} grid nodes (> {max_grid}); "
-                         "use p_method='quadrature' or 'sampling'")
-    # psi on the grid: product over dimensions of 1-D Gaussian weights, per sample
-    flat = next_states.reshape(n * m, d)
-    psi = np.ones((n * m, 1))
-    for k, ck in enumerate(cont):
-        arg = -0.5 * ((flat[:, ck, None] - axes[k][None, :]) / next_state_bandwidth[k]) ** 2
-        g1 = np.exp(np.maximum(arg, -300.0))  # no subnormals (slow BLAS); max node ~ 0
-        psi = (psi[:, :, None] * g1[:, None, :]).reshape(n * m, -1)
-    psi *= (point_weights.reshape(-1) / psi.sum(axis=1))[:, None]
-    grid = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=1)
-    codes = space.codes(flat)
-    P = np.zeros((n, n))
-    sample_of = np.repeat(np.arange(n), m)
-    for code in np.unique(codes):
-        rows = np.flatnonzero(codes == code)
-        if code < 0:
-            _unmatched_error(rows // m, unmatched)
-            continue
-        nodes = np.zeros((len(grid), d))
-        nodes[:, cont] = grid
-        nodes[:, space.discrete] = flat[rows[0], space.discrete]
-        W = normalised_weights(space, nodes, centres, "error", "next_states")
-        contrib = psi[rows] @ W
-        if m == 1:
-            P[sample_of[rows]] += contrib
-        else:
-            np.add.at(P, sample_of[rows], contrib)
-    return P
-
-
-def _unmatched_error(rows: np.ndarray, unmatched: str) -> None:
-    if len(rows) and unmatched == "error":
-        raise ValueError(
-            f"next_states: {len(rows)} row(s) (first: {int(rows[0])}) have discrete values that "
-            "match no training state; pass unmatched='terminal' to treat them as absorbing"
-        )
-
-
 def solve_theta(
-    P: np.ndarray | sp.csr_matrix, rewards: np.ndarray, gamma: float, *, tol: float = 1e-10
+    P: np.ndarray | sp.csr_matrix | FactoredTransition, rewards: np.ndarray, gamma: float, *,
+    tol: float = 1e-10
 ) -> tuple[np.ndarray, int]:
     """Solve ``(I - gamma P) theta = r``; dense LU or sparse BiCGSTAB.
 
@@ -197,12 +123,12 @@ def solve_theta(
         Krylov iterations (0 for the dense solve).
     """
     n = len(rewards)
-    if not sp.issparse(P):
+    if isinstance(P, np.ndarray):
         A = -gamma * P
         A[np.diag_indices(n)] += 1.0
         lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
         return sla.lu_solve(lu, rewards, check_finite=False), 0
-    P = P.tocsr()
+    P = P.tocsr() if sp.issparse(P) else P
     # matrix-free I - gamma P: no second copy of the (large) sparse matrix
     A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (P @ x), dtype=float)
     count = [0]
@@ -259,8 +185,9 @@ class NPDP:
     states_ : ndarray, shape (n, d)
     theta_ : ndarray, shape (n,)
         Value weights (``theta_i`` is the value of sample i's transition).
-    P_ : ndarray or scipy.sparse.csr_matrix, shape (n, n)
-        Transition matrix between the kernels.
+    P_ : ndarray, scipy.sparse.csr_matrix or FactoredTransition, shape (n, n)
+        Transition matrix between the kernels (dense; sparse; or, on the sparse path with
+        grid integration, the factored operator ``Psi @ W`` that supports ``@`` and ``sum``).
     solver_ : str
         ``"dense"`` or ``"sparse"``.
     n_solver_iter_ : int
@@ -379,12 +306,15 @@ class NPDP:
 
     def _transition_matrix(self, space: KernelSpace, states: np.ndarray, ns3: np.ndarray,
                            sample_w: np.ndarray, nsb: np.ndarray | None,
-                           use_sparse: bool) -> np.ndarray | sp.csr_matrix:
+                           use_sparse: bool) -> np.ndarray | sp.csr_matrix | FactoredTransition:
         n, m, d = ns3.shape
         method = self.p_method
         if method in ("auto", "grid") and nsb is not None and len(space.continuous) and \
-                not use_sparse and (method == "grid" or len(space.continuous) <= 2):
+                (method == "grid" or len(space.continuous) <= 2):
             try:
+                if use_sparse:
+                    return sparse_grid_transition(space, ns3, sample_w, nsb, states,
+                                                  self.unmatched, float(self.truncate))
                 return grid_transition_matrix(space, ns3, sample_w, nsb, states, self.unmatched)
             except GridTooLargeError:
                 if method == "grid":

@@ -30,8 +30,6 @@ def _mixed_data(rng, n=200):
 @pytest.mark.parametrize("p_method", ["auto", "quadrature", "grid", "sampling", "approx"])
 @pytest.mark.parametrize("solver", ["dense", "sparse"])
 def test_constant_reward_gives_c_over_one_minus_gamma(rng, p_method, solver):
-    if p_method == "grid" and solver == "sparse":
-        pytest.skip("grid quadrature is a dense-path method")
     s, _, ns = _linear_data(rng)
     m = NPDP(0.05, 0.8, p_method=p_method, solver=solver, random_state=0)
     m.fit(s, np.full(len(s), 2.5), ns)
@@ -110,6 +108,25 @@ def test_sparse_matches_dense(rng):
     assert_allclose(sp_.theta_, d.theta_, atol=1e-3)
     q = np.linspace(0, 1, 21)[:, None]
     assert_allclose(sp_.value(q), d.value(q), atol=1e-3)
+
+
+def test_sparse_factored_grid_matches_dense_grid(rng):
+    from models.npdp_grid import FactoredTransition
+
+    s, r, ns = _mixed_data(rng, n=300)
+    ns3 = np.repeat(ns[:, None, :], 3, axis=1)
+    ns3[:, :, :2] += 0.05 * rng.standard_normal((300, 3, 2))
+    term = np.zeros((300, 3), dtype=bool)
+    term[:40, 0] = True
+    kw = dict(discrete_dims=[2], next_state_bandwidth=0.1)
+    d = NPDP([0.2, 0.3], 0.9, p_method="grid", **kw).fit(s, r, ns3, terminal=term)
+    f = NPDP([0.2, 0.3], 0.9, solver="sparse", truncate=5.0, **kw).fit(s, r, ns3, terminal=term)
+    assert isinstance(f.P_, FactoredTransition)
+    assert_allclose(f.P_.toarray(), d.P_, atol=1e-4)
+    assert_allclose(f.P_.sum(axis=1), d.P_.sum(1), atol=1e-12)
+    assert_allclose(f.P_.sum(axis=1)[:40], 2.0 / 3.0, atol=1e-12)
+    assert_allclose(f.theta_, d.theta_, atol=1e-3)
+    assert_allclose(f.value(s[:50]), d.value(s[:50]), atol=1e-3)
 
 
 def test_terminal_transitions_lose_mass(rng):
