@@ -30,9 +30,15 @@ def log_likelihoods_whitened(
     x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, chol_inv: np.ndarray, log_det: np.ndarray
 ) -> np.ndarray:
     """:func:`log_likelihoods` with precomputed :func:`whitening` (the online filter's path)."""
-    resid = y[..., None, :] - np.einsum("...d,ked->...ke", x, dynamics)
-    white = np.einsum("kij,...kj->...ki", chol_inv, resid)
-    return -0.5 * (np.sum(white * white, axis=-1) + log_det + y.shape[-1] * _LOG_2PI)
+    n_phases, ds, dim = dynamics.shape
+    mean = (x.reshape(-1, dim) @ dynamics.reshape(n_phases * ds, dim).T).reshape(-1, n_phases, ds)
+    resid = y.reshape(-1, 1, ds) - mean
+    sq = np.empty((resid.shape[0], n_phases))
+    for k in range(n_phases):  # BLAS products, one per phase
+        white = resid[:, k] @ chol_inv[k].T
+        sq[:, k] = np.einsum("md,md->m", white, white)
+    out = -0.5 * (sq + log_det + ds * _LOG_2PI)
+    return out.reshape(*x.shape[:-1], n_phases)
 
 
 def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covariances: np.ndarray):
@@ -79,14 +85,16 @@ def fit_weighted(
         Total weight per phase (phases with ~0 weight should keep their old parameters).
     """
     ds, dim = y.shape[1], x.shape[1]
-    gram = np.einsum("mk,md,me->kde", weights, x, x)
-    ridge = 1e-9 * (np.trace(gram, axis1=1, axis2=2) / dim + 1.0)
-    gram += ridge[:, None, None] * np.eye(dim)
-    rhs = np.einsum("mk,md,me->kde", weights, x, y)
-    theta = np.linalg.solve(gram, rhs).transpose(0, 2, 1)
-    resid = y[:, None, :] - np.einsum("md,ked->mke", x, theta)
+    n_phases = weights.shape[1]
+    theta = np.empty((n_phases, ds, dim))
+    cov = np.empty((n_phases, ds, ds))
     totals = weights.sum(axis=0)
-    cov = np.einsum("mk,mki,mkj->kij", weights, resid, resid)
-    cov /= np.maximum(totals, 1e-12)[:, None, None]
+    for k in range(n_phases):  # BLAS products, one per phase
+        xw = x * weights[:, k : k + 1]
+        gram = xw.T @ x
+        gram += 1e-9 * (np.trace(gram) / dim + 1.0) * np.eye(dim)
+        theta[k] = np.linalg.solve(gram, xw.T @ y).T
+        resid = y - x @ theta[k].T
+        cov[k] = (resid * weights[:, k : k + 1]).T @ resid / max(totals[k], 1e-12)
     cov += (reg + 1e-12) * np.eye(ds)
     return theta, 0.5 * (cov + cov.transpose(0, 2, 1)), totals

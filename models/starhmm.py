@@ -286,7 +286,10 @@ class STARHMM:
         for n, lab in enumerate(labels):
             gamma[n, np.arange(len(lab)), lab] = 0.98 if k > 1 else 1.0
         gamma /= gamma.sum(axis=2, keepdims=True)
-        xi = gamma[:, :-1, :, None] * gamma[:, 1:, None, :]
+        hard = np.zeros_like(gamma)
+        for n, lab in enumerate(labels):
+            hard[n, np.arange(len(lab)), lab] = 1.0
+        xi = hard[:, :-1, :, None] * hard[:, 1:, None, :]
         self.dynamics_ = np.zeros((k, ds, batch["x"].shape[2]))
         self.covariances_ = np.tile(np.eye(ds), (k, 1, 1))
         self.transitions_ = EntryExitTransitions.initial(

@@ -153,7 +153,7 @@ class EntryExitTransitions:
         can_exit = self.off_mask.any(axis=1)
         return np.where(can_exit, _sigmoid(phi @ self.exit_weights.T), 0.0)
 
-    def fit(self, phi: np.ndarray, xi: np.ndarray, reg: float, max_iter: int = 30) -> None:
+    def fit(self, phi: np.ndarray, xi: np.ndarray, reg: float, max_iter: int = 15) -> None:
         """Generalised M-step: refit every exit and entry regression in place (warm start).
 
         Parameters
@@ -182,7 +182,9 @@ class EntryExitTransitions:
                 phi_i, occ_i, exits.sum(axis=1), self.exit_weights[i], reg, max_iter
             )
             if targets.size > 1:
-                moved = exits.sum(axis=1) > _MIN_WEIGHT
+                moved_mass = exits.sum(axis=1)
+                # steps with a negligible chance of leaving carry no entry information
+                moved = moved_mass > max(_MIN_WEIGHT, 1e-4 * moved_mass.max())
                 if moved.any():
                     w = _fit_softmax(
                         phi_i[moved], exits[moved], self.entry_weights[i, targets], reg, max_iter
