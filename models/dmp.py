@@ -256,26 +256,38 @@ def dmp_step(
     decay = np.exp(-gains.alpha_x * dt / time_constant)
     x_mid = x * np.sqrt(decay)
     x_new = x * decay
-    forcing = amp * np.einsum("...db,...b->...d", weights, basis_features(x_mid, centers, widths))
-    if attractor == "goal":
-        span = np.zeros_like(goal)
-    elif y0 is None:
-        raise ValueError("y0 is needed with the minimum_jerk attractor")
-    else:
+    single = weights.ndim == 2 and np.ndim(x) == 0  # the Drake system's case: plain dot products
+
+    def force(phase: float | np.ndarray) -> np.ndarray:
+        phi = basis_features(phase, centers, widths)
+        return amp * (weights @ phi if single else np.einsum("...db,...b->...d", weights, phi))
+
+    forcing = force(x_mid)
+    moving = attractor == "minimum_jerk"
+    if moving:
+        if y0 is None:
+            raise ValueError("y0 is needed with the minimum_jerk attractor")
         span = goal - y0
-    p, dp, _ = reference_profile(x, gains.alpha_x, attractor)
-    e = y - goal + span * (1.0 - p)[..., None]  # deviation from the attractor
-    zd = z - span * dp[..., None]
+        p, dp, _ = reference_profile(x, gains.alpha_x, attractor)
+        e = y - goal + span * (1.0 - p)[..., None]  # deviation from the attractor
+        zd = z - span * dp[..., None]
+    elif attractor != "goal":
+        raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
+    else:
+        e, zd = y - goal, z
     e_new = A[0, 0] * e + A[0, 1] * zd + b[0] * forcing
     zd_new = A[1, 0] * e + A[1, 1] * zd + b[1] * forcing
-    p, dp, ddp = reference_profile(x_new, gains.alpha_x, attractor)
-    y_new = goal - span * (1.0 - p)[..., None] + e_new
-    z_new = zd_new + span * dp[..., None]
-    f_new = amp * np.einsum("...db,...b->...d", weights, basis_features(x_new, centers, widths))
+    f_new = force(x_new)
+    acc = gains.alpha_z * (-gains.beta_z * e_new - zd_new) + f_new
+    if moving:
+        p, dp, ddp = reference_profile(x_new, gains.alpha_x, attractor)
+        y_new = goal - span * (1.0 - p)[..., None] + e_new
+        z_new = zd_new + span * dp[..., None]
+        acc = acc + span * ddp[..., None]
+    else:
+        y_new, z_new = goal + e_new, zd_new
     yd = z_new / time_constant
-    ydd = (
-        gains.alpha_z * (-gains.beta_z * e_new - zd_new) + f_new + span * ddp[..., None]
-    ) / time_constant**2
+    ydd = acc / time_constant**2
     return y_new, z_new, x_new, yd, ydd
 
 

@@ -66,6 +66,16 @@ class Demonstration:
     object_pose: np.ndarray | None = None
 
 
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of one unit quaternion (w, x, y, z): a scalar fast path for the update."""
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
 def _world_to_object(points: np.ndarray, object_pose: np.ndarray) -> np.ndarray:
     return (points - object_pose[:3]) @ quat_to_matrix(object_pose[3:])
 
@@ -319,14 +329,15 @@ class DmpTrajectorySource(LeafSystem):
     def _object_pose(self, context) -> np.ndarray:
         if not self._in_object.HasValue(context):
             return np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
-        X = self._in_object.Eval(context)
-        return np.concatenate([X[:3], X[3:] / np.linalg.norm(X[3:])])
+        X = np.array(self._in_object.Eval(context), dtype=float)
+        X[3:] /= np.sqrt(X[3:] @ X[3:])
+        return X
 
     def _frame(self, prim: Primitive, X_WO: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rotation and origin of the primitive's frame in the world."""
         if prim.frame == "world":
             return np.eye(3), np.zeros(3)
-        return quat_to_matrix(X_WO[3:]), X_WO[:3]
+        return _rotation(X_WO[3:]), X_WO[:3]
 
     # ------------------------------------------------------------------- update
     def _hold_measured(self, context, s: np.ndarray) -> list:
