@@ -78,16 +78,18 @@ class ContactPair:
     ----------
     name : str
         Pair name; the output port is ``contact.<name>`` (e.g. ``left_hand.box``).
-    body_a, body_b : str
-        Body names, either plain (must be unique in the plant) or scoped ``"model::body"``.
+    body_a, body_b : str or tuple of str
+        Body names, either plain (must be unique in the plant) or scoped ``"model::body"``; a tuple
+        makes one side a group of bodies (e.g. a hand's palm and fingers), whose contacts with the
+        other side are pooled.
     frame : str or None
-        Frame of the mean and covariance: ``None`` for ``body_b``'s frame, ``"world"``, or a body
-        name.
+        Frame of the mean and covariance: ``None`` for the frame of ``body_b`` (its first body),
+        ``"world"``, or a body name.
     """
 
     name: str
-    body_a: str
-    body_b: str
+    body_a: str | tuple[str, ...]
+    body_b: str | tuple[str, ...]
     frame: str | None = None
 
 
@@ -122,6 +124,16 @@ def resolve_body(plant: MultibodyPlant, name: str, what: str = "body"):
             "use 'model::body'"
         )
     return matches[0]
+
+
+def _resolve_side(plant: MultibodyPlant, names: str | Sequence[str], what: str) -> list:
+    """Resolve one side of a pair (a body name or a non-empty tuple of names) to bodies."""
+    if isinstance(names, str):
+        return [resolve_body(plant, names, what)]
+    names = list(names)
+    if not names:
+        raise ValueError(f"{what} must name at least one body")
+    return [resolve_body(plant, name, what) for name in names]
 
 
 class ContactDistributions(LeafSystem):
@@ -178,24 +190,29 @@ class ContactDistributions(LeafSystem):
         self._point_key: dict[tuple[int, int], list[int]] = {}
         frame_bodies: list[int | None] = []
         for k, pair in enumerate(pairs):
-            a = resolve_body(plant, pair.body_a, f"pair {pair.name!r} body_a")
-            b = resolve_body(plant, pair.body_b, f"pair {pair.name!r} body_b")
-            if a.index() == b.index():
-                raise ValueError(f"pair {pair.name!r}: body_a and body_b are the same body")
-            ga = [g.get_value() for g in plant.GetCollisionGeometriesForBody(a)]
-            gb = [g.get_value() for g in plant.GetCollisionGeometriesForBody(b)]
-            for body, geoms in ((a, ga), (b, gb)):
-                if not geoms:
+            side_a = _resolve_side(plant, pair.body_a, f"pair {pair.name!r} body_a")
+            side_b = _resolve_side(plant, pair.body_b, f"pair {pair.name!r} body_b")
+            common = {int(x.index()) for x in side_a} & {int(x.index()) for x in side_b}
+            if common:
+                raise ValueError(f"pair {pair.name!r}: body_a and body_b share a body")
+            geoms = {}
+            for body in side_a + side_b:
+                geoms[int(body.index())] = [
+                    g.get_value() for g in plant.GetCollisionGeometriesForBody(body)
+                ]
+                if not geoms[int(body.index())]:
                     raise ValueError(
                         f"pair {pair.name!r}: body {body.name()!r} has no collision geometry"
                     )
-            for i in ga:
-                for j in gb:
-                    _add_key(self._hydro_key, i, j, k)
-            ia, ib = int(a.index()), int(b.index())
-            _add_key(self._point_key, ia, ib, k)
+            for a in side_a:
+                for b in side_b:
+                    ia, ib = int(a.index()), int(b.index())
+                    for i in geoms[ia]:
+                        for j in geoms[ib]:
+                            _add_key(self._hydro_key, i, j, k)
+                    _add_key(self._point_key, ia, ib, k)
             if pair.frame is None:
-                frame_bodies.append(ib)
+                frame_bodies.append(int(side_b[0].index()))
             elif pair.frame == WORLD_FRAME:
                 frame_bodies.append(None)
             else:
@@ -203,7 +220,6 @@ class ContactDistributions(LeafSystem):
                     int(resolve_body(plant, pair.frame, f"pair {pair.name!r} frame").index())
                 )
         self._frame_bodies = frame_bodies
-        self._needs_poses = any(f is not None for f in frame_bodies)
 
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())

@@ -240,8 +240,14 @@ def test_bad_configuration_errors():
         ContactDistributions(plant, [ContactPair("ball.box", "robot::ball", "box")])
     with pytest.raises(ValueError, match="unique"):
         ContactDistributions(plant, [ContactPair("a", "ball", "box")] * 2)
-    with pytest.raises(ValueError, match="same body"):
+    with pytest.raises(ValueError, match="share a body"):
         ContactDistributions(plant, [ContactPair("a", "ball", "ball")])
+    with pytest.raises(ValueError, match="share a body"):
+        ContactDistributions(plant, [ContactPair("a", ("ball", "box"), ("box",))])
+    with pytest.raises(ValueError, match="'finger'"):
+        ContactDistributions(plant, [ContactPair("a", ("ball", "finger"), "box")])
+    with pytest.raises(ValueError, match="at least one body"):
+        ContactDistributions(plant, [ContactPair("a", (), "box")])
     with pytest.raises(ValueError, match="no collision geometry"):
         ContactDistributions(plant, [ContactPair("a", "ball", "world")])
     with pytest.raises(ValueError, match="update_period"):
@@ -276,3 +282,27 @@ def test_sampled_variant_holds_the_last_sample(settled):
         assert held[1] == pytest.approx(direct[1], rel=0.02)
         assert_allclose(held[3:6], direct[3:6], atol=5e-4)
     assert np.all(dist.get_pair_output_port("ball.table").Eval(ctx) == 0.0)
+
+
+def test_group_of_bodies_pools_their_contacts(settled):
+    """("ball", "box") against the table: only the box touches the table, so the group equals
+    box.table; (table, ball) against the box pools both of the box's contacts."""
+    diagram, plant, _, root = settled
+    group = ContactDistributions(plant, [
+        ContactPair("ballbox.table", ("ball", "box"), "table", frame="box"),
+        ContactPair("tableball.box", ("table", "ball"), "box"),
+    ])
+    ctx = group.CreateDefaultContext()
+    pctx = plant.GetMyContextFromRoot(root)
+    group.get_contact_results_input_port().FixValue(
+        ctx, plant.get_contact_results_output_port().Eval(pctx))
+    group.get_body_poses_input_port().FixValue(ctx, plant.get_body_poses_output_port().Eval(pctx))
+    out = group.compute(ctx)
+    box_table = read(settled[2], root, "box.table").to_vector()
+    assert_allclose(out[0], box_table, rtol=1e-12, atol=1e-15)
+    # pooled: force adds up (table pushes up with (M_BOX + M_BALL) g, ball down with M_BALL g)
+    ball_box = read(settled[2], root, "ball.box")
+    assert out[1][1] == pytest.approx(box_table[1] + ball_box.normal_force, rel=1e-9)
+    assert out[1][2] == pytest.approx(box_table[2] + ball_box.area, rel=1e-9)
+    # the pooled mean lies between the bottom (z = -0.05) and top (z = +0.05) faces
+    assert -0.05 < out[1][5] < 0.05
