@@ -4,7 +4,7 @@ import numpy as np
 from numpy.testing import assert_allclose
 from pydrake.geometry import Box, Cylinder, Role, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.tree import JointActuatorIndex
+from pydrake.multibody.tree import ForceElementIndex, JointActuatorIndex, PrismaticSpring
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -173,3 +173,22 @@ def test_fingertips_and_pin_press_a_compliant_box():
         "left_hand::pin_stalk_collision",
     } <= touching
     assert "left_hand::pad_collision" not in touching  # the pad is 4 cm behind the fingertips
+
+
+def test_sprung_pin_variant_has_a_passive_spring_joint():
+    builder, plant, scene_graph = make_builder_plant()
+    hand = add_model(plant, model_path("hand_sprung_pin"), "left_hand")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("palm", hand))
+    plant.Finalize()
+    assert plant.num_positions() == 3  # two fingers + the pin
+    assert plant.num_actuators() == 2  # the pin is passive
+    joint = plant.GetJointByName("pin_joint", hand)
+    assert_allclose(joint.position_lower_limits(), [-0.003])
+    assert_allclose(joint.position_upper_limits(), [0.0])
+    springs = [plant.get_force_element(ForceElementIndex(i)) for i in
+               range(plant.num_force_elements())]
+    (spring,) = [f for f in springs if isinstance(f, PrismaticSpring)]
+    assert spring.stiffness() == 500.0 and spring.joint().name() == "pin_joint"
+    context = plant.CreateDefaultContext()
+    p_tip = plant.GetFrameByName("pin_tip", hand).CalcPoseInWorld(context).translation()
+    assert_allclose(p_tip, [0, 0.008, 0.0785], atol=1e-12)  # the same apex as hand.sdf at q = 0
