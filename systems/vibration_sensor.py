@@ -313,10 +313,11 @@ class VibrationSensor(LeafSystem):
 
     Ports
     -----
-    Inputs ``pin.contact_force`` (3, N, world frame, the contact force on the pin, e.g. from
-    :class:`PinContactForce`) and the optional ``robot.vibration`` (1, N force-equivalent;
-    unconnected means 0). Outputs ``vibration.signal`` (1) and ``vibration.window`` (N, oldest
-    first), both read from the discrete state (no direct feedthrough).
+    Inputs ``pin.contact_force`` (3; newtons, world frame: the contact force on the pin, e.g. from
+    :class:`PinContactForce`) and the optional ``robot.vibration`` (1; newton-equivalent,
+    unconnected means 0). Outputs ``vibration.signal`` (1) and ``vibration.window``
+    (``window_size`` samples, oldest first), both read from the discrete state (no direct
+    feedthrough).
 
     Context state: one discrete group ``[filter state (5), window ring buffer (N), write index,
     sample counter, last signal]``.

@@ -260,7 +260,8 @@ def gantry_sdf(plate_uri: str, pin_radius: float, pin_mass: float) -> str:
 def stroke(tmp_path, name, heights, *, speed=0.1, dt=2e-4, rate=5000.0, duration=0.4,
            settle=0.05, pin_radius=0.001, pin_mass=0.05, robot_noise=None):
     """Drag the pin across the plate at constant speed; return (t, signal, force (3, n))."""
-    plate = ridge_plate(tmp_path / f"{name}.obj", heights)
+    # the plate spans the stroke plus 5 mm at each end
+    plate = ridge_plate(tmp_path / f"{name}.obj", heights, length=speed * duration + 0.01)
     sdf_path = tmp_path / f"{name}.sdf"
     sdf_path.write_text(gantry_sdf(plate.name, pin_radius, pin_mass))
     builder = DiagramBuilder()
