@@ -104,12 +104,12 @@ def _grids():
     from models.value_baselines import DSDP, KTD, LSTD
 
     npdp = [dict(bandwidth=h, next_state_bandwidth=f * h) for h, f in
-            itertools.product(np.geomspace(0.008, 0.08, 12), (0.5, 1.0))]
+            itertools.product(np.geomspace(0.004, 0.04, 8), (1.0, 2.0, 4.0))]
     lstd = [dict(n_features=k, width_factor=w) for k, w in
-            itertools.product((6, 8, 10, 12, 15, 18, 22, 28), (0.5, 1.0, 2.0))]
+            itertools.product((8, 10, 12, 15, 18, 22, 28, 35), (0.25, 0.5, 1.0))]
     ktd = [dict(bandwidth=h, regularization=lam) for h, lam in
-           itertools.product(np.geomspace(0.01, 0.1, 8), (1e-3, 1e-2, 1e-1))]
-    dsdp = [dict(n_bins=b) for b in range(4, 28)]
+           itertools.product(np.geomspace(0.02, 0.2, 6), (1e-3, 1e-2, 1e-1, 1.0))]
+    dsdp = [dict(n_bins=b) for b in range(6, 54, 2)]
     return {
         "NPDP": (lambda c: NPDP(c["bandwidth"], GAMMA, p_method="grid",
                                 next_state_bandwidth=c["next_state_bandwidth"]), npdp),
