@@ -1,8 +1,8 @@
 """Free rigid boxes (the objects the hands grasp) as generated SDFormat.
 
 A box is one body whose frame is at its centre (x depth, y width between the two hands, z height),
-with the inertia of a uniform solid box and hydroelastic contact: compliant by default (so that the
-box presses into the rigid table and both hands' compliant pads, which are compliant themselves).
+with the inertia of a uniform solid box and hydroelastic contact: compliant by default, so it makes
+compliant-rigid contact with the table and compliant-compliant contact with the hands' pads.
 
 Frames ``face_pos_x`` ... ``face_neg_z`` sit at the centre of each face with +z pointing out of the
 box, so a hand's ``palm_contact`` frame can be aligned against one with a half-turn about x.
@@ -137,7 +137,7 @@ def make_box_sdf(
         ``True``: compliant hydroelastic box with ``modulus``; ``False``: rigid hydroelastic.
     modulus : float
         Hydroelastic modulus in Pa (1e6-1e7: a stiff cardboard / plastic box). With 5e6 a 1 kg
-        box of 0.2 x 0.3 m footprint sinks ~ 2 um into the rigid table.
+        box of 0.2 x 0.3 m footprint rests 8 um deep in the rigid table (measured).
     relaxation_time : float
         SAP linear dissipation time scale, s.
     color : sequence of 4 float
