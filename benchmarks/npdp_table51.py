@@ -208,6 +208,7 @@ def run(n_eval: int, n_tune: int, processes: int, n_mc: int = 50_000, n_nodes: i
         "n_mc_trajectories": n_traj, "mc_se_max": float(mc_se.max()),
         "mc_vs_dense_max_abs": float(np.abs(mc - ref["dense_grid"]).max()),
         "mc_vs_dense_max_z": float(np.max(np.abs(mc - ref["dense_grid"]) / mc_se)),
+        "mc_vs_dense_mean_z2": float(np.mean(((mc - ref["dense_grid"]) / mc_se) ** 2)),
         "value_range": [float(v_dense.min()), float(np.interp(EVAL_GRID, g, v_dense).max())],
         "chosen": {n: {k: float(v) for k, v in cfg.items()} for n, cfg in chosen},
         "tuning_score": {n: best[n][1] for n in grids},
@@ -232,7 +233,10 @@ def summary(errs: dict[str, list]) -> dict[str, dict[str, tuple[float, float]]]:
 
 
 def comparisons(errs: dict[str, list], base: str = "NPDP") -> list[dict]:
-    """NPDP minus each other method, paired over trials and unpaired (both with 2-SE flags)."""
+    """NPDP minus each other method, paired over trials and unpaired (both with 2-SE flags),
+    plus the robust view: median paired difference, fraction of trials NPDP wins, sign test."""
+    from scipy.stats import binomtest
+
     rows = []
     b = np.asarray(errs[base])
     for name, e in errs.items():
@@ -243,11 +247,25 @@ def comparisons(errs: dict[str, list], base: str = "NPDP") -> list[dict]:
             d = b[:, k] - e[:, k]
             se_p = d.std(ddof=1) / np.sqrt(len(d))
             se_u = np.sqrt(b[:, k].var(ddof=1) / len(b) + e[:, k].var(ddof=1) / len(e))
+            wins = int(np.sum(d < 0))
+            p_sign = binomtest(wins, int(np.sum(d != 0)), 0.5).pvalue if np.any(d != 0) else 1.0
             rows.append({"other": name, "metric": m, "diff": float(d.mean()),
                          "se_paired": float(se_p), "se_unpaired": float(se_u),
                          "paired_2se": bool(abs(d.mean()) > 2 * se_p),
-                         "unpaired_2se": bool(abs(d.mean()) > 2 * se_u)})
+                         "unpaired_2se": bool(abs(d.mean()) > 2 * se_u),
+                         "median_diff": float(np.median(d)),
+                         "npdp_win_fraction": wins / len(d), "sign_test_p": float(p_sign)})
     return rows
+
+
+def medians(errs: dict[str, list]) -> dict[str, dict[str, float]]:
+    """Median, 90th percentile and maximum of each metric per method."""
+    out = {}
+    for name, e in errs.items():
+        e = np.asarray(e)
+        out[name] = {m: (float(np.median(e[:, k])), float(np.percentile(e[:, k], 90)),
+                         float(e[:, k].max())) for k, m in enumerate(METRICS)}
+    return out
 
 
 def _fmt(ms: tuple[float, float]) -> str:
@@ -268,7 +286,9 @@ def write_markdown(res: dict, path: Path, command: str) -> str:
         f"evaluation trials. True value range on [0, 1]: up to {res['value_range'][1]:.2f}.", "",
         f"Ground truth: Monte Carlo with {res['n_mc_trajectories']} trajectories (max SE per grid "
         f"point {res['mc_se_max']:.4f}); exact dense-grid solution as a check: max |MC - grid| = "
-        f"{res['mc_vs_dense_max_abs']:.4f} ({res['mc_vs_dense_max_z']:.1f} MC standard errors).",
+        f"{res['mc_vs_dense_max_abs']:.4f} ({res['mc_vs_dense_max_z']:.1f} MC standard errors at "
+        f"worst over {len(EVAL_GRID)} points; mean squared z = {res['mc_vs_dense_mean_z2']:.2f}, "
+        "1 if they agree up to MC noise).",
         "",
         f"Tuning: each method gets the same budget, {res['n_configs']['NPDP']} configurations "
         f"scored by mean E_unif (vs the dense-grid value) on {res['n_tune']} tuning trials from a "
@@ -286,6 +306,13 @@ def write_markdown(res: dict, path: Path, command: str) -> str:
         seed = SEED_TABLE.get(name)
         seed_s = " | ".join(_fmt(x) for x in seed) if seed else "- | - | -"
         lines.append(f"| {name} | " + " | ".join(_fmt(st[m]) for m in METRICS) + f" | {seed_s} |")
+    lines += ["", "The error distributions are skewed (a few trials with very large errors can "
+              "dominate a mean), so here are median / 90th percentile / maximum over the "
+              "evaluation trials (vs Monte Carlo):", "",
+              "| method | E_unif | E_samp | E_max |", "|---|---|---|---|"]
+    for name, st in medians(res["errors_mc"]).items():
+        lines.append(f"| {name} | " + " | ".join(
+            f"{st[m][0]:.4f} / {st[m][1]:.4f} / {st[m][2]:.3g}" for m in METRICS) + " |")
     lines += ["", "Against the exact dense-grid solution:", "",
               "| method | E_unif | E_samp | E_max |", "|---|---|---|---|"]
     for name, st in dn.items():
@@ -293,12 +320,14 @@ def write_markdown(res: dict, path: Path, command: str) -> str:
     lines += ["", "NPDP minus each other method (vs Monte Carlo; negative = NPDP better); "
               "'>2SE' marks differences larger than two standard errors (paired over the same "
               "trials / unpaired):", "",
-              "| other | metric | NPDP - other | SE paired | SE unpaired | >2SE paired | "
-              ">2SE unpaired |", "|---|---|---|---|---|---|---|"]
+              "| other | metric | NPDP - other (mean) | SE paired | SE unpaired | >2SE paired | "
+              ">2SE unpaired | median paired diff | NPDP better in | sign test p |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for c in comparisons(res["errors_mc"]):
         lines.append(f"| {c['other']} | {c['metric']} | {c['diff']:+.4f} | {c['se_paired']:.4f}"
                      f" | {c['se_unpaired']:.4f} | {'yes' if c['paired_2se'] else 'no'} | "
-                     f"{'yes' if c['unpaired_2se'] else 'no'} |")
+                     f"{'yes' if c['unpaired_2se'] else 'no'} | {c['median_diff']:+.4f} | "
+                     f"{100 * c['npdp_win_fraction']:.0f}% | {c['sign_test_p']:.2g} |")
     lines += ["", "![value functions](npdp_table51.png)", ""]
     text = "\n".join(lines)
     path.write_text(text)
@@ -349,6 +378,7 @@ def main() -> None:
         text = text.replace("npdp_table51.png", f"{stem}.png")
         (RESULTS / f"{stem}.md").write_text(text)
     summ = {"summary_mc": summary(res["errors_mc"]), "summary_dense": summary(res["errors_dense"]),
+            "medians_mc": medians(res["errors_mc"]),
             "comparisons_mc": comparisons(res["errors_mc"]), "seed_table": SEED_TABLE, **res}
     (RESULTS / f"{stem}.json").write_text(json.dumps(summ, indent=1))
     print(text)
