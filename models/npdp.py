@@ -315,7 +315,10 @@ class NPDP:
                 if use_sparse:
                     return sparse_grid_transition(space, ns3, sample_w, nsb, states,
                                                   self.unmatched, float(self.truncate))
-                return grid_transition_matrix(space, ns3, sample_w, nsb, states, self.unmatched)
+                # the dense Psi is (n m) x nodes: keep it under ~160 MB
+                cap = 20_000 if method == "grid" else max(1, min(20_000, 20_000_000 // (n * m)))
+                return grid_transition_matrix(space, ns3, sample_w, nsb, states, self.unmatched,
+                                              max_grid=cap)
             except GridTooLargeError:
                 if method == "grid":
                     raise

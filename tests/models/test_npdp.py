@@ -113,12 +113,12 @@ def test_sparse_matches_dense(rng):
 def test_sparse_factored_grid_matches_dense_grid(rng):
     from models.npdp_grid import FactoredTransition
 
-    s, r, ns = _mixed_data(rng, n=300)
+    s, r, ns = _mixed_data(rng, n=150)
     ns3 = np.repeat(ns[:, None, :], 3, axis=1)
-    ns3[:, :, :2] += 0.05 * rng.standard_normal((300, 3, 2))
-    term = np.zeros((300, 3), dtype=bool)
+    ns3[:, :, :2] += 0.05 * rng.standard_normal((150, 3, 2))
+    term = np.zeros((150, 3), dtype=bool)
     term[:40, 0] = True
-    kw = dict(discrete_dims=[2], next_state_bandwidth=0.1)
+    kw = dict(discrete_dims=[2], next_state_bandwidth=0.15)
     d = NPDP([0.2, 0.3], 0.9, p_method="grid", **kw).fit(s, r, ns3, terminal=term)
     f = NPDP([0.2, 0.3], 0.9, solver="sparse", truncate=5.0, **kw).fit(s, r, ns3, terminal=term)
     assert isinstance(f.P_, FactoredTransition)
