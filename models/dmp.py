@@ -24,8 +24,11 @@ amplitude, computed from the start ``y0`` and goal ``g`` by the amplitude rule:
   demonstration, grows only by ``eta`` per unit of extra goal distance (a larger goal stays
   inside a workspace bound the standard rule would cross), never changes sign (a goal on the
   other side of the start keeps the demonstrated approach side) and never collapses to zero.
-- Dimensions whose demonstrated ``|g - y0|`` is below ``1e-3`` of their range (a lateral
-  excursion that returns) use the fixed amplitude ``a = 1`` under both rules.
+- Dimensions whose demonstrated ``|g - y0|`` is below ``1e-3`` of their own range (a lateral
+  excursion that returns) or below ``amplitude_tol`` (default 1%) of the largest demonstrated
+  ``|g - y0|`` (a dimension that barely moved, e.g. a hand kept in a plane) use the fixed
+  amplitude ``a = 1`` under both rules: scaling them by ``(g - y0) / a_ref`` would blow a
+  sub-millimetre demonstration up into a violent movement from a new start.
 
 Attractor (``attractor`` parameter). ``"goal"`` is Ijspeert's fixed attractor ``g``. With
 ``"minimum_jerk"`` the spring tracks the moving reference ``r(t) = y0 + (g - y0) p(s)``,
@@ -306,6 +309,9 @@ class DMP:
         Kroemer's coupling of the amplitude to the goal distance (0.25 in the thesis).
     attractor : {"goal", "minimum_jerk"}
         Fixed goal (Ijspeert 2013) or moving minimum-jerk attractor (module docstring).
+    amplitude_tol : float
+        Dimensions with a demonstrated ``|g - y0|`` below this fraction of the largest one use a
+        fixed amplitude (module docstring).
     width : float
         Basis width relative to the spacing of neighbouring centres.
     regularization : float
@@ -336,6 +342,7 @@ class DMP:
         amplitude_rule: str = "standard",
         eta: float = 0.25,
         attractor: str = "goal",
+        amplitude_tol: float = 0.01,
         width: float = 0.75,
         regularization: float = 1e-8,
         gains: DmpGains | None = None,
@@ -345,6 +352,7 @@ class DMP:
         self.amplitude_rule = amplitude_rule
         self.eta = eta
         self.attractor = attractor
+        self.amplitude_tol = amplitude_tol
         self.width = width
         self.regularization = regularization
         self.gains = gains
@@ -364,6 +372,7 @@ class DMP:
         if not 0.0 <= self.eta <= 1.0:
             raise ValueError(f"eta must be in [0, 1], got {self.eta!r}")
         check_positive(self.width, "width")
+        check_positive(self.amplitude_tol, "amplitude_tol", allow_zero=True)
         check_positive(self.regularization, "regularization", allow_zero=True)
         return self.gains if self.gains is not None else DmpGains()
 
@@ -417,7 +426,9 @@ class DMP:
         goals = np.array([Yi[-1] for _, Yi in demos])
         a_ref = np.mean(goals - y0s, axis=0)
         spans = np.max([np.ptp(Yi, axis=0) for _, Yi in demos], axis=0)
-        fixed = np.abs(a_ref) <= _DEGENERATE_RATIO * np.maximum(spans, 1e-12)
+        fixed = (np.abs(a_ref) <= _DEGENERATE_RATIO * np.maximum(spans, 1e-12)) | (
+            np.abs(a_ref) < self.amplitude_tol * np.max(np.abs(a_ref))
+        )
 
         features, targets = [], []
         for (ti, Yi), y0, g in zip(demos, y0s, goals, strict=True):
@@ -599,7 +610,7 @@ class DMP:
             {
                 "n_dims": self.n_dims, "n_basis": self.n_basis,
                 "amplitude_rule": self.amplitude_rule, "eta": self.eta, "width": self.width,
-                "attractor": self.attractor,
+                "attractor": self.attractor, "amplitude_tol": self.amplitude_tol,
                 "regularization": self.regularization, "duration": self.duration_,
                 "alpha_z": g.alpha_z, "beta_z": g.beta_z, "alpha_x": g.alpha_x,
             },
@@ -612,7 +623,8 @@ class DMP:
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         dmp = cls(
             meta["n_dims"], meta["n_basis"], amplitude_rule=meta["amplitude_rule"],
-            eta=meta["eta"], attractor=meta["attractor"], width=meta["width"],
+            eta=meta["eta"], attractor=meta["attractor"], amplitude_tol=meta["amplitude_tol"],
+            width=meta["width"],
             regularization=meta["regularization"], gains=gains,
         )  # fmt: skip
         dmp.gains_ = dmp._check_params()

@@ -151,8 +151,12 @@ class Primitive:
         n_basis : int
         tau : float
         **dmp_kwargs
-            Passed to :class:`models.dmp.DMP` (e.g. ``amplitude_rule``, ``attractor``).
+            Passed to :class:`models.dmp.DMP` (e.g. ``amplitude_rule``). The default attractor
+            here is ``"minimum_jerk"``: from a start far from the demonstrated one the hand then
+            follows a minimum-jerk reach plus the demonstrated deviation, instead of the fast
+            spring response of the fixed goal attractor.
         """
+        dmp_kwargs.setdefault("attractor", "minimum_jerk")
         demos = [demonstrations] if isinstance(demonstrations, Demonstration) else list(
             demonstrations
         )

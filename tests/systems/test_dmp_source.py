@@ -256,3 +256,92 @@ def test_bad_input_raises_clear_errors(library) -> None:
     bad.hand_poses["right_hand"][3, 0] = np.nan
     with pytest.raises(ValueError, match="contains NaN"):
         Primitive.learn("reach", bad)
+
+
+# --------------------------------------------------------------------------- in the station
+TARGET_B = np.array([0.0, -0.20, 0.082])  # right palm before the grasp, in the box frame
+
+
+def _record_station_reach(move_time: float = 1.5, settle: float = 0.8) -> Demonstration:
+    """Command a reach to TARGET_B in the bimanual_box station and log the measured palm."""
+    from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from diagrams.station import make_station
+
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station("bimanual_box"))
+    ctx0 = station.CreateDefaultContext()
+    p0 = station.GetOutputPort("right_hand.pose").Eval(ctx0).copy()
+    box = station.GetOutputPort("box.pose").Eval(ctx0).copy()
+    s0 = (p0[:3] - box[:3]) @ quat_to_matrix(box[3:])
+    t = np.linspace(0.0, move_time + settle, 181)
+    late = np.minimum(t * 1.6 / move_time, 1.0)
+    p_B = np.column_stack([
+        minimum_jerk(t, [s0[0]], [TARGET_B[0]], move_time)[:, 0],
+        minimum_jerk(t, [s0[1]], [TARGET_B[1]], move_time)[:, 0],  # ends moving along +y_box
+        minimum_jerk(late, [s0[2]], [TARGET_B[2]], 1.0)[:, 0],
+    ])  # fmt: skip
+    poses = np.column_stack([_to_world(p_B, box), np.tile(p0[3:], (len(t), 1))])
+    command = builder.AddSystem(TrajectorySource(
+        PiecewisePolynomial.CubicShapePreserving(t, poses.T, zero_end_point_derivatives=True)))
+    command.set_name("teacher")
+    builder.Connect(command.get_output_port(), station.GetInputPort("right_hand.pose_desired"))
+    log = LogVectorOutput(station.GetOutputPort("right_hand.pose"), builder, publish_period=0.01)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(move_time + settle)
+    data = log.FindLog(simulator.get_context())
+    return Demonstration(data.sample_times(), {"right_hand": data.data().T}, box)
+
+
+@pytest.mark.slow
+def test_station_plays_a_learned_reach_to_a_moved_box_within_joint_limits() -> None:
+    """bimanual_box: learn a reach from a recorded station run, play it to a moved, turned box."""
+    from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+    from diagrams.scenario import load_scenario
+    from diagrams.station import make_station
+
+    primitive = Primitive.learn("reach_right", _record_station_reach(), orientation="dmp")
+    scenario = load_scenario("bimanual_box")
+    scenario.boxes[0].xyz = [0.55, 0.06, 0.825]
+    scenario.boxes[0].yaw_deg = 15.0
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(scenario))
+    source = builder.AddSystem(DmpTrajectorySource([primitive], control_period=0.01))
+    for h in HANDS:
+        builder.Connect(station.GetOutputPort(f"{h}.pose"), source.GetInputPort(f"{h}.pose"))
+        builder.Connect(source.GetOutputPort(f"{h}.pose_desired"),
+                        station.GetInputPort(f"{h}.pose_desired"))  # fmt: skip
+    builder.Connect(station.GetOutputPort("box.pose"), source.GetInputPort("object.pose"))
+    for name, value in (("primitive.index", 0.0), ("primitive.trigger", 1.0)):
+        constant = builder.AddSystem(ConstantVectorSource([value]))
+        constant.set_name(name)
+        builder.Connect(constant.get_output_port(), source.GetInputPort(name))
+    logs = {name: LogVectorOutput(station.GetOutputPort(name), builder, publish_period=0.001)
+            for name in ("right_arm.position", "right_arm.velocity", "left_arm.position",
+                         "left_arm.velocity", "right_hand.pose", "left_hand.pose",
+                         "box.pose")}  # fmt: skip
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(primitive.duration + 0.5)
+    ctx = simulator.get_context()
+    data = {name: log.FindLog(ctx).data().T for name, log in logs.items()}
+    box = data["box.pose"][-1]
+    R = quat_to_matrix(box[3:])
+    error = data["right_hand.pose"][-1, :3] - _to_world(TARGET_B, box)
+    assert abs(error @ R[:, 1]) < 0.01  # along the approach direction (+y of the box)
+    assert np.linalg.norm(error) < 0.01
+    assert np.linalg.norm(data["box.pose"][-1, :3] - data["box.pose"][0, :3]) < 1e-3  # untouched
+    left = data["left_hand.pose"][:, :3]
+    assert np.max(np.linalg.norm(left - left[0], axis=1)) < 2e-3  # the idle hand holds
+    plant = station.GetSubsystemByName("plant")
+    for arm in ("left_arm", "right_arm"):
+        inst = plant.GetModelInstanceByName(arm)
+        lo = plant.GetPositionsFromArray(inst, plant.GetPositionLowerLimits())
+        hi = plant.GetPositionsFromArray(inst, plant.GetPositionUpperLimits())
+        vmax = plant.GetVelocitiesFromArray(inst, plant.GetVelocityUpperLimits())
+        q, v = data[f"{arm}.position"], data[f"{arm}.velocity"]
+        assert np.all((q >= lo) & (q <= hi)), arm
+        assert np.all(np.abs(v) <= vmax), (arm, np.max(np.abs(v) / vmax))
