@@ -142,7 +142,9 @@ def make_station(scenario: Scenario | str, meshcat: Meshcat | None = None) -> Di
     plant.Finalize()
     for arm in scenario.arms:
         h = instances[arm.hand_name]
-        plant.SetDefaultPositions(h, np.full(plant.num_positions(h), 0.5 * arm.initial_grip))
+        for actuator in plant.GetJointActuatorIndices(h):  # the finger joints (a sprung pin
+            joint = plant.get_joint_actuator(actuator).joint()  # joint is passive)
+            joint.set_default_positions([0.5 * arm.initial_grip])
 
     poses: dict = {}
     for arm in scenario.arms:
@@ -162,7 +164,10 @@ def make_station(scenario: Scenario | str, meshcat: Meshcat | None = None) -> Di
         )
         hold = builder.AddSystem(
             HandCommandHold(
-                scenario.control_period, ctrl.X_W_hand0, arm.initial_grip, plant.num_positions(h)
+                scenario.control_period,
+                ctrl.X_W_hand0,
+                arm.initial_grip,
+                plant.num_actuated_dofs(h),
             )
         )
         hold.set_name(f"{arm.hand_name}.command")

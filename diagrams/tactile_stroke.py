@@ -73,15 +73,16 @@ class StrokeResult:
         return self.vibration[(self.t_sensor >= a) & (self.t_sensor <= b)]
 
 
-def pin_offset() -> RigidTransform:
-    """Pose of the pin tip in the palm-contact frame (fingers closed), from the hand model."""
+def pin_offset(hand_model: str = "hand.sdf") -> RigidTransform:
+    """Pose of the pin tip in the palm-contact frame (fingers closed, pin spring at rest), from
+    the hand model file in ``sdf/``."""
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
     import sdf
 
     plant = MultibodyPlant(0.0)
-    (hand,) = Parser(plant).AddModels(str(sdf.model_path("hand.sdf")))
+    (hand,) = Parser(plant).AddModels(str(sdf.model_path(hand_model)))
     plant.Finalize()
     context = plant.CreateDefaultContext()
     palm = plant.GetFrameByName("palm_contact", hand)
@@ -112,7 +113,7 @@ def stroke_scenario(
     ``only_plate``, only the stroked plate loaded, which keeps the build fast)."""
     scenario = load_scenario(scenario) if isinstance(scenario, str) else dc.replace(scenario)
     plate = _plate(scenario, config.plate)
-    X_C_tip = pin_offset()
+    X_C_tip = pin_offset(scenario.arms[0].hand_model)
     X_WP = _plate_frame(plate)
     p0 = X_WP @ np.array([config.start[0], config.start[1], 1e-3])
     start = _palm_pose_for_pin(p0, X_C_tip)
@@ -140,7 +141,7 @@ def run_stroke(
     plate = _plate(scenario, config.plate)
     hand = scenario.arms[0].hand_name
     X_WP = _plate_frame(plate)
-    X_C_tip = pin_offset()
+    X_C_tip = pin_offset(scenario.arms[0].hand_model)
     dt = scenario.control_period
     direction = np.array(
         [np.cos(np.radians(config.angle_deg)), np.sin(np.radians(config.angle_deg))]

@@ -9,6 +9,9 @@ control_period: 0.002
 arms:
   - name: arm
     hand_name: hand
+    # the pin on a passive spring joint (500 N/m, 2 g): a welded pin on the 0.58 kg hand cannot
+    # follow a texture at tens of Hz and bounces from crest to crest
+    hand_model: hand_sprung_pin.sdf
     base_xyz: [0.0, 0.0, 0.75]
     base_rpy_deg: [0.0, 0.0, 0.0]
     # palm facing down; the pin tip is 4.85 cm below the palm pad and 8 mm to its +y side:
