@@ -235,3 +235,33 @@ def test_far_queries_are_finite_nearest_kernel(rng):
         m = NPDP(0.01, 0.9, solver=solver).fit(s, r, ns)
         v = m.value(np.array([[50.0], [-50.0]]))
         assert_allclose(v, m.theta_[[np.argmax(s[:, 0]), np.argmin(s[:, 0])]], rtol=1e-12)
+
+
+def _bench():
+    import sys
+    from pathlib import Path
+
+    path = str(Path(__file__).resolve().parents[2] / "benchmarks")
+    if path not in sys.path:
+        sys.path.insert(0, path)
+    import npdp_table51
+
+    return npdp_table51
+
+
+def test_benchmark_ground_truths_agree():
+    b = _bench()
+    g, v = b.dense_grid_value(1200)
+    mc, se, n_traj = b.monte_carlo_value(10_000)
+    assert n_traj >= 10_000
+    z = (mc - np.interp(b.EVAL_GRID, g, v)) / se
+    assert np.mean(z**2) < 2.0  # agreement up to Monte Carlo noise
+
+
+@pytest.mark.slow
+def test_benchmark_quick_run_npdp_beats_histogram():
+    b = _bench()
+    res = b.run(n_eval=10, n_tune=3, processes=1, n_mc=20_000, n_nodes=1500)
+    summ = b.summary(res["errors_mc"])
+    assert summ["NPDP"]["E_unif"][0] < summ["DSDP"]["E_unif"][0]
+    assert set(res["chosen"]) == {"NPDP", "LSTD", "KTD", "DSDP", "NPDP (closed-form P approx.)"}
