@@ -1,0 +1,328 @@
+"""Pure numerical core of the discrete DMP (see :mod:`models.dmp` for the equations).
+
+Functions without state: the minimum-jerk profile, the normalised basis, the attractor profile,
+the amplitude rules, the exact spring-damper discretisation, the one-step update used by the
+Drake system (:func:`dmp_step`) and the vectorised batch integration (:func:`integrate_batch`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import expm
+
+__all__ = [
+    "AMPLITUDE_RULES",
+    "ATTRACTORS",
+    "DmpGains",
+    "amplitude",
+    "basis_features",
+    "dmp_step",
+    "integrate_batch",
+    "minimum_jerk",
+    "reference_profile",
+    "transition_matrices",
+]
+
+AMPLITUDE_RULES = ("standard", "kroemer")
+ATTRACTORS = ("goal", "minimum_jerk")
+
+
+@dataclass(frozen=True)
+class DmpGains:
+    """Constant gains shared by the transformation and canonical systems (dimensionless)."""
+
+    alpha_z: float = 25.0
+    beta_z: float = 6.25
+    alpha_x: float = float(np.log(100.0))  # x(T) = 0.01 at the end of the demonstration
+
+
+def minimum_jerk(t: np.ndarray, y0: np.ndarray, g: np.ndarray, duration: float) -> np.ndarray:
+    """Minimum-jerk interpolation ``y0 + (g - y0)(10 s^3 - 15 s^4 + 6 s^5)``, ``s = t / duration``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Times in seconds (clipped to ``[0, duration]``).
+    y0, g : ndarray, shape (n_dims,)
+        Start and goal.
+    duration : float
+        Movement time in seconds.
+
+    Returns
+    -------
+    ndarray, shape (T, n_dims)
+    """
+    s = np.clip(np.asarray(t, dtype=float) / duration, 0.0, 1.0)[:, None]
+    y0 = np.atleast_1d(np.asarray(y0, dtype=float))
+    g = np.atleast_1d(np.asarray(g, dtype=float))
+    return y0 + (g - y0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+
+
+def basis_features(x: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """Normalised, phase-gated basis ``psi_i(x) x / sum_j psi_j(x)``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (...)
+        Phase values in (0, 1].
+    centers, widths : ndarray, shape (n_basis,)
+
+    Returns
+    -------
+    ndarray, shape (..., n_basis)
+    """
+    x = np.asarray(x, dtype=float)
+    psi = np.exp(-widths * (x[..., None] - centers) ** 2)
+    return psi * (x[..., None] / np.maximum(psi.sum(axis=-1, keepdims=True), 1e-300))
+
+
+def reference_profile(
+    x: np.ndarray, alpha_x: float, attractor: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Attractor profile ``p`` and its derivatives in ``s`` at phases ``x``.
+
+    The attractor is ``r = y0 + (g - y0) p``, its velocity ``(g - y0) p' / T`` and its
+    acceleration ``(g - y0) p'' / T^2``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (...)
+        Phase values.
+    alpha_x : float
+    attractor : {"goal", "minimum_jerk"}
+
+    Returns
+    -------
+    p, dp, ddp : ndarray, shape (...)
+        ``p = 1`` and zero derivatives for the fixed goal attractor.
+    """
+    x = np.asarray(x, dtype=float)
+    if attractor == "goal":
+        return np.ones_like(x), np.zeros_like(x), np.zeros_like(x)
+    if attractor != "minimum_jerk":
+        raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
+    s = -np.log(np.maximum(x, 1e-300)) / alpha_x
+    inside = s < 1.0
+    s = np.minimum(s, 1.0)
+    p = 10 * s**3 - 15 * s**4 + 6 * s**5
+    dp = np.where(inside, 30 * s**2 - 60 * s**3 + 30 * s**4, 0.0)
+    ddp = np.where(inside, 60 * s - 180 * s**2 + 120 * s**3, 0.0)
+    return p, dp, ddp
+
+
+def amplitude(
+    y0: np.ndarray, goal: np.ndarray, a_ref: np.ndarray, fixed: np.ndarray, rule: str, eta: float
+) -> np.ndarray:
+    """Forcing amplitude per dimension (see the module docstring for the two rules).
+
+    Parameters
+    ----------
+    y0, goal : ndarray, shape (..., n_dims)
+        Start and goal.
+    a_ref : ndarray, shape (n_dims,)
+        Demonstrated amplitude ``g - y0`` (mean over demonstrations).
+    fixed : ndarray of bool, shape (n_dims,)
+        Dimensions that use the fixed amplitude 1.
+    rule : {"standard", "kroemer"}
+    eta : float
+        Kroemer's coupling to the goal distance.
+
+    Returns
+    -------
+    ndarray, shape (..., n_dims)
+    """
+    diff = np.asarray(goal, dtype=float) - np.asarray(y0, dtype=float)
+    if rule == "standard":
+        a = diff
+    elif rule == "kroemer":
+        a = np.sign(a_ref) * ((1.0 - eta) * np.abs(a_ref) + eta * np.abs(diff))
+    else:
+        raise ValueError(f"amplitude_rule must be one of {AMPLITUDE_RULES}, got {rule!r}")
+    return np.where(fixed, 1.0, a)
+
+
+@lru_cache(maxsize=64)
+def transition_matrices(
+    alpha_z: float, beta_z: float, time_constant: float, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of the spring-damper over one step ``dt``.
+
+    With ``e = y - g``, ``[e, z]_{k+1} = A [e, z]_k + b (a f)_k``.
+
+    Returns
+    -------
+    A : ndarray, shape (2, 2)
+    b : ndarray, shape (2,)
+    """
+    cont = np.zeros((3, 3))
+    cont[0, 1] = 1.0 / time_constant
+    cont[1, 0] = -alpha_z * beta_z / time_constant
+    cont[1, 1] = -alpha_z / time_constant
+    cont[1, 2] = 1.0 / time_constant
+    disc = expm(cont * dt)
+    return disc[:2, :2].copy(), disc[:2, 2].copy()
+
+
+def dmp_step(
+    y: np.ndarray,
+    z: np.ndarray,
+    x: float | np.ndarray,
+    goal: np.ndarray,
+    amp: np.ndarray,
+    weights: np.ndarray,
+    centers: np.ndarray,
+    widths: np.ndarray,
+    gains: DmpGains,
+    time_constant: float,
+    dt: float,
+    y0: np.ndarray | None = None,
+    attractor: str = "goal",
+) -> tuple[np.ndarray, np.ndarray, float | np.ndarray, np.ndarray, np.ndarray]:
+    """Advance a DMP by one step ``dt`` (pure function; broadcasts over leading batch axes).
+
+    Parameters
+    ----------
+    y, z : ndarray, shape (..., n_dims)
+        Position and scaled velocity ``z = T dy/dt``.
+    x : float or ndarray, shape (...)
+        Phase.
+    goal, amp : ndarray, shape (..., n_dims)
+        Goal (may change between steps) and forcing amplitude.
+    weights : ndarray, shape (..., n_dims, n_basis)
+    centers, widths : ndarray, shape (n_basis,)
+    gains : DmpGains
+    time_constant : float
+        ``T = tau * duration`` in seconds.
+    dt : float
+        Step in seconds.
+    y0 : ndarray, shape (..., n_dims), optional
+        Start of the movement (needed by the ``"minimum_jerk"`` attractor).
+    attractor : {"goal", "minimum_jerk"}
+
+    Returns
+    -------
+    y, z, x : the new state.
+    yd, ydd : ndarray, shape (..., n_dims)
+        Velocity and acceleration at the new state (units of y per s and per s^2).
+    """
+    A, b = transition_matrices(gains.alpha_z, gains.beta_z, time_constant, dt)
+    decay = np.exp(-gains.alpha_x * dt / time_constant)
+    x_mid = x * np.sqrt(decay)
+    x_new = x * decay
+    single = weights.ndim == 2 and np.ndim(x) == 0  # the Drake system's case: plain dot products
+
+    def force(phase: float | np.ndarray) -> np.ndarray:
+        phi = basis_features(phase, centers, widths)
+        return amp * (weights @ phi if single else np.einsum("...db,...b->...d", weights, phi))
+
+    forcing = force(x_mid)
+    moving = attractor == "minimum_jerk"
+    if moving:
+        if y0 is None:
+            raise ValueError("y0 is needed with the minimum_jerk attractor")
+        span = goal - y0
+        p, dp, _ = reference_profile(x, gains.alpha_x, attractor)
+        e = y - goal + span * (1.0 - p)[..., None]  # deviation from the attractor
+        zd = z - span * dp[..., None]
+    elif attractor != "goal":
+        raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
+    else:
+        e, zd = y - goal, z
+    e_new = A[0, 0] * e + A[0, 1] * zd + b[0] * forcing
+    zd_new = A[1, 0] * e + A[1, 1] * zd + b[1] * forcing
+    f_new = force(x_new)
+    acc = gains.alpha_z * (-gains.beta_z * e_new - zd_new) + f_new
+    if moving:
+        p, dp, ddp = reference_profile(x_new, gains.alpha_x, attractor)
+        y_new = goal - span * (1.0 - p)[..., None] + e_new
+        z_new = zd_new + span * dp[..., None]
+        acc = acc + span * ddp[..., None]
+    else:
+        y_new, z_new = goal + e_new, zd_new
+    yd = z_new / time_constant
+    ydd = acc / time_constant**2
+    return y_new, z_new, x_new, yd, ydd
+
+
+def integrate_batch(
+    duration: float,
+    dt: float,
+    y0: np.ndarray,
+    goal: np.ndarray,
+    W: np.ndarray,
+    amp: np.ndarray,
+    centers: np.ndarray,
+    widths: np.ndarray,
+    gains: DmpGains,
+    time_constant: float,
+    attractor: str = "goal",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Integrate B DMPs from rest; the phase-dependent forcing is precomputed by one product.
+
+    Parameters
+    ----------
+    duration, dt : float
+        Seconds.
+    y0, goal, amp : ndarray, shape (B, n_dims)
+    W : ndarray, shape (B or 1, n_dims, n_basis)
+    centers, widths : ndarray, shape (n_basis,)
+    gains : DmpGains
+    time_constant : float
+    attractor : {"goal", "minimum_jerk"}
+
+    Returns
+    -------
+    t : ndarray, shape (T,)
+    Y, Yd, Ydd : ndarray, shape (B, T, n_dims)
+        Filled time-major, (T, B, n_dims), so that each step writes contiguous memory; these
+        are (B, T, n_dims) views.
+    """
+    n_steps = int(round(duration / dt))
+    B, d = y0.shape
+    A, b = transition_matrices(gains.alpha_z, gains.beta_z, time_constant, dt)
+    decay = np.exp(-gains.alpha_x * dt / time_constant)
+    x = decay ** np.arange(n_steps + 1)
+    phi_mid = basis_features(x[:-1] * np.sqrt(decay), centers, widths)
+    phi_now = basis_features(x, centers, widths)
+    shared = len(W) == 1
+    if shared:  # forcing per unit amplitude, (T, d): scaled by amp inside the loop
+        f_mid = phi_mid @ W[0].T
+        f_now = phi_now @ W[0].T
+    else:  # (T, B, d) by one batched product
+        f_mid = np.einsum("kb,ndb->knd", phi_mid, W, optimize=True) * amp
+        f_now = np.einsum("kb,ndb->knd", phi_now, W, optimize=True) * amp
+    inv_t = 1.0 / time_constant
+    c_e = -gains.alpha_z * gains.beta_z * inv_t**2
+    c_z = -gains.alpha_z * inv_t**2
+    c_f = inv_t**2
+    # deviation d = y - r from the attractor r (r = g for the fixed goal), d(0) = y0 - r(0)
+    p, dp, ddp = reference_profile(x, gains.alpha_x, attractor)
+    moving = attractor != "goal"
+    E = np.empty((n_steps + 1, B, d))
+    Zd = np.empty((n_steps + 1, B, d))
+    Ydd = np.empty((n_steps + 1, B, d))
+    e = (y0 - goal) * p[0]
+    z = np.zeros((B, d)) - (goal - y0) * dp[0]
+    a00, a01, a10, a11, b0, b1 = A[0, 0], A[0, 1], A[1, 0], A[1, 1], b[0], b[1]
+    E[0] = e
+    Zd[0] = z
+    Ydd[0] = c_e * e + c_z * z + c_f * (amp * f_now[0] if shared else f_now[0])
+    for k in range(n_steps):
+        fk = amp * f_mid[k] if shared else f_mid[k]
+        e, z = a00 * e + a01 * z + b0 * fk, a10 * e + a11 * z + b1 * fk
+        E[k + 1] = e
+        Zd[k + 1] = z
+        fn = amp * f_now[k + 1] if shared else f_now[k + 1]
+        Ydd[k + 1] = c_e * e + c_z * z + c_f * fn
+    span = goal - y0
+    E += goal
+    Zd *= inv_t
+    if moving:
+        E -= span * (1.0 - p)[:, None, None]
+        Zd += span * (dp * inv_t)[:, None, None]
+        Ydd += span * (ddp * inv_t**2)[:, None, None]
+    t = np.arange(n_steps + 1) * dt
+    return t, E.transpose(1, 0, 2), Zd.transpose(1, 0, 2), Ydd.transpose(1, 0, 2)
