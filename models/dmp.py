@@ -391,41 +391,47 @@ class DMP:
         )  # fmt: skip
 
     # -------------------------------------------------------------- persistence
-    def save(self, path: str | Path) -> Path:
-        """Write the fitted DMP to ``path`` (npz + JSON, see :mod:`models.persistence`)."""
+    def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`)."""
         self._check_fitted()
         g = self.gains_
-        return save_model(
-            path, "DMP", 1,
-            {
-                "weights": self.weights_, "y0": self.y0_, "goal": self.goal_,
-                "amplitude_ref": self.amplitude_ref_, "fixed_amplitude": self.fixed_amplitude_,
-            },
-            {
-                "n_dims": self.n_dims, "n_basis": self.n_basis,
-                "amplitude_rule": self.amplitude_rule, "eta": self.eta, "width": self.width,
-                "attractor": self.attractor, "amplitude_tol": self.amplitude_tol,
-                "regularization": self.regularization, "duration": self.duration_,
-                "alpha_z": g.alpha_z, "beta_z": g.beta_z, "alpha_x": g.alpha_x,
-            },
-        )  # fmt: skip
+        arrays = {
+            "weights": self.weights_, "y0": self.y0_, "goal": self.goal_,
+            "amplitude_ref": self.amplitude_ref_, "fixed_amplitude": self.fixed_amplitude_,
+        }  # fmt: skip
+        meta = {
+            "n_dims": self.n_dims, "n_basis": self.n_basis,
+            "amplitude_rule": self.amplitude_rule, "eta": self.eta, "width": self.width,
+            "attractor": self.attractor, "amplitude_tol": self.amplitude_tol,
+            "regularization": self.regularization, "duration": self.duration_,
+            "alpha_z": g.alpha_z, "beta_z": g.beta_z, "alpha_x": g.alpha_x,
+        }  # fmt: skip
+        return arrays, meta
 
     @classmethod
-    def load(cls, path: str | Path) -> DMP:
-        """Read a DMP written by :meth:`save`."""
-        arrays, meta = load_model(path, "DMP", 1)
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> DMP:
+        """Inverse of :meth:`to_arrays`."""
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         dmp = cls(
             meta["n_dims"], meta["n_basis"], amplitude_rule=meta["amplitude_rule"],
             eta=meta["eta"], attractor=meta["attractor"], amplitude_tol=meta["amplitude_tol"],
-            width=meta["width"],
-            regularization=meta["regularization"], gains=gains,
+            width=meta["width"], regularization=meta["regularization"], gains=gains,
         )  # fmt: skip
         dmp.gains_ = dmp._check_params()
         dmp.centers_, dmp.widths_ = dmp._make_basis(gains)
-        dmp.weights_ = arrays["weights"]
-        dmp.y0_, dmp.goal_ = arrays["y0"], arrays["goal"]
-        dmp.amplitude_ref_ = arrays["amplitude_ref"]
-        dmp.fixed_amplitude_ = arrays["fixed_amplitude"].astype(bool)
+        dmp.weights_ = np.asarray(arrays["weights"], dtype=float)
+        dmp.y0_, dmp.goal_ = np.asarray(arrays["y0"]), np.asarray(arrays["goal"])
+        dmp.amplitude_ref_ = np.asarray(arrays["amplitude_ref"])
+        dmp.fixed_amplitude_ = np.asarray(arrays["fixed_amplitude"]).astype(bool)
         dmp.duration_ = float(meta["duration"])
         return dmp
+
+    def save(self, path: str | Path) -> Path:
+        """Write the fitted DMP to ``path`` (npz + JSON, see :mod:`models.persistence`)."""
+        arrays, meta = self.to_arrays()
+        return save_model(path, "DMP", 1, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> DMP:
+        """Read a DMP written by :meth:`save`."""
+        return cls.from_arrays(*load_model(path, "DMP", 1))

@@ -215,12 +215,11 @@ class OrientationDMP:
             Q[k + 1] = q
         return np.arange(n + 1) * dt, Q, Om
 
-    def save(self, path: str | Path) -> Path:
-        """Write to ``path`` (npz + JSON)."""
+    def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`)."""
         self._check_fitted()
         g = self.gains_
-        return save_model(
-            path, "OrientationDMP", 1,
+        return (
             {"weights": self.weights_, "q0": self.q0_, "goal": self.goal_},
             {"n_basis": self.n_basis, "width": self.width, "regularization": self.regularization,
              "duration": self.duration_, "alpha_z": g.alpha_z, "beta_z": g.beta_z,
@@ -228,14 +227,24 @@ class OrientationDMP:
         )  # fmt: skip
 
     @classmethod
-    def load(cls, path: str | Path) -> OrientationDMP:
-        """Read a model written by :meth:`save`."""
-        arrays, meta = load_model(path, "OrientationDMP", 1)
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> OrientationDMP:
+        """Inverse of :meth:`to_arrays`."""
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         odmp = cls(meta["n_basis"], width=meta["width"], regularization=meta["regularization"],
                    gains=gains)  # fmt: skip
         odmp.centers_, odmp.widths_ = odmp._basis_dmp()._make_basis(gains)
         odmp.gains_ = gains
-        odmp.weights_, odmp.q0_, odmp.goal_ = arrays["weights"], arrays["q0"], arrays["goal"]
+        odmp.weights_ = np.asarray(arrays["weights"], dtype=float)
+        odmp.q0_, odmp.goal_ = np.asarray(arrays["q0"]), np.asarray(arrays["goal"])
         odmp.duration_ = float(meta["duration"])
         return odmp
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``path`` (npz + JSON)."""
+        arrays, meta = self.to_arrays()
+        return save_model(path, "OrientationDMP", 1, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> OrientationDMP:
+        """Read a model written by :meth:`save`."""
+        return cls.from_arrays(*load_model(path, "OrientationDMP", 1))

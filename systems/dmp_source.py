@@ -31,16 +31,24 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from models.dmp import DMP, dmp_step
 from models.orientation_dmp import OrientationDMP, orientation_step
+from models.persistence import load_model, save_model
 from models.task_frame import quat_conjugate, quat_multiply, quat_to_matrix
 from models.validation import check_array, check_positive
 
-__all__ = ["Demonstration", "DmpTrajectorySource", "Primitive"]
+__all__ = [
+    "Demonstration",
+    "DmpTrajectorySource",
+    "Primitive",
+    "load_primitives",
+    "save_primitives",
+]
 
 FRAMES = ("object", "world")
 _H_INIT, _H_RUN, _H_INDEX, _H_TRIGGER, _H_T, _H_X = range(6)
@@ -202,6 +210,41 @@ class Primitive:
         return cls(name, dmp, hands, frame, orient, tau)
 
 
+def save_primitives(path: str | Path, primitives: Sequence[Primitive]) -> Path:
+    """Write a primitive library to one ``.npz`` file (models.persistence, no pickle)."""
+    arrays, entries = {}, []
+    for k, prim in enumerate(primitives):
+        dmp_arrays, dmp_meta = prim.dmp.to_arrays()
+        arrays.update({f"{k}.dmp.{key}": v for key, v in dmp_arrays.items()})
+        orient = {}
+        for hand, odmp in prim.orientation.items():
+            o_arrays, orient[hand] = odmp.to_arrays()
+            arrays.update({f"{k}.orientation.{hand}.{key}": v for key, v in o_arrays.items()})
+        entries.append({"name": prim.name, "hands": list(prim.hands), "frame": prim.frame,
+                        "tau": prim.tau, "dmp": dmp_meta, "orientation": orient})  # fmt: skip
+    return save_model(path, "DmpPrimitiveLibrary", 1, arrays, {"primitives": entries})
+
+
+def load_primitives(path: str | Path) -> list[Primitive]:
+    """Read a library written by :func:`save_primitives`."""
+    arrays, meta = load_model(path, "DmpPrimitiveLibrary", 1)
+    prims = []
+    for k, entry in enumerate(meta["primitives"]):
+        prefix = f"{k}.dmp."
+        dmp = DMP.from_arrays({key[len(prefix):]: v for key, v in arrays.items()
+                               if key.startswith(prefix)}, entry["dmp"])  # fmt: skip
+        orient = {}
+        for hand, o_meta in entry["orientation"].items():
+            prefix = f"{k}.orientation.{hand}."
+            orient[hand] = OrientationDMP.from_arrays(
+                {key[len(prefix):]: v for key, v in arrays.items() if key.startswith(prefix)},
+                o_meta,
+            )
+        prims.append(Primitive(entry["name"], dmp, tuple(entry["hands"]), entry["frame"], orient,
+                               entry["tau"]))  # fmt: skip
+    return prims
+
+
 class DmpTrajectorySource(LeafSystem):
     """Plays named DMP primitives as desired hand poses (module docstring for the behaviour).
 
@@ -317,6 +360,21 @@ class DmpTrajectorySource(LeafSystem):
             for n, d in demonstrations.items()
         ]
         return cls(prims, hand_names, control_period, name)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the primitive library to ``path`` (see :func:`save_primitives`)."""
+        return save_primitives(path, self._primitives)
+
+    @classmethod
+    def load(
+        cls,
+        path: str | Path,
+        hand_names: Sequence[str] = ("left_hand", "right_hand"),
+        control_period: float = 0.01,
+        name: str = "dmp_source",
+    ) -> DmpTrajectorySource:
+        """Build a source from a library written by :meth:`save`."""
+        return cls(load_primitives(path), hand_names, control_period, name)
 
     def _declare_slice_output(self, port_name: str, start: int, size: int) -> None:
         def calc(context, output: BasicVector) -> None:

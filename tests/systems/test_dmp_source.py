@@ -232,6 +232,26 @@ def test_two_hand_primitive_and_orientation_dmp(library) -> None:
     assert_allclose(rig.out("left_hand.pose_desired"), START["left_hand"])  # idle hand holds
 
 
+def test_library_save_and_load(library, tmp_path) -> None:
+    t = np.linspace(0, 1, 401)
+    demo = _reach_demo()
+    turn = quat_exp(np.outer(minimum_jerk(t, [0.0], [0.6], 1.0)[:, 0], [0.0, 0.5, 0.0]))
+    demo.hand_poses["right_hand"][:, 3:] = quat_multiply(turn, START["right_hand"][3:])
+    prims = [*library, Primitive.learn("turn", demo, orientation="dmp", tau=1.5)]
+    source = DmpTrajectorySource(prims, HANDS, control_period=0.01)
+    loaded = DmpTrajectorySource.load(source.save(tmp_path / "library"), HANDS, 0.01)
+    assert loaded.primitive_names == ("reach", "retreat", "both", "turn")
+    assert loaded.primitive("turn").tau == 1.5
+    assert loaded.primitive("both").hands == ("left_hand", "right_hand")
+    logs = []
+    for src in (source, loaded):
+        rig = Rig(src, BOX_B)
+        rig.set(src.primitive_index("turn"), 1)
+        rig.run_until(0.8)
+        logs.append(rig.logged("right_hand.pose_desired"))
+    assert_allclose(logs[0], logs[1], atol=1e-14)
+
+
 def test_bad_input_raises_clear_errors(library) -> None:
     source = DmpTrajectorySource(library, HANDS)
     with pytest.raises(ValueError, match="unknown primitive name 'grasp'"):
