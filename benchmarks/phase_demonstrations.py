@@ -30,6 +30,7 @@ from models.validation import check_rng
 __all__ = [
     "PAIRS", "PHASE_NAMES", "load_demonstrations", "save_demonstration",
     "make_synthetic_demonstrations", "demonstration_sequence", "STATE_NAMES", "CONTACT_COLUMNS",
+    "REGRESSOR_COLUMNS",
 ]
 
 PAIRS = ("contact.left_hand.box", "contact.right_hand.box", "contact.box.table")
@@ -41,6 +42,9 @@ STATE_NAMES = (
     "box_height", "vibration_energy",
 )
 CONTACT_COLUMNS = (6, 8, 10)
+# autoregressive inputs: everything but the step-like contact flags (see STARHMM's
+# ``regressor_columns``: a phase then predicts its flags by its offset, not by persistence)
+REGRESSOR_COLUMNS = tuple(i for i in range(len(STATE_NAMES)) if i not in CONTACT_COLUMNS)
 _FORCE_SCALE = 10.0  # N per state unit
 
 
@@ -137,7 +141,7 @@ def _one_synthetic(rng: np.random.Generator, n_steps: int, dt: float) -> dict[st
     squeeze_time = rng.uniform(0.5, 1.0)
     speed, squeeze, grip_force = rng.uniform(0.1, 0.16), rng.uniform(6.0, 12.0), 0.0
     contact = {"left": False, "right": False}
-    stage, stage_time, pushed, impact = "reach_first", 0.0, 0.0, 0.0
+    stage, stage_time, pushed, impact, squeeze_start = "reach_first", 0.0, 0.0, 0.0, 0.0
     box_z0 = box[2]
     log = {k: [] for k in KEYS}
     for step in range(n_steps):
@@ -183,12 +187,12 @@ def _one_synthetic(rng: np.random.Generator, n_steps: int, dt: float) -> dict[st
         elif stage == "push" and abs(pushed) >= push:
             stage, stage_time = "reach_second", 0.0
         elif stage == "reach_second" and contact[second]:
-            stage, stage_time = "squeeze", 0.0
+            stage, stage_time, squeeze_start = "squeeze", 0.0, t
         elif stage == "squeeze" and stage_time > squeeze_time:
             stage, stage_time = "lift", 0.0
         elif stage == "lift" and box[2] > box_z0 + 0.08:
             stage, stage_time = "hold", 0.0
-        grip_force = squeeze * min(1.0, stage_time / 0.2) if grip else 2.0
+        grip_force = squeeze * min(1.0, (t - squeeze_start) / 0.2) if grip else 2.0
         # sensors
         forces = {}
         for h in side:

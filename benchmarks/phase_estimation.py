@@ -37,6 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from phase_demonstrations import (  # noqa: E402
     CONTACT_COLUMNS,
     PHASE_NAMES,
+    REGRESSOR_COLUMNS,
     demonstration_sequence,
     load_demonstrations,
     make_synthetic_demonstrations,
@@ -47,12 +48,16 @@ from models.starhmm import ARHMM, STARHMM  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 N_PHASES = 5
+TRANSITION_REG = 0.3
+N_SAMPLES = 3  # model rollouts per held-out demonstration
 
 
-def make_models(quick: bool, seed: int) -> dict[str, object]:
-    """The compared models (same data, same number of phases)."""
+def make_models(quick: bool, seed: int, n_train: int) -> dict[str, object]:
+    """The compared models (same data, same number of phases, same hyper-parameters)."""
     restarts = 1 if quick else 3
-    common = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed)
+    common = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed,
+                  regressor_columns=REGRESSOR_COLUMNS, transition_reg=TRANSITION_REG,
+                  min_transition_count=max(2, n_train // 10))
     contacts = dict(init="contacts", contact_columns=CONTACT_COLUMNS)
     return {
         "STARHMM": STARHMM(N_PHASES, transition_actions=True, **contacts, **common),
@@ -110,12 +115,27 @@ def evaluate(name, model, test, phases, dt, rng) -> dict:
         "mapping": mapping.tolist(),
     }
     if name != "GaussianHMM":
-        hits = []
+        hits, same_order = [], []
         for (s, a), z in zip(test, phases, strict=True):
-            _, sampled, _ = model.sample(s[0], None, a, len(s), rng)
-            hits.append(mapping[sampled[-1]] == z[-1])
+            for _ in range(N_SAMPLES):
+                try:
+                    with np.errstate(all="ignore"):
+                        _, sampled, _ = model.sample(s[0], None, a, len(s), rng)
+                except ValueError:  # the rolled state diverged: counts as a failure
+                    hits.append(False)
+                    same_order.append(False)
+                    continue
+                hits.append(mapping[sampled[-1]] == z[-1])
+                same_order.append(np.array_equal(_runs(mapping[sampled]), _runs(z)))
         out["sample_final_phase_match"] = float(np.mean(hits))
+        out["sample_same_phase_order"] = float(np.mean(same_order))
     return out
+
+
+def _runs(labels: np.ndarray) -> np.ndarray:
+    """The sequence of distinct consecutive labels, e.g. [0, 0, 1, 1, 3] -> [0, 1, 3]."""
+    labels = np.asarray(labels)
+    return labels[np.r_[True, labels[1:] != labels[:-1]]]
 
 
 def time_estimator_update(model, test, period: float, n: int = 2000) -> dict:
@@ -226,25 +246,24 @@ def main(argv: list[str] | None = None) -> dict:
     seqs = [demonstration_sequence(d) for d in demos]
     train, test = seqs[:n_train], seqs[n_train:]
     test_phases = [np.asarray(d["phase"], int) for d in demos[n_train:]]
-    models, results, fitted = make_models(args.quick, args.seed), {}, {}
+    models, results, fitted = make_models(args.quick, args.seed, n_train), {}, {}
     for name, model in tqdm(models.items(), desc="fitting", unit="model"):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if name == "GaussianHMM":
             model = fit_gaussian_hmm(train, args.seed)
             n_iter = int(model.monitor_.iter)
         else:
             model.fit(train)
             n_iter = int(model.n_iter_)
-        fit_s = time.perf_counter() - t0
+        fit_s, fit_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         fitted[name] = model
-        results[name] = {"fit_s": fit_s, "n_iter_kept_run": n_iter,
+        results[name] = {"fit_s": fit_s, "fit_cpu_s": fit_cpu_s, "n_iter_kept_run": n_iter,
                          **evaluate(name, model, test, test_phases, dt, rng)}
     star = fitted["STARHMM"]
-    t0 = time.perf_counter()
-    single = STARHMM(N_PHASES, transition_actions=True, init="contacts",
-                     contact_columns=CONTACT_COLUMNS, n_restarts=1, max_iter=60,
-                     random_state=args.seed).fit(train)
-    em_single_s = time.perf_counter() - t0
+    single = make_models(True, args.seed, n_train)["STARHMM"]
+    t0, c0 = time.perf_counter(), time.process_time()
+    single.fit(train)
+    em_single_s, em_single_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     update = time_estimator_update(star, test, dt)
     in_diagram = diagram_accuracy(star, test, test_phases, dt)
     s0, a0 = test[0]
@@ -260,7 +279,9 @@ def main(argv: list[str] | None = None) -> dict:
         "data": source, "synthetic": args.data is None, "dt_s": dt, "n_phases": N_PHASES,
         "n_train": n_train, "n_test": n_test,
         "steps_per_demo": int(np.mean([len(s) for s, _ in seqs])),
-        "models": results, "em_single_run_s": em_single_s, "em_single_run_iters": single.n_iter_,
+        "models": results, "em_single_run_s": em_single_s, "em_single_run_cpu_s": em_single_cpu_s,
+        "em_single_run_iters": single.n_iter_,
+        "starhmm_transition_mask": star.transition_mask_.astype(int).tolist(),
         "estimator_update": update, "estimator_in_diagram": in_diagram,
     }
     write_markdown(summary, args.out / "phase_estimation.md")
@@ -278,19 +299,22 @@ def write_markdown(summary: dict, path: Path) -> None:
         f" {summary['n_phases']} phases; ground truth only scores. Same 14-number states for"
         " every model.",
         "",
-        "| model | fit [s] | acc. Viterbi | acc. filter | max delay [ms] | median delay [ms] |"
-        " <= 50 ms | held-out log-lik / step | final phase by `sample` |",
+        "| model | fit CPU [s] (wall) | acc. Viterbi | acc. filter | max delay [ms] |"
+        " median delay [ms] | <= 50 ms | held-out log-lik / step | final phase by `sample` |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in summary["models"].items():
         sample = r.get("sample_final_phase_match")
         lines.append(
-            f"| {name} | {r['fit_s']:.1f} | {100 * r['accuracy_viterbi']:.2f} % | "
+            f"| {name} | {r['fit_cpu_s']:.1f} ({r['fit_s']:.1f}) | "
+            f"{100 * r['accuracy_viterbi']:.2f} % | "
             f"{100 * r['accuracy_filter']:.2f} % | {r['delay_max_ms']:.0f} | "
             f"{r['delay_median_ms']:.0f} | {100 * r['within_50ms']:.0f} % "
             f"({r['n_transitions'] - r['n_missed']}/{r['n_transitions']} detected) | "
             f"{r['heldout_loglik_per_step']:.2f} | "
-            + ("n/a" if sample is None else f"{100 * sample:.0f} %") + " |"
+            + ("n/a" if sample is None else
+               f"{100 * sample:.0f} % (order {100 * r['sample_same_phase_order']:.0f} %)")
+            + " |"
         )
     up, dg = summary["estimator_update"], summary["estimator_in_diagram"]
     lines += [
@@ -301,11 +325,14 @@ def write_markdown(summary: dict, path: Path) -> None:
         " (negative: switched early); ARHMM/STARHMM log-likelihoods are conditional densities"
         " p(s_1.. | s_0, a), GaussianHMM's is p(s_0..): not directly comparable.",
         "- `sample`: rolling the learned model from each held-out start state with the"
-        " demonstrated actions; fraction reaching the demonstrated final phase.",
+        f" demonstrated actions ({N_SAMPLES} rollouts each); fraction reaching the demonstrated"
+        " final phase (and, in brackets, passing through the same phase sequence).",
         f"- EM, one run (no restarts) on {summary['n_train']} demos x {summary['steps_per_demo']}"
-        f" steps x {summary['n_phases']} phases: {summary['em_single_run_s']:.1f} s"
-        f" ({summary['em_single_run_iters']} iterations). The table's fit times include"
-        " all restarts.",
+        f" steps x {summary['n_phases']} phases: {summary['em_single_run_cpu_s']:.1f} s CPU"
+        f" ({summary['em_single_run_s']:.1f} s wall on the shared machine;"
+        f" {summary['em_single_run_iters']} iterations). The table's fit times include"
+        " all restarts; CPU time is the one-core cost (the machine is shared, wall time"
+        " includes waiting).",
         f"- `PhaseEstimator` update (Drake `EvalUniquePeriodicDiscreteUpdate`): median"
         f" {up['median_us']:.0f} us, p90 {up['p90_us']:.0f} us.",
         f"- `PhaseEstimator` in a Diagram (TrajectorySources of a held-out demo): most likely phase"

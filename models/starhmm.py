@@ -74,20 +74,31 @@ class STARHMM:
         Also condition the transition t -> t+1 on the action ``a_t`` (appended to the
         transition features; an input-output HMM extension: a commanded lift is visible in
         ``a_t`` one step before it shows in the state). False is the thesis form.
+    min_transition_count : float
+        If > 0, after EM converges the moves i -> j made fewer times than this by the
+        training data's Viterbi paths are removed from the mask and EM continues (``max_iter`` more
+        iterations at most): the learned transition graph, like the thesis' phase graph of
+        the transitions observed in demonstrations. ``transition_mask_`` holds the result.
     init : {"kmeans", "contacts", "segments", "random"} or list of ndarray
         Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
         (``features[:, contact_columns] > 0.5``, most frequent first); K equal consecutive
         segments; random blocks; or one (T,) int label array per sequence.
     contact_columns : sequence of int, optional
         Feature columns holding contact-active flags (``init="contacts"``).
+    regressor_columns : sequence of int, optional
+        State columns fed to the autoregression (default all). Leaving out step-like
+        signals such as contact flags makes the phase predict them by its offset ``c_k``
+        (a per-phase level) instead of by persistence ``s_{t+1} = s_t``, which fits every
+        phase equally and so carries no phase information.
     random_state : int or numpy.random.Generator, optional
     callback : callable, optional
         ``callback(restart, iteration, log_likelihood)`` after every E-step.
 
     Attributes
     ----------
-    dynamics_ : ndarray, shape (K, ds, ds + da + 1)
-        ``[A_k B_k c_k]`` per phase.
+    dynamics_ : ndarray, shape (K, ds, dr + da + 1)
+        ``[A_k B_k c_k]`` per phase (dr = number of ``regressor_columns``, ds by default).
+    regressor_columns_ : ndarray of int, shape (dr,)
     covariances_ : ndarray, shape (K, ds, ds)
     startprob_ : ndarray, shape (K,)
     transitions_ : EntryExitTransitions
@@ -113,6 +124,8 @@ class STARHMM:
         transition_reg: float = 1e-2,
         state_dependent: bool = True,
         transition_actions: bool = False,
+        min_transition_count: float = 0.0,
+        regressor_columns: Sequence[int] | None = None,
         init: str | Sequence[np.ndarray] = "kmeans",
         contact_columns: Sequence[int] | None = None,
         random_state: int | np.random.Generator | None = None,
@@ -128,6 +141,8 @@ class STARHMM:
         self.transition_reg = transition_reg
         self.state_dependent = state_dependent
         self.transition_actions = transition_actions
+        self.min_transition_count = min_transition_count
+        self.regressor_columns = regressor_columns
         self.init = init
         self.contact_columns = contact_columns
         self.random_state = random_state
@@ -147,6 +162,15 @@ class STARHMM:
             raise ValueError(f"init must be one of {_INITS} or a list of label arrays")
         if self.init == "contacts" and not self.contact_columns:
             raise ValueError("init='contacts' needs contact_columns (feature columns of flags)")
+
+    @staticmethod
+    def _check_columns(columns: Sequence[int] | None, ds: int) -> np.ndarray:
+        if columns is None:
+            return np.arange(ds)
+        cols = np.asarray(columns, dtype=np.int64).ravel()
+        if cols.size == 0 or np.any(cols < 0) or np.any(cols >= ds) or len(set(cols)) != cols.size:
+            raise ValueError(f"regressor_columns must be distinct state columns in [0, {ds})")
+        return cols
 
     def _check_sequence(self, seq: object, idx: int) -> tuple[np.ndarray, ...]:
         if not isinstance(seq, (tuple, list)) or len(seq) not in (2, 3):
@@ -216,13 +240,14 @@ class STARHMM:
         n_seq, t_max = len(seqs), int(lengths.max())
         ds, da = seqs[0][0].shape[1], seqs[0][1].shape[1]
         phis = [self._phi(self._raw_features(q))[:-1] for q in seqs]
-        x = np.zeros((n_seq, t_max - 1, ds + da + 1))
+        cols = self.regressor_columns_
+        x = np.zeros((n_seq, t_max - 1, len(cols) + da + 1))
         y = np.zeros((n_seq, t_max - 1, ds))
         phi = np.zeros((n_seq, t_max - 1, phis[0].shape[1]))
         valid = np.arange(t_max - 1)[None, :] < (lengths - 1)[:, None]
         for n, q in enumerate(seqs):
             m = lengths[n] - 1
-            x[n, :m] = np.hstack([q[0][:-1], q[1][:-1], np.ones((m, 1))])
+            x[n, :m] = np.hstack([q[0][:-1, cols], q[1][:-1], np.ones((m, 1))])
             y[n, :m] = q[0][1:]
             phi[n, :m] = phis[n]
         return {"x": x, "y": y, "phi": phi, "valid": valid, "lengths": lengths}
@@ -314,6 +339,7 @@ class STARHMM:
         seqs = self._check_sequences(sequences, fitting=True)
         self.transition_mask_ = check_transition_mask(self.transition_mask, int(self.n_phases))
         self.n_states_in_, self.n_actions_in_ = seqs[0][0].shape[1], seqs[0][1].shape[1]
+        self.regressor_columns_ = self._check_columns(self.regressor_columns, self.n_states_in_)
         self.uses_features_ = len(seqs[0]) == 3
         self.n_features_in_ = seqs[0][2].shape[1] if self.uses_features_ else self.n_states_in_
         raw = np.vstack([self._raw_features(q) for q in seqs])
@@ -326,17 +352,10 @@ class STARHMM:
         best = None
         for restart in range(int(self.n_restarts)):
             self._init_params(seqs, batch, rng, restart)
-            history, converged = [], False
-            for it in range(int(self.max_iter)):
-                gamma, xi, ll = inf.posteriors(self._log_pi(), self._log_trans(batch),
-                                               self._log_emit(batch))
-                history.append(float(ll.sum()))
-                if self.callback is not None:
-                    self.callback(restart, it, history[-1])
-                if it > 0 and (history[-1] - history[-2]) < self.tol * n_trans:
-                    converged = True
-                    break
-                self._m_step(batch, gamma, xi)
+            history, converged, xi = self._run_em(batch, restart, n_trans, [])
+            if self.min_transition_count > 0:
+                self._prune_transitions(batch)
+                history, converged, _ = self._run_em(batch, restart, n_trans, history)
             if best is None or history[-1] > best[0]:
                 best = (history[-1], self._params_copy(), history, converged)
         self.log_likelihood_, params, self.history_, self.converged_ = best
@@ -344,15 +363,46 @@ class STARHMM:
         self.n_iter_ = len(self.history_)
         return self
 
+    def _run_em(self, batch: dict, restart: int, n_trans: int, history: list):
+        """EM iterations until the gain per transition < tol; returns the last E-step's xi."""
+        history, converged = list(history), False
+        start = len(history)
+        for it in range(start, start + int(self.max_iter)):
+            gamma, xi, ll = inf.posteriors(self._log_pi(), self._log_trans(batch),
+                                           self._log_emit(batch))
+            history.append(float(ll.sum()))
+            if self.callback is not None:
+                self.callback(restart, it, history[-1])
+            if it > start and (history[-1] - history[-2]) < self.tol * n_trans:
+                converged = True
+                break
+            self._m_step(batch, gamma, xi)
+        return history, converged, xi
+
+    def _prune_transitions(self, batch: dict) -> None:
+        """Disallow the moves i -> j (i != j) seen fewer than ``min_transition_count`` times in
+        the training Viterbi paths (the transition graph observed in the demonstrations)."""
+        paths, _ = inf.viterbi(self._log_pi(), self._log_trans(batch), self._log_emit(batch))
+        valid = batch["valid"]
+        counts = np.zeros((self.n_phases, self.n_phases))
+        np.add.at(counts, (paths[:, :-1][valid], paths[:, 1:][valid]), 1.0)
+        keep = (counts >= float(self.min_transition_count)) | np.eye(self.n_phases, dtype=bool)
+        mask = self.transitions_.mask & keep
+        self.transitions_.mask = mask
+        self.transitions_.entry_weights[~mask] = 0.0
+        self.transitions_.exit_weights[~(mask & ~np.eye(self.n_phases, dtype=bool)).any(1)] = 0.0
+
     def _params_copy(self) -> dict:
         t = self.transitions_
         return {"dynamics": self.dynamics_.copy(), "cov": self.covariances_.copy(),
                 "start": self.startprob_.copy(), "exit": t.exit_weights.copy(),
-                "entry": t.entry_weights.copy()}
+                "entry": t.entry_weights.copy(), "mask": t.mask.copy()}
 
     def _set_params(self, p: dict) -> None:
         self.dynamics_, self.covariances_, self.startprob_ = p["dynamics"], p["cov"], p["start"]
-        self.transitions_ = EntryExitTransitions(self.transition_mask_, p["exit"], p["entry"])
+        mask = p.get("mask", self.transition_mask_)
+        self.transition_mask_ = mask
+        self.transitions_ = EntryExitTransitions(mask, p["exit"], p["entry"])
 
     # ------------------------------------------------------------------ inference
     def _single(self, states, actions, features) -> dict:
@@ -407,7 +457,7 @@ class STARHMM:
         """
         f_prev = prev_state if prev_features is None else prev_features
         phi = self._phi(self._raw_features((None, prev_action[None, :], f_prev[None, :])))
-        x = np.concatenate([prev_state, prev_action, [1.0]])
+        x = np.concatenate([prev_state[self.regressor_columns_], prev_action, [1.0]])
         batch = {"x": x[None, None], "y": np.asarray(state, float)[None, None],
                  "phi": phi[None], "valid": np.ones((1, 1), bool)}
         log_b, _ = inf.filter_step(log_belief, self._log_trans(batch)[0, 0],
@@ -449,6 +499,11 @@ class STARHMM:
         states : ndarray, shape (n_steps, ds)
         phases : ndarray of int, shape (n_steps,)
         actions : ndarray, shape (n_steps - 1, da)
+
+        Raises
+        ------
+        ValueError
+            Bad arguments, or the rolled state overflows (unstable learned dynamics).
         """
         if not hasattr(self, "dynamics_"):
             raise ValueError("this STARHMM is not fitted yet: call fit first")
@@ -483,9 +538,12 @@ class STARHMM:
             probs = np.exp(self.transitions_.log_matrices(phi)[phases[t]])
             probs /= probs.sum()
             z = int(np.argmax(probs)) if deterministic else int(gen.choice(k, p=probs))
-            mean = self.dynamics_[z] @ np.concatenate([s, actions[t], [1.0]])
+            x = np.concatenate([s[self.regressor_columns_], actions[t], [1.0]])
+            mean = self.dynamics_[z] @ x
             noise = 0.0 if deterministic else chol[z] @ gen.standard_normal(ds)
             states[t + 1], phases[t + 1] = mean + noise, z
+            if not np.all(np.isfinite(states[t + 1])):
+                raise ValueError(f"the sampled state diverged at step {t + 1} (unstable dynamics)")
         return states, phases, actions
 
     # ------------------------------------------------------------------ persistence
@@ -508,6 +566,8 @@ class STARHMM:
             "transition_reg": float(self.transition_reg),
             "state_dependent": bool(self.state_dependent),
             "transition_actions": bool(self.transition_actions),
+            "min_transition_count": float(self.min_transition_count),
+            "regressor_columns": [int(c) for c in self.regressor_columns_],
             "init": self.init if isinstance(self.init, str) else "labels",
             "contact_columns": None if self.contact_columns is None else
             [int(c) for c in self.contact_columns],
@@ -530,7 +590,9 @@ class STARHMM:
                       n_restarts=meta["n_restarts"], max_iter=meta["max_iter"], tol=meta["tol"],
                       reg=meta["reg"], transition_reg=meta["transition_reg"], init=init,
                       contact_columns=meta["contact_columns"],
-                      transition_actions=meta["transition_actions"])
+                      transition_actions=meta["transition_actions"],
+                      min_transition_count=meta["min_transition_count"],
+                      regressor_columns=meta["regressor_columns"])
         if cls is STARHMM:
             kwargs["state_dependent"] = meta["state_dependent"]
         model = cls(meta["n_phases"], **kwargs)
@@ -540,6 +602,7 @@ class STARHMM:
                            "entry": arrays["entry_weights"]})
         model.feature_mean_, model.feature_scale_ = arrays["feature_mean"], arrays["feature_scale"]
         model.n_states_in_, model.n_actions_in_ = meta["n_states_in"], meta["n_actions_in"]
+        model.regressor_columns_ = np.asarray(meta["regressor_columns"], dtype=np.int64)
         model.n_features_in_, model.uses_features_ = meta["n_features_in"], meta["uses_features"]
         model.log_likelihood_, model.n_iter_ = meta["log_likelihood"], meta["n_iter"]
         model.converged_, model.history_ = meta["converged"], []
@@ -548,13 +611,14 @@ class STARHMM:
     # convenience views
     @property
     def A_(self) -> np.ndarray:
-        """Dynamics matrices A_k, shape (K, ds, ds)."""
-        return self.dynamics_[:, :, : self.n_states_in_]
+        """Dynamics matrices A_k, shape (K, ds, dr) (columns: ``regressor_columns_``)."""
+        return self.dynamics_[:, :, : len(self.regressor_columns_)]
 
     @property
     def B_(self) -> np.ndarray:
         """Action matrices B_k, shape (K, ds, da)."""
-        return self.dynamics_[:, :, self.n_states_in_ : self.n_states_in_ + self.n_actions_in_]
+        dr = len(self.regressor_columns_)
+        return self.dynamics_[:, :, dr : dr + self.n_actions_in_]
 
     @property
     def c_(self) -> np.ndarray:

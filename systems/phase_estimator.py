@@ -51,6 +51,7 @@ class OnlinePhaseFilter:
         self.uses_features = bool(model.uses_features_)
         self.n_features = int(model.n_features_in_) if self.uses_features else 0
         self.dynamics = model.dynamics_.copy()
+        self.regressor_columns = np.asarray(model.regressor_columns_)
         self.chol_inv, self.log_det = ar.whitening(model.covariances_)
         self.transitions = model.transitions_
         self.feature_map = model.feature_map
@@ -70,7 +71,7 @@ class OnlinePhaseFilter:
         state: np.ndarray,
     ) -> np.ndarray:
         """Normalised log belief at t+1 from the one at t, shape (K,)."""
-        x = np.concatenate((prev_state, prev_action, self._one))
+        x = np.concatenate((prev_state[self.regressor_columns], prev_action, self._one))
         log_emit = ar.log_likelihoods_whitened(x, state, self.dynamics, self.chol_inv,
                                                self.log_det)
         if self.state_dependent:

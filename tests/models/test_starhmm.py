@@ -37,6 +37,7 @@ def true_model() -> STARHMM:
     m.transitions_ = EntryExitTransitions(CHAIN.copy(), exit_w, np.zeros((3, 3, 3)))
     m.feature_mean_, m.feature_scale_ = np.zeros(2), np.ones(2)
     m.n_states_in_ = m.n_actions_in_ = m.n_features_in_ = 2
+    m.regressor_columns_ = np.arange(2)
     m.uses_features_ = False
     return m
 
