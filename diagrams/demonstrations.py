@@ -5,8 +5,9 @@ randomised box (pose, size, mass), timing and way-point noise, and logs at the c
 
 ``t`` (T,), palm poses ``left_pose`` / ``right_pose`` (T, 7), palm positions relative to the box in
 the box frame ``left_rel`` / ``right_rel`` (T, 3), the commanded palm velocities ``action`` (T, 6),
-``box_pose`` (T, 7), the contact distributions ``contact.<pair>`` (T, 15), the vibration signal
-``vibration`` (Tv,) at ``vibration_rate`` with ``vibration_rms`` (T,) over each log period, and the
+``box_pose`` (T, 7), the contact distributions ``contact.<pair>`` (T, 15), the vibration signal's
+RMS over each log period ``vibration`` (T,) and the signal itself ``vibration_signal`` (Tv,) at
+``meta["vibration_rate"]``, and the
 ground-truth contact ``phase`` (T,) in {0 no contact, 1 left hand, 2 right hand, 3 both hands,
 4 lifted}, derived from which body pairs touch. The phase is for evaluation only.
 """
@@ -266,12 +267,12 @@ def run_demonstration(
     )
     if has_vibration:
         v = logs["vibration"].data()[0]
-        arrays["vibration"] = v
+        arrays["vibration_signal"] = v
         n_per = max(1, round(period * vib_rate))
         padded = np.concatenate([np.zeros(n_per), v])
         idx = np.clip(np.round(t * vib_rate).astype(int), 0, len(v))
         csum = np.concatenate([[0.0], np.cumsum(padded**2)])
-        arrays["vibration_rms"] = np.sqrt((csum[idx + n_per] - csum[idx]) / n_per)
+        arrays["vibration"] = np.sqrt((csum[idx + n_per] - csum[idx]) / n_per)
     arrays["phase"] = ground_truth_phase(
         arrays["contact.left_hand.box"],
         arrays["contact.right_hand.box"],
