@@ -7,6 +7,7 @@ Drake system (:func:`dmp_step`) and the vectorised batch integration (:func:`int
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -79,6 +80,11 @@ def basis_features(x: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np
     return psi * (x[..., None] / np.maximum(psi.sum(axis=-1, keepdims=True), 1e-300))
 
 
+def _col(v: float | np.ndarray) -> float | np.ndarray:
+    """Broadcast a per-phase value over the last (dimension) axis."""
+    return v if isinstance(v, float) else v[..., None]
+
+
 def reference_profile(
     x: np.ndarray, alpha_x: float, attractor: str
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -99,11 +105,19 @@ def reference_profile(
     p, dp, ddp : ndarray, shape (...)
         ``p = 1`` and zero derivatives for the fixed goal attractor.
     """
+    if attractor not in ATTRACTORS:
+        raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
+    if isinstance(x, float | int | np.floating):  # scalar fast path (the Drake system's step)
+        if attractor == "goal":
+            return 1.0, 0.0, 0.0
+        s = -math.log(max(float(x), 1e-300)) / alpha_x
+        if s >= 1.0:
+            return 1.0, 0.0, 0.0
+        return (s**3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2,
+                60 * s - 180 * s * s + 120 * s**3)  # fmt: skip
     x = np.asarray(x, dtype=float)
     if attractor == "goal":
         return np.ones_like(x), np.zeros_like(x), np.zeros_like(x)
-    if attractor != "minimum_jerk":
-        raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
     s = -np.log(np.maximum(x, 1e-300)) / alpha_x
     inside = s < 1.0
     s = np.minimum(s, 1.0)
@@ -212,7 +226,7 @@ def dmp_step(
     decay = np.exp(-gains.alpha_x * dt / time_constant)
     x_mid = x * np.sqrt(decay)
     x_new = x * decay
-    single = weights.ndim == 2 and np.ndim(x) == 0  # the Drake system's case: plain dot products
+    single = weights.ndim == 2 and isinstance(x, float | np.floating)  # one DMP: dot products
 
     def force(phase: float | np.ndarray) -> np.ndarray:
         phi = basis_features(phase, centers, widths)
@@ -225,8 +239,8 @@ def dmp_step(
             raise ValueError("y0 is needed with the minimum_jerk attractor")
         span = goal - y0
         p, dp, _ = reference_profile(x, gains.alpha_x, attractor)
-        e = y - goal + span * (1.0 - p)[..., None]  # deviation from the attractor
-        zd = z - span * dp[..., None]
+        e = y - goal + span * _col(1.0 - p)  # deviation from the attractor
+        zd = z - span * _col(dp)
     elif attractor != "goal":
         raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
     else:
@@ -237,9 +251,9 @@ def dmp_step(
     acc = gains.alpha_z * (-gains.beta_z * e_new - zd_new) + f_new
     if moving:
         p, dp, ddp = reference_profile(x_new, gains.alpha_x, attractor)
-        y_new = goal - span * (1.0 - p)[..., None] + e_new
-        z_new = zd_new + span * dp[..., None]
-        acc = acc + span * ddp[..., None]
+        y_new = goal - span * _col(1.0 - p) + e_new
+        z_new = zd_new + span * _col(dp)
+        acc = acc + span * _col(ddp)
     else:
         y_new, z_new = goal + e_new, zd_new
     yd = z_new / time_constant
