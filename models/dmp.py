@@ -46,7 +46,8 @@ shape part should not. Kroemer's amplitude rule is meant for this attractor. Bot
 Integration is exact for the linear spring-damper with the forcing term held over a step at its
 mid-step phase value (zero-order hold, second-order accurate in ``dt``), so the same result is
 obtained at 1 ms or 10 ms steps. :func:`dmp_step` is the pure step function the Drake system uses;
-:meth:`DMP.rollout_batch` integrates many start states / goals / weight vectors at once.
+:meth:`DMP.rollout_batch` integrates many start states / goals / weight vectors at once. The
+pure functions live in :mod:`models.dmp_core` and are re-exported here.
 """
 
 from __future__ import annotations
