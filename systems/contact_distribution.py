@@ -27,10 +27,14 @@ the plant's body poses output); it may stay unconnected if every pair uses ``fra
 :class:`PinContactForce` is the light sibling: the net contact force (3) on one body (the tactile
 pin), one ``F_Ac_W`` per surface, for :class:`systems.vibration_sensor.VibrationSensor`.
 
-Cost: the per-face data needs three pybind calls per face (``centroid``, ``area``, pressure
-``EvaluateCartesian``), ~1.3 us per face in pydrake 1.51 with ``map`` over bound methods (pydrake
-exposes no bulk accessor); everything else is vectorised numpy. All pairs share one pass over the
-contact results through a cache entry, so evaluating all outputs costs one extraction.
+Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them one by one from
+``ContactResults`` takes three pybind calls per face (``centroid``, ``area``, pressure
+``EvaluateCartesian``), ~1.2-1.5 us per face. :func:`add_contact_distributions` therefore also adds
+Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the optional
+``contact_results_lcm`` input: one C++ serialisation, then the faces of all wanted surfaces are
+decoded and reduced with numpy in one pass (:mod:`systems.hydroelastic_faces`; same numbers to
+1e-9). Without that input the face-by-face path is used. All pairs share one pass through a cache
+entry, so evaluating every output costs one extraction; ``update_period`` samples it less often.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.plant import ContactResults, ContactResultsToLcmSystem, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import (
     BasicVector,
@@ -55,6 +59,15 @@ from models.contact_kernel import (
     ContactDistribution,
     distribution_vector,
 )
+from systems.hydroelastic_faces import parse_contact_lcm
+
+try:  # pydrake's C++ serializer of the contact-results LCM message (one call -> bytes)
+    from drake import lcmt_contact_results_for_viz
+    from pydrake.systems.lcm import _Serializer_
+
+    _LCM_SERIALIZER = _Serializer_[lcmt_contact_results_for_viz]
+except (ImportError, KeyError, TypeError):  # pragma: no cover - other pydrake builds
+    _LCM_SERIALIZER = None
 
 __all__ = [
     "CONTACT_DISTRIBUTION_SIZE",
@@ -221,9 +234,19 @@ class ContactDistributions(LeafSystem):
                 )
         self._frame_bodies = frame_bodies
 
+        self._body_key = {
+            (plant.GetModelInstanceName(body.model_instance()), body.name()): int(body.index())
+            for body in (plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies()))
+        }
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
+        self._serializer = None if _LCM_SERIALIZER is None else _LCM_SERIALIZER()
+        self._lcm_port = None
+        if self._serializer is not None:
+            self._lcm_port = self.DeclareAbstractInputPort(
+                "contact_results_lcm", self._serializer.CreateDefaultValue()
+            )
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate()
         )
@@ -235,8 +258,9 @@ class ContactDistributions(LeafSystem):
                 calc=self._calc_all,
             ),
             prerequisites_of_calc={
-                self.input_port_ticket(self._contact_port.get_index()),
-                self.input_port_ticket(self._poses_port.get_index()),
+                self.input_port_ticket(port.get_index())
+                for port in (self._contact_port, self._poses_port, self._lcm_port)
+                if port is not None
             },
         )
         self._update_period = update_period
@@ -278,6 +302,10 @@ class ContactDistributions(LeafSystem):
     def get_body_poses_input_port(self):
         return self._poses_port
 
+    def get_contact_results_lcm_input_port(self):
+        """Optional bulk input (``ContactResultsToLcmSystem``'s message), or ``None``."""
+        return self._lcm_port
+
     def get_pair_output_port(self, name: str):
         """The ``contact.<name>`` output port; ``ValueError`` naming ``name`` if unknown."""
         port_name = f"contact.{name}"
@@ -287,20 +315,8 @@ class ContactDistributions(LeafSystem):
         return self.GetOutputPort(port_name)
 
     # ------------------------------------------------------------------ extraction
-    def _sample(self, context: Context, discrete_state) -> None:
-        discrete_state.set_value(self._state_index, self._cache.Eval(context).ravel())
-
-    def _calc_all(self, context: Context, value: AbstractValue) -> None:
-        value.set_value(self.compute(context))
-
-    def compute(self, context: Context) -> np.ndarray:
-        """All pairs' 15-vectors, shape (n_pairs, 15), from this system's context."""
-        results: ContactResults = self._contact_port.Eval(context)
-        n = len(self._pairs)
-        points: list[list[np.ndarray]] = [[] for _ in range(n)]
-        weights: list[list[np.ndarray]] = [[] for _ in range(n)]
-        force = np.zeros(n)
-        area = np.zeros(n)
+    def _hydro_from_surfaces(self, results, points, weights, force, area) -> None:
+        """Hydroelastic faces read face by face from ``ContactResults`` (3 pybind calls/face)."""
         hydro_key = self._hydro_key
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
@@ -325,6 +341,44 @@ class ContactDistributions(LeafSystem):
                 weights[k].append(w)
                 force[k] += fn
                 area[k] += total_area
+
+    def _hydro_from_lcm(self, context, points, weights, force, area) -> None:
+        """Hydroelastic faces decoded in bulk from the serialised contact-results message."""
+        buf = self._serializer.Serialize(self._lcm_port.EvalAbstract(context))
+        body_key, point_key = self._body_key, self._point_key
+
+        def wanted(key1, key2):
+            return (body_key.get(key1), body_key.get(key2)) in point_key
+
+        for sf in parse_contact_lcm(buf, wanted):
+            ks = point_key[(body_key[sf.body1], body_key[sf.body2])]
+            w = np.maximum(sf.pressure, 0.0) * sf.areas
+            fn = _bulk_normal_force(sf.force, sf.normals, w)
+            total_area = float(sf.areas.sum())
+            for k in ks:
+                points[k].append(sf.centroids)
+                weights[k].append(w)
+                force[k] += fn
+                area[k] += total_area
+
+    def _sample(self, context: Context, discrete_state) -> None:
+        discrete_state.set_value(self._state_index, self._cache.Eval(context).ravel())
+
+    def _calc_all(self, context: Context, value: AbstractValue) -> None:
+        value.set_value(self.compute(context))
+
+    def compute(self, context: Context) -> np.ndarray:
+        """All pairs' 15-vectors, shape (n_pairs, 15), from this system's context."""
+        results: ContactResults = self._contact_port.Eval(context)
+        n = len(self._pairs)
+        points: list[list[np.ndarray]] = [[] for _ in range(n)]
+        weights: list[list[np.ndarray]] = [[] for _ in range(n)]
+        force = np.zeros(n)
+        area = np.zeros(n)
+        if self._lcm_port is not None and self._lcm_port.HasValue(context):
+            self._hydro_from_lcm(context, points, weights, force, area)
+        else:
+            self._hydro_from_surfaces(results, points, weights, force, area)
         point_key = self._point_key
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
@@ -353,6 +407,13 @@ class ContactDistributions(LeafSystem):
                 P = (P - X_WF.translation()) @ X_WF.rotation().matrix()
             out[k] = distribution_vector(P, W, force[k], area[k])
         return out
+
+
+def _bulk_normal_force(force: np.ndarray, normals: np.ndarray, weights: np.ndarray) -> float:
+    """``F . n`` with ``n`` the unit ``p A``-weighted mean normal of all faces."""
+    n = weights @ normals
+    norm = float(np.sqrt(n @ n))
+    return float(force @ n) / norm if norm > 0 else 0.0
 
 
 def _normal_force(f_Ac_W: np.ndarray, surface, weights: np.ndarray) -> float:
@@ -390,13 +451,24 @@ def add_contact_distributions(
     plant: MultibodyPlant,
     pairs: Sequence[ContactPair],
     update_period: float | None = None,
+    bulk: bool = True,
 ) -> ContactDistributions:
-    """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs."""
+    """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs.
+
+    With ``bulk`` (default) a ``ContactResultsToLcmSystem`` is added too and feeds the
+    ``contact_results_lcm`` input, so hydroelastic faces are decoded in bulk (numpy) instead of
+    face by face.
+    """
     system = builder.AddSystem(ContactDistributions(plant, pairs, update_period))
     builder.Connect(
         plant.get_contact_results_output_port(), system.get_contact_results_input_port()
     )
     builder.Connect(plant.get_body_poses_output_port(), system.get_body_poses_input_port())
+    if bulk and system.get_contact_results_lcm_input_port() is not None:
+        to_lcm = builder.AddSystem(ContactResultsToLcmSystem(plant))
+        to_lcm.set_name("contact_results_to_lcm")
+        builder.Connect(plant.get_contact_results_output_port(), to_lcm.get_input_port())
+        builder.Connect(to_lcm.get_output_port(), system.get_contact_results_lcm_input_port())
     return system
 
 

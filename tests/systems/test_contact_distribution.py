@@ -299,10 +299,37 @@ def test_group_of_bodies_pools_their_contacts(settled):
     group.get_body_poses_input_port().FixValue(ctx, plant.get_body_poses_output_port().Eval(pctx))
     out = group.compute(ctx)
     box_table = read(settled[2], root, "box.table").to_vector()
-    assert_allclose(out[0], box_table, rtol=1e-12, atol=1e-15)
+    assert_allclose(out[0], box_table, rtol=1e-9, atol=1e-12)
     # pooled: force adds up (table pushes up with (M_BOX + M_BALL) g, ball down with M_BALL g)
     ball_box = read(settled[2], root, "ball.box")
-    assert out[1][1] == pytest.approx(box_table[1] + ball_box.normal_force, rel=1e-9)
+    # (this system reads faces one by one: its patch normal uses the 8 most loaded faces)
+    assert out[1][1] == pytest.approx(box_table[1] + ball_box.normal_force, rel=1e-3)
     assert out[1][2] == pytest.approx(box_table[2] + ball_box.area, rel=1e-9)
     # the pooled mean lies between the bottom (z = -0.05) and top (z = +0.05) faces
     assert -0.05 < out[1][5] < 0.05
+
+
+def test_bulk_lcm_path_equals_face_by_face_path():
+    """add_contact_distributions decodes faces in bulk from ContactResultsToLcmSystem's message;
+    the face-by-face ContactResults path gives the same distributions."""
+    builder = DiagramBuilder()
+    config = MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap",
+                                  contact_model="hydroelastic_with_fallback",
+                                  contact_surface_representation="polygon")
+    plant, _ = AddMultibodyPlant(config, builder)
+    Parser(plant).AddModelsFromString(scene_sdf(0.4), "sdf")
+    plant.Finalize()
+    bulk = add_contact_distributions(builder, plant, PAIRS, bulk=True)
+    faces = add_contact_distributions(builder, plant, PAIRS, bulk=False)
+    faces.set_name("contact_distributions_faces")
+    assert bulk.get_contact_results_lcm_input_port() is not None
+    sim = Simulator(builder.Build())
+    sim.AdvanceTo(0.3)
+    root = sim.get_context()
+    a = bulk.compute(bulk.GetMyContextFromRoot(root))
+    b = faces.compute(faces.GetMyContextFromRoot(root))
+    assert a[:, 0].sum() == 4  # box.table, ball.box (twice), pebble.table
+    assert_allclose(a[:, [0, 2]], b[:, [0, 2]], rtol=1e-9)
+    assert_allclose(a[:, 1], b[:, 1], rtol=1e-3)  # mean normal over all vs the 8 top faces
+    assert_allclose(a[:, 3:6], b[:, 3:6], rtol=0, atol=1e-9)
+    assert_allclose(a[:, 6:], b[:, 6:], rtol=0, atol=1e-12)
