@@ -24,7 +24,9 @@ every ``control_period`` seconds (plus the same update at initialisation):
   library raises ``ValueError`` during the simulation.
 
 Outputs are computed from the state only (no direct feedthrough), so the source can close a loop
-with the station's measured poses without an algebraic loop.
+with the station's measured poses without an algebraic loop. Unconnected inputs: ``object.pose``
+reads as the identity (object frame = world frame), ``primitive.index`` as -1 and
+``primitive.trigger`` as 0; the ``<hand>.pose`` inputs are required.
 """
 
 from __future__ import annotations
