@@ -4,7 +4,9 @@ Ports (docs/ports.md). Inputs: ``primitive.index`` (1), ``primitive.trigger`` (1
 indexed primitive starts whenever it changes), ``object.pose`` (7) and ``<hand>.pose`` (7, the
 measured palm pose) per hand. Outputs: ``<hand>.pose_desired`` (7), ``<hand>.velocity_desired``
 (6: angular then translational, world frame), ``primitive.phase`` (1, the canonical variable x)
-and ``primitive.done`` (1).
+and ``primitive.done`` (1); also ``<hand>.acceleration_desired`` (6, angular then translational;
+not in docs/ports.md: the DMP's acceleration, and for orientation DMPs the backward difference of
+the angular velocity over one control period).
 
 Behaviour, all of it held in the Context's discrete state and advanced by one periodic update
 every ``control_period`` seconds (plus the same update at initialisation):
@@ -55,6 +57,7 @@ __all__ = [
 FRAMES = ("object", "world")
 _H_INIT, _H_RUN, _H_INDEX, _H_TRIGGER, _H_T, _H_X = range(6)
 _HEADER = 6
+_HAND = 19  # per hand: pose (7), velocity (6: angular, linear), acceleration (6)
 
 
 @dataclass
@@ -260,6 +263,8 @@ class DmpTrajectorySource(LeafSystem):
         Update period in seconds.
     name : str
         System name.
+    initial_poses : dict of str to ndarray, shape (7,), optional
+        Desired poses output before the initialisation event reads the measured ones.
     """
 
     def __init__(
@@ -268,6 +273,7 @@ class DmpTrajectorySource(LeafSystem):
         hand_names: Sequence[str] = ("left_hand", "right_hand"),
         control_period: float = 0.01,
         name: str = "dmp_source",
+        initial_poses: Mapping[str, np.ndarray] | None = None,
     ) -> None:
         super().__init__()
         self._primitives = list(primitives)
@@ -288,10 +294,10 @@ class DmpTrajectorySource(LeafSystem):
         self.set_name(name)
         H = len(self._hands)
         self._n_max = 3 * H
-        # state layout: header | per hand pose_desired (7) + velocity_desired (6) | y, z, y0 |
-        # per hand orientation q (4), eta (3)
+        # state layout: header | per hand pose, velocity and acceleration desired (19) |
+        # y, z, y0 (3 per hand each) | per hand orientation q (4), eta (3)
         self._o_hand = _HEADER
-        self._o_y = self._o_hand + 13 * H
+        self._o_y = self._o_hand + _HAND * H
         self._o_z = self._o_y + self._n_max
         self._o_y0 = self._o_z + self._n_max
         self._o_q = self._o_y0 + self._n_max
@@ -299,8 +305,16 @@ class DmpTrajectorySource(LeafSystem):
         initial = np.zeros(size)
         initial[_H_INDEX] = -1.0
         initial[_H_X] = 1.0
-        for i in range(H):
-            initial[self._o_hand + 13 * i + 3] = 1.0  # identity quaternion until initialised
+        unknown = set(initial_poses or {}) - set(self._hands)
+        if unknown:
+            raise ValueError(f"initial_poses names hands {sorted(unknown)} not in hand_names")
+        for i, h in enumerate(self._hands):
+            o = self._o_hand + _HAND * i
+            if initial_poses and h in initial_poses:
+                pose = check_array(initial_poses[h], f"initial_poses[{h!r}]", shape=(7,))
+                initial[o : o + 7] = np.concatenate([pose[:3], pose[3:] / np.linalg.norm(pose[3:])])
+            else:
+                initial[o + 3] = 1.0  # identity until the initialisation reads the measured pose
             initial[self._o_q + 7 * i] = 1.0
         self._state_index = self.DeclareDiscreteState(initial)
 
@@ -309,9 +323,10 @@ class DmpTrajectorySource(LeafSystem):
         self._in_object = self.DeclareVectorInputPort("object.pose", 7)
         self._in_hands = [self.DeclareVectorInputPort(f"{h}.pose", 7) for h in self._hands]
         for i, h in enumerate(self._hands):
-            o = self._o_hand + 13 * i
+            o = self._o_hand + _HAND * i
             self._declare_slice_output(f"{h}.pose_desired", o, 7)
             self._declare_slice_output(f"{h}.velocity_desired", o + 7, 6)
+            self._declare_slice_output(f"{h}.acceleration_desired", o + 13, 6)
         self._declare_slice_output("primitive.phase", _H_X, 1)
         self.DeclareVectorOutputPort("primitive.done", 1, self._calc_done,
                                      {self.discrete_state_ticket(self._state_index)})  # fmt: skip
@@ -374,9 +389,10 @@ class DmpTrajectorySource(LeafSystem):
         hand_names: Sequence[str] = ("left_hand", "right_hand"),
         control_period: float = 0.01,
         name: str = "dmp_source",
+        initial_poses: Mapping[str, np.ndarray] | None = None,
     ) -> DmpTrajectorySource:
         """Build a source from a library written by :meth:`save`."""
-        return cls(load_primitives(path), hand_names, control_period, name)
+        return cls(load_primitives(path), hand_names, control_period, name, initial_poses)
 
     def _declare_slice_output(self, port_name: str, start: int, size: int) -> None:
         def calc(context, output: BasicVector) -> None:
@@ -408,9 +424,9 @@ class DmpTrajectorySource(LeafSystem):
         measured = []
         for i in range(len(self._hands)):
             measured.append(self._measured(context, i))
-            o = self._o_hand + 13 * i
+            o = self._o_hand + _HAND * i
             s[o : o + 7] = measured[i]
-            s[o + 7 : o + 13] = 0.0
+            s[o + 7 : o + _HAND] = 0.0
         s[_H_INIT] = 1.0
         return measured
 
@@ -463,8 +479,8 @@ class DmpTrajectorySource(LeafSystem):
     def _stop(self, s: np.ndarray) -> None:
         s[_H_RUN] = 0.0
         for i in range(len(self._hands)):
-            o = self._o_hand + 13 * i
-            s[o + 7 : o + 13] = 0.0
+            o = self._o_hand + _HAND * i
+            s[o + 7 : o + _HAND] = 0.0
 
     def _start(self, context, s: np.ndarray, index: int, measured: list) -> None:
         prim = self._primitives[index]
@@ -475,7 +491,7 @@ class DmpTrajectorySource(LeafSystem):
         for j, h in enumerate(prim.hands):
             i = self._hands.index(h)
             pose = measured[i] if measured[i] is not None else self._measured(context, i)
-            o = self._o_hand + 13 * i
+            o = self._o_hand + _HAND * i
             v_W = s[o + 10 : o + 13] if s[_H_RUN] > 0.5 else np.zeros(3)
             s[self._o_y + 3 * j : self._o_y + 3 * j + 3] = (pose[:3] - origin) @ R
             s[self._o_z + 3 * j : self._o_z + 3 * j + 3] = T * (v_W @ R)
@@ -489,6 +505,7 @@ class DmpTrajectorySource(LeafSystem):
             s[o : o + 7] = pose  # output the start pose until the next update
             if h not in prim.orientation:  # hold the measured orientation (world frame)
                 s[o + 7 : o + 10] = 0.0
+                s[o + 13 : o + 16] = 0.0
         s[self._o_y0 : self._o_y0 + n] = s[self._o_y : self._o_y + n]
         s[_H_RUN] = 1.0
         s[_H_INDEX] = index
@@ -503,7 +520,7 @@ class DmpTrajectorySource(LeafSystem):
         dt = self._period
         y0 = s[self._o_y0 : self._o_y0 + n]
         amp = dmp.amplitude(y0, dmp.goal_)
-        y, z, x_new, yd, _ = dmp_step(
+        y, z, x_new, yd, ydd = dmp_step(
             s[self._o_y : self._o_y + n], s[self._o_z : self._o_z + n], s[_H_X], dmp.goal_, amp,
             dmp.weights_, dmp.centers_, dmp.widths_, dmp.gains_, T, dt, y0, dmp.attractor,
         )  # fmt: skip
@@ -513,11 +530,13 @@ class DmpTrajectorySource(LeafSystem):
         R, origin = self._frame(prim, X_WO)
         p_W = y.reshape(-1, 3) @ R.T + origin
         v_W = yd.reshape(-1, 3) @ R.T
+        a_W = ydd.reshape(-1, 3) @ R.T
         for j, h in enumerate(prim.hands):
             i = self._hands.index(h)
-            o = self._o_hand + 13 * i
+            o = self._o_hand + _HAND * i
             s[o : o + 3] = p_W[j]
             s[o + 10 : o + 13] = v_W[j]
+            s[o + 16 : o + 19] = a_W[j]
             odmp = prim.orientation.get(h)
             if odmp is None:
                 continue
@@ -530,7 +549,9 @@ class DmpTrajectorySource(LeafSystem):
             s[oq + 4 : oq + 7] = eta
             q_W = quat_multiply(X_WO[3:], q) if prim.frame == "object" else q
             s[o + 3 : o + 7] = q_W if q_W[0] >= 0 else -q_W
-            s[o + 7 : o + 10] = R @ omega
+            omega_W = R @ omega
+            s[o + 13 : o + 16] = (omega_W - s[o + 7 : o + 10]) / dt  # backward difference
+            s[o + 7 : o + 10] = omega_W
         s[_H_X] = x_new
         s[_H_T] += dt
         if s[_H_T] >= T - 1e-9:

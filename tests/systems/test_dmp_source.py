@@ -67,12 +67,8 @@ class Rig:
         if not track:
             for h in HANDS:
                 self.diagram.GetInputPort(f"{h}.pose").FixValue(self.ctx, START[h])
-        # the tracking loop starts from the measured start poses
+        # with tracking, the hands start where the source's initial_poses put them
         self.sim.Initialize()
-        if track:
-            state = self.src_ctx.get_mutable_discrete_state(0).get_mutable_value()
-            for i, h in enumerate(HANDS):
-                state[6 + 13 * i : 6 + 13 * i + 7] = START[h]
         self.log: dict[str, list] = {}
 
     def set(self, index: int, trigger: int) -> None:
@@ -90,13 +86,18 @@ class Rig:
         while (k + 0.5) * dt <= t_end + 1e-12:
             self.sim.AdvanceTo((k + 0.5) * dt)
             for name in ("right_hand.pose_desired", "right_hand.velocity_desired",
-                         "left_hand.pose_desired", "primitive.phase", "primitive.done"):
+                         "right_hand.acceleration_desired", "left_hand.pose_desired",
+                         "primitive.phase", "primitive.done"):
                 self.log.setdefault(name, []).append(self.out(name))
             self.log.setdefault("t", []).append(k * dt)
             k += 1
 
     def logged(self, name: str) -> np.ndarray:
         return np.array(self.log[name])
+
+
+def _source(primitives: list[Primitive], period: float = 0.01) -> DmpTrajectorySource:
+    return DmpTrajectorySource(primitives, HANDS, control_period=period, initial_poses=START)
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +112,7 @@ def library() -> list[Primitive]:
 
 
 def test_holds_the_measured_pose_before_any_trigger(library) -> None:
-    rig = Rig(DmpTrajectorySource(library, HANDS, control_period=0.01), BOX_A, track=False)
+    rig = Rig(_source(library, 0.01), BOX_A, track=False)
     rig.run_until(0.1)
     for h in HANDS:
         assert_allclose(rig.out(f"{h}.pose_desired"), START[h])
@@ -121,7 +122,7 @@ def test_holds_the_measured_pose_before_any_trigger(library) -> None:
 
 
 def test_reach_to_a_moved_box_follows_the_model_and_approaches_along_the_box_axis(library):
-    source = DmpTrajectorySource(library, HANDS, control_period=0.01)
+    source = _source(library, 0.01)
     rig = Rig(source, BOX_B)
     rig.run_until(0.05)
     rig.set(source.primitive_index("reach"), 1)
@@ -135,10 +136,13 @@ def test_reach_to_a_moved_box_follows_the_model_and_approaches_along_the_box_axi
     prim = source.primitive("reach")
     R = quat_to_matrix(BOX_B[3:])
     y0 = (START["right_hand"][:3] - BOX_B[:3]) @ R
-    _, Y, Yd, _ = prim.dmp.rollout(dt=0.01, y0=y0)
+    _, Y, Yd, Ydd = prim.dmp.rollout(dt=0.01, y0=y0)
     n = len(Y)
+    A = rig.logged("right_hand.acceleration_desired")
     assert_allclose(P[k0 : k0 + n, :3], _to_world(Y, BOX_B), atol=1e-9)
-    assert_allclose(V[k0 : k0 + n - 1, 3:], Yd[:-1] @ R.T, atol=1e-9)
+    assert_allclose(V[k0 + 1 : k0 + n - 1, 3:], Yd[1:-1] @ R.T, atol=1e-9)
+    assert_allclose(A[k0 + 1 : k0 + n - 1, 3:], Ydd[1:-1] @ R.T, atol=1e-7)
+    assert_allclose(A[:, :3], 0.0)  # orientation held
     assert_allclose(P[:, 3:], np.tile(START["right_hand"][3:], (len(P), 1)))  # held
     # the goal, relative to the moved box, and the approach along the box's +x axis
     goal_W = _to_world(np.array([-0.12, 0.0, 0.02]), BOX_B)
@@ -157,7 +161,7 @@ def test_reach_to_a_moved_box_follows_the_model_and_approaches_along_the_box_axi
 
 
 def test_switching_mid_run_is_continuous_and_retrigger_restarts(library) -> None:
-    source = DmpTrajectorySource(library, HANDS, control_period=0.005)
+    source = _source(library, 0.005)
     rig = Rig(source, BOX_A)
     rig.set(0, 1)  # reach
     rig.run_until(0.5)
@@ -186,7 +190,7 @@ def test_switching_mid_run_is_continuous_and_retrigger_restarts(library) -> None
 
 
 def test_negative_index_stops_and_holds(library) -> None:
-    rig = Rig(DmpTrajectorySource(library, HANDS, control_period=0.01), BOX_A)
+    rig = Rig(_source(library, 0.01), BOX_A)
     rig.set(0, 1)
     rig.run_until(0.3)
     rig.set(-1, 2)
@@ -200,7 +204,7 @@ def test_negative_index_stops_and_holds(library) -> None:
 def test_control_period_only_changes_the_sampling(library) -> None:
     finals = []
     for period in (0.005, 0.01):
-        rig = Rig(DmpTrajectorySource(library, HANDS, control_period=period), BOX_B)
+        rig = Rig(_source(library, period), BOX_B)
         rig.set(0, 1)
         rig.run_until(0.8)
         t = rig.logged("t")
@@ -210,7 +214,7 @@ def test_control_period_only_changes_the_sampling(library) -> None:
 
 
 def test_two_hand_primitive_and_orientation_dmp(library) -> None:
-    source = DmpTrajectorySource(library, HANDS, control_period=0.01)
+    source = _source(library, 0.01)
     rig = Rig(source, BOX_B)
     rig.set(source.primitive_index("both"), 1)
     rig.run_until(1.2)
@@ -223,7 +227,7 @@ def test_two_hand_primitive_and_orientation_dmp(library) -> None:
     turn = quat_exp(np.outer(minimum_jerk(t, [0.0], [0.6], 1.0)[:, 0], [0.5, 0.0, 0.0]))
     demo.hand_poses["right_hand"][:, 3:] = quat_multiply(turn, START["right_hand"][3:])
     prim = Primitive.learn("turn", demo, orientation="dmp")
-    rig = Rig(DmpTrajectorySource([prim], HANDS), BOX_B)
+    rig = Rig(_source([prim]), BOX_B)
     rig.set(0, 1)
     rig.run_until(1.2)
     q = rig.out("right_hand.pose_desired")[3:]
@@ -238,8 +242,9 @@ def test_library_save_and_load(library, tmp_path) -> None:
     turn = quat_exp(np.outer(minimum_jerk(t, [0.0], [0.6], 1.0)[:, 0], [0.0, 0.5, 0.0]))
     demo.hand_poses["right_hand"][:, 3:] = quat_multiply(turn, START["right_hand"][3:])
     prims = [*library, Primitive.learn("turn", demo, orientation="dmp", tau=1.5)]
-    source = DmpTrajectorySource(prims, HANDS, control_period=0.01)
-    loaded = DmpTrajectorySource.load(source.save(tmp_path / "library"), HANDS, 0.01)
+    source = _source(prims)
+    loaded = DmpTrajectorySource.load(source.save(tmp_path / "library"), HANDS, 0.01,
+                                      initial_poses=START)  # fmt: skip
     assert loaded.primitive_names == ("reach", "retreat", "both", "turn")
     assert loaded.primitive("turn").tau == 1.5
     assert loaded.primitive("both").hands == ("left_hand", "right_hand")
@@ -256,7 +261,7 @@ def test_bad_input_raises_clear_errors(library) -> None:
     source = DmpTrajectorySource(library, HANDS)
     with pytest.raises(ValueError, match="unknown primitive name 'grasp'"):
         source.primitive_index("grasp")
-    rig = Rig(DmpTrajectorySource(library, HANDS), BOX_A)
+    rig = Rig(_source(library), BOX_A)
     rig.set(7, 1)
     with pytest.raises(ValueError, match="primitive.index 7 is out of range"):
         rig.run_until(0.05)
