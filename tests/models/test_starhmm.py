@@ -271,3 +271,29 @@ def test_predict_checks_sizes_and_fitted(fitted):
 def test_logsumexp_handles_minus_infinity():
     x = np.array([[-np.inf, -np.inf], [0.0, -np.inf], [1000.0, 1000.0]])
     assert_allclose(inf.logsumexp(x, axis=1), [-np.inf, 0.0, 1000.0 + np.log(2.0)])
+
+
+def test_regressor_columns_and_transition_pruning(fitted):
+    _, _, seqs, phases = fitted
+    # a step-like flag column: 1 after the first transition (a stand-in contact flag)
+    data = [(np.column_stack([s, (z >= 1).astype(float)]), a)
+            for (s, a), z in zip(seqs[:10], phases[:10], strict=True)]
+    est = STARHMM(3, regressor_columns=[0, 1], min_transition_count=2, n_restarts=1,
+                  max_iter=30, random_state=0).fit(data)
+    assert est.A_.shape == (3, 3, 2) and est.B_.shape == (3, 3, 2)
+    assert est.transition_mask_.sum() < 9  # some never-used moves were removed
+    pred = [est.predict(*q) for q in data]
+    for p in pred:
+        assert np.all(est.transition_mask_[p[:-1], p[1:]])
+    true = np.concatenate(phases[:10])
+    flat = np.concatenate(pred)
+    assert matched_accuracy(true, flat, match_phases(true, flat, 3, 3)) >= 0.98
+    with pytest.raises(ValueError, match="regressor_columns"):
+        STARHMM(3, regressor_columns=[0, 5]).fit(data)
+
+
+def test_sample_divergence_raises_clearly():
+    model = true_model()
+    model.dynamics_[:, :, :2] *= 100.0  # explosive dynamics
+    with np.errstate(all="ignore"), pytest.raises(ValueError, match="diverged"):
+        model.sample(np.ones(2), 0, np.zeros((400, 2)), 400, rng=0)

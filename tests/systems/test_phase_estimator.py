@@ -115,3 +115,14 @@ def test_bad_arguments():
         PhaseEstimator(true_model(), PERIOD, initial_belief=np.ones(2))
     with pytest.raises(ValueError, match="probability vector"):
         PhaseEstimator(true_model(), PERIOD, initial_belief=np.ones(3))
+
+
+def test_online_log_transitions_match_the_model(rng):
+    model = true_model()
+    model.transitions_.exit_weights = rng.normal(size=(3, 3))
+    model.transitions_.entry_weights = rng.normal(size=(3, 3, 3))
+    online = OnlinePhaseFilter(model)
+    for _ in range(20):
+        phi = np.append(rng.normal(size=2) * 10.0, 1.0)
+        assert_allclose(online.log_transitions(phi), model.transitions_.log_matrices(phi),
+                        atol=1e-12)
