@@ -6,8 +6,10 @@ joint rests on a compliant box (0.2 x 0.3 x 0.15 m, 5e6 Pa, resolution min(size)
 ``sdf/objects.py``), which rests on a rigid table. Pairs: ``palm.box`` (the "typical hand-box
 contact") and ``box.table``. Measured side by side in one run:
 
-- ``ContactDistributions.compute`` (the vectorised extraction of all pairs, no cache);
-- the same moments with a plain per-face Python loop (the DRAKE_NOTES baseline);
+- ``ContactDistributions.compute`` (all pairs, no cache) on its two paths: bulk (Drake's
+  ``ContactResultsToLcmSystem`` message decoded with numpy, the default of
+  ``add_contact_distributions``) and face by face (pybind calls on ``ContactResults``);
+- the means alone with a plain per-face Python loop (the DRAKE_NOTES baseline);
 - a whole simulated second with and without the system, evaluated every 1 ms step by a logger.
 
 Usage: ``python benchmarks/contact_extraction.py [--quick]``; writes
@@ -16,9 +18,12 @@ Usage: ``python benchmarks/contact_extraction.py [--quick]``; writes
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: no spinning BLAS threads
+
 import argparse
 import json
-import os
 import platform
 import time
 from pathlib import Path
@@ -73,7 +78,9 @@ SCENE = f"""<?xml version="1.0"?>
 </model></sdf>"""
 
 
-def build(with_distributions: bool, update_period: float | None = None):
+def build(mode: str, update_period: float | None = None):
+    """mode: "none" (plant only), "bulk" or "faces" (ContactDistributions path), "measure"
+    (all four measurement systems, unconnected to loggers)."""
     builder = DiagramBuilder()
     config = MultibodyPlantConfig(
         time_step=1e-3,
@@ -84,14 +91,20 @@ def build(with_distributions: bool, update_period: float | None = None):
     plant, _ = AddMultibodyPlant(config, builder)
     Parser(plant).AddModelsFromString(SCENE, "sdf")
     plant.Finalize()
-    dist = None
-    if with_distributions:
-        dist = add_contact_distributions(builder, plant, PAIRS, update_period)
+    systems = {}
+    if mode == "measure":
+        for bulk in (True, False):
+            for pairs in (PAIRS[:1], PAIRS):
+                d = add_contact_distributions(builder, plant, pairs, bulk=bulk)
+                d.set_name(f"dist_{bulk}_{len(pairs)}")
+                systems[(bulk, len(pairs))] = d
+    elif mode in ("bulk", "faces"):
+        d = add_contact_distributions(builder, plant, PAIRS, update_period, bulk=mode == "bulk")
         for k in range(len(PAIRS)):
-            LogVectorOutput(dist.get_output_port(k), builder, publish_period=1e-3)
+            LogVectorOutput(d.get_output_port(k), builder, publish_period=1e-3)
     else:
         LogVectorOutput(plant.get_state_output_port(), builder, publish_period=1e-3)
-    return builder.Build(), plant, dist
+    return builder.Build(), plant, systems
 
 
 def loop_extraction(plant, plant_ctx, body_geoms):
@@ -114,15 +127,17 @@ def loop_extraction(plant, plant_ctx, body_geoms):
     return out
 
 
-def time_per_call(fn, repeats: int) -> float:
+def time_per_call(fn, repeats: int) -> tuple[float, float]:
+    """Median over 5 batches of (wall, process CPU) seconds per call."""
     fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(5):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(repeats):
             fn()
-        times.append((time.perf_counter() - t0) / repeats)
-    return float(np.median(times))
+        wall.append((time.perf_counter() - t0) / repeats)
+        cpu.append((time.process_time() - c0) / repeats)
+    return float(np.median(wall)), float(np.median(cpu))
 
 
 def main() -> None:
@@ -132,11 +147,10 @@ def main() -> None:
     repeats = 200 if args.quick else 2000
     sim_seconds = 0.3 if args.quick else 1.0
 
-    diagram, plant, dist = build(True)
+    diagram, plant, systems = build("measure")
     sim = Simulator(diagram)
     sim.AdvanceTo(0.5)  # settle
     root = sim.get_context()
-    dctx = dist.GetMyContextFromRoot(root)
     pctx = plant.GetMyContextFromRoot(root)
     cr = plant.get_contact_results_output_port().Eval(pctx)
     faces = {}
@@ -149,40 +163,41 @@ def main() -> None:
         geoms.append((ga, gb))
         n = 0
         for i in range(cr.num_hydroelastic_contacts()):
-            s = cr.hydroelastic_contact_info(i).contact_surface()
-            if {s.id_M().get_value(), s.id_N().get_value()} & ga and {
-                s.id_M().get_value(), s.id_N().get_value()} & gb:
-                n += s.num_faces()
+            ids = {cr.hydroelastic_contact_info(i).contact_surface().id_M().get_value(),
+                   cr.hydroelastic_contact_info(i).contact_surface().id_N().get_value()}
+            if ids & ga and ids & gb:
+                n += cr.hydroelastic_contact_info(i).contact_surface().num_faces()
         faces[pair.name] = n
-    vectors = dist.compute(dctx)
+    ctxs = {key: d.GetMyContextFromRoot(root) for key, d in systems.items()}
+    vectors = systems[(True, 2)].compute(ctxs[(True, 2)])
+    agree = float(np.max(np.abs(vectors - systems[(False, 2)].compute(ctxs[(False, 2)]))[:, 3:]))
 
-    dist_only_palm = type(dist)(plant, PAIRS[:1])
-    palm_ctx = dist_only_palm.CreateDefaultContext()
-    dist_only_palm.get_contact_results_input_port().FixValue(palm_ctx, cr)
-    dist_only_palm.get_body_poses_input_port().FixValue(
-        palm_ctx, plant.get_body_poses_output_port().Eval(pctx))
-
-    results = {}
-    for label, fn in tqdm(
-        [
-            ("vectorised, palm.box only", lambda: dist_only_palm.compute(palm_ctx)),
-            ("vectorised, both pairs", lambda: dist.compute(dctx)),
-            ("per-face loop, both pairs", lambda: loop_extraction(plant, pctx, geoms)),
-        ],
-        desc="extraction",
-    ):
-        results[label] = time_per_call(fn, repeats) * 1e6
+    cases = [
+        ("bulk (LCM message + numpy), palm.box only", (True, 1)),
+        ("bulk (LCM message + numpy), both pairs", (True, 2)),
+        ("face by face (pybind), palm.box only", (False, 1)),
+        ("face by face (pybind), both pairs", (False, 2)),
+    ]
+    results, results_cpu = {}, {}
+    for label, key in tqdm(cases, desc="extraction"):
+        d, c = systems[key], ctxs[key]
+        wall, cpu = time_per_call(lambda d=d, c=c: d.compute(c), repeats)
+        results[label], results_cpu[label] = wall * 1e6, cpu * 1e6
+    wall, cpu = time_per_call(lambda: loop_extraction(plant, pctx, geoms), repeats)
+    label = "plain per-face loop, means only (DRAKE_NOTES baseline), both pairs"
+    results[label], results_cpu[label] = wall * 1e6, cpu * 1e6
 
     sim_wall = {}
     configs = [
-        ("plant only", False, None),
-        ("plant + distributions", True, None),
-        ("plant + distributions sampled every 5 ms", True, 0.005),
+        ("plant only", "none", None),
+        ("plant + distributions (bulk)", "bulk", None),
+        ("plant + distributions (face by face)", "faces", None),
+        ("plant + distributions (bulk) sampled every 5 ms", "bulk", 0.005),
     ]
-    for label, with_dist, period in tqdm(configs, desc="simulation"):
+    for label, mode, period in tqdm(configs, desc="simulation"):
         runs = []
         for _ in range(3):
-            d, _, _ = build(with_dist, period)
+            d, _, _ = build(mode, period)
             s = Simulator(d)
             s.Initialize()
             t0 = time.perf_counter()
@@ -190,66 +205,68 @@ def main() -> None:
             runs.append(time.perf_counter() - t0)
         sim_wall[label] = float(np.median(runs))
     steps = sim_seconds / 1e-3
-    overhead_us = (sim_wall["plant + distributions"] - sim_wall["plant only"]) / steps * 1e6
-    overhead_sampled_us = (
-        sim_wall["plant + distributions sampled every 5 ms"] - sim_wall["plant only"]
-    ) / steps * 1e6
+    overhead = {k: (v - sim_wall["plant only"]) / steps * 1e6 for k, v in sim_wall.items()
+                if k != "plant only"}
+    palm_key = "bulk (LCM message + numpy), palm.box only"
 
     data = {
         "command": "python benchmarks/contact_extraction.py" + (" --quick" if args.quick else ""),
-        "drake": pydrake.__version__ if hasattr(pydrake, "__version__") else "1.51",
+        "drake": getattr(pydrake, "__version__", "1.51"),
         "machine": platform.processor() or platform.machine(),
         "load_average_1min": os.getloadavg()[0],
         "cpus": os.cpu_count(),
+        "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
         "faces": faces,
         "extraction_us": results,
+        "extraction_cpu_us": results_cpu,
+        "bulk_vs_faces_max_abs_diff_mean_cov": agree,
         "sim_seconds": sim_seconds,
         "sim_wall_s": sim_wall,
-        "overhead_us_per_step": overhead_us,
-        "overhead_sampled_5ms_us_per_step": overhead_sampled_us,
+        "overhead_us_per_step": overhead,
         "palm_box": vectors[0].tolist(),
         "target_us": 50.0,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "contact_extraction.json").write_text(json.dumps(data, indent=2))
+    met = results_cpu[palm_key] <= 50
     lines = [
         "# Contact distribution extraction cost",
         "",
-        f"Command: `{data['command']}` (median of 5 batches of {repeats} calls; "
-        f"load average {data['load_average_1min']:.1f} on {data['cpus']} CPUs at the end: "
-        "absolute times on a loaded machine are inflated, compare rows).",
+        f"Command: `{data['command']}` (median of 5 batches of {repeats} calls; load average "
+        f"{data['load_average_1min']:.1f} on {data['cpus']} CPUs at the end, "
+        f"OPENBLAS_NUM_THREADS={data['openblas_threads']}: on a loaded machine wall times are "
+        "inflated; CPU time and the ratios between rows are the robust numbers).",
         "",
         "Scene: 1 kg palm with a compliant pad (9 x 9 x 1 cm, 2e6 Pa, 1 cm resolution) resting on "
-        "a "
-        "compliant box (5e6 Pa) on a rigid table; dt = 1 ms, SAP, polygon surfaces. Contact faces: "
-        + ", ".join(f"{k} {v}" for k, v in faces.items()) + ".",
+        "a compliant box (5e6 Pa) on a rigid table; dt = 1 ms, SAP, polygon surfaces. Contact "
+        "faces: " + ", ".join(f"{k} {v}" for k, v in faces.items()) + ".",
         "",
-        "| extraction | us per step |",
-        "|---|---|",
+        "| extraction (one evaluation, all outputs) | wall us | CPU us |",
+        "|---|---|---|",
     ]
-    lines += [f"| {k} | {v:.1f} |" for k, v in results.items()]
+    lines += [f"| {k} | {v:.1f} | {results_cpu[k]:.1f} |" for k, v in results.items()]
     lines += [
         "",
-        f"Whole simulation of {sim_seconds} s at 1 ms with a logger evaluating every output each "
-        f"step: plant only {sim_wall['plant only']:.3f} s wall, plant + distributions "
-        f"{sim_wall['plant + distributions']:.3f} s wall: **{overhead_us:.1f} us per step** "
-        "overhead (includes the plant building its ContactResults, which nothing asks for in the "
-        "plant-only run, and the output-port and logger callbacks); sampled every 5 ms "
-        f"(`update_period=0.005`): {sim_wall['plant + distributions sampled every 5 ms']:.3f} s, "
-        f"**{overhead_sampled_us:.1f} us per step**.",
+        f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
         "",
-        f"Target: <= 50 us per step for a typical hand-box contact: palm.box extraction "
-        f"{results['vectorised, palm.box only']:.1f} us "
-        f"({'met' if results['vectorised, palm.box only'] <= 50 else 'NOT met'}).",
+        f"Whole simulation of {sim_seconds} s at 1 ms, a logger reading every output each step "
+        "(overhead over the plant alone, per step; includes the plant building ContactResults, "
+        "which nothing requests in the plant-only run):",
         "",
-        "Floor: pydrake 1.51 exposes no bulk accessor for contact-surface faces, so the extraction "
-        "makes three pybind calls per face (centroid, area, pressure), ~1.2-1.5 us per face on an "
-        "idle core; the rest is numpy. A hand-box contact of ~50 faces therefore costs ~70-100 us "
-        "per evaluation; `update_period=0.005` amortises it to a fifth per 1 ms step.",
+        "| configuration | wall s | overhead us per step |",
+        "|---|---|---|",
+        f"| plant only | {sim_wall['plant only']:.3f} | - |",
+    ]
+    lines += [f"| {k} | {sim_wall[k]:.3f} | {v:.0f} |" for k, v in overhead.items()]
+    lines += [
+        "",
+        f"Target: <= 50 us per step for a typical hand-box contact ({faces['palm.box']} faces): "
+        f"bulk extraction {results_cpu[palm_key]:.1f} us CPU ({'met' if met else 'NOT met'} "
+        "on this machine at this load); `update_period=0.005` divides the per-step cost by 5.",
         "",
         f"palm.box distribution: force {vectors[0][1]:.2f} N (palm weight 9.81 N), area "
         f"{vectors[0][2] * 1e4:.1f} cm^2, mean (box frame) "
-        f"{np.array2string(vectors[0][3:6], precision=4)} m.",
+        f"{np.array2string(vectors[0][3:6], precision=4)} m (box top face at z = 0.075).",
     ]
     (RESULTS / "contact_extraction.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

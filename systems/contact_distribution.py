@@ -465,9 +465,14 @@ def add_contact_distributions(
     )
     builder.Connect(plant.get_body_poses_output_port(), system.get_body_poses_input_port())
     if bulk and system.get_contact_results_lcm_input_port() is not None:
-        to_lcm = builder.AddSystem(ContactResultsToLcmSystem(plant))
-        to_lcm.set_name("contact_results_to_lcm")
-        builder.Connect(plant.get_contact_results_output_port(), to_lcm.get_input_port())
+        name = f"{plant.get_name()}.contact_results_to_lcm"
+        existing = [sys for sys in builder.GetSystems() if sys.get_name() == name]
+        if existing:  # one conversion per plant, shared by every ContactDistributions
+            to_lcm = existing[0]
+        else:
+            to_lcm = builder.AddSystem(ContactResultsToLcmSystem(plant))
+            to_lcm.set_name(name)
+            builder.Connect(plant.get_contact_results_output_port(), to_lcm.get_input_port())
         builder.Connect(to_lcm.get_output_port(), system.get_contact_results_lcm_input_port())
     return system
 
