@@ -200,9 +200,9 @@ def main() -> None:
             d, _, _ = build(mode, period)
             s = Simulator(d)
             s.Initialize()
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             s.AdvanceTo(sim_seconds)
-            runs.append(time.perf_counter() - t0)
+            runs.append(time.process_time() - t0)
         sim_wall[label] = float(np.median(runs))
     steps = sim_seconds / 1e-3
     overhead = {k: (v - sim_wall["plant only"]) / steps * 1e6 for k, v in sim_wall.items()
@@ -221,7 +221,7 @@ def main() -> None:
         "extraction_cpu_us": results_cpu,
         "bulk_vs_faces_max_abs_diff_mean_cov": agree,
         "sim_seconds": sim_seconds,
-        "sim_wall_s": sim_wall,
+        "sim_cpu_s": sim_wall,
         "overhead_us_per_step": overhead,
         "palm_box": vectors[0].tolist(),
         "target_us": 50.0,
@@ -250,10 +250,10 @@ def main() -> None:
         f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
         "",
         f"Whole simulation of {sim_seconds} s at 1 ms, a logger reading every output each step "
-        "(overhead over the plant alone, per step; includes the plant building ContactResults, "
-        "which nothing requests in the plant-only run):",
+        "(process CPU time, median of 3; overhead over the plant alone, per step; includes the "
+        "plant building ContactResults, which nothing requests in the plant-only run):",
         "",
-        "| configuration | wall s | overhead us per step |",
+        "| configuration | CPU s | overhead us per step |",
         "|---|---|---|",
         f"| plant only | {sim_wall['plant only']:.3f} | - |",
     ]
