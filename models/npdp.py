@@ -147,6 +147,9 @@ def solve_theta(
     return theta, count[0]
 
 
+_FACTORED_MIN_N = 256
+
+
 class NPDP:
     """Non-parametric dynamic programming policy evaluation (seed 5.3).
 
@@ -169,7 +172,9 @@ class NPDP:
     n_quadrature : int
         Gauss-Hermite nodes per continuous dimension, or Monte Carlo samples.
     solver : {"auto", "dense", "sparse"}
-        ``"auto"``: dense up to ``dense_max_n`` samples, sparse beyond.
+        ``"auto"``: dense up to ``dense_max_n`` samples, sparse beyond; with 1-2 continuous
+        dimensions and grid integration the factored sparse path already from 256 samples
+        (it is faster than the dense LU there; ``P_`` is then a ``FactoredTransition``).
     dense_max_n : int
         Largest ``n`` solved densely by ``"auto"``.
     truncate : float
@@ -291,7 +296,10 @@ class NPDP:
                     f"terminal must have shape ({n},) or ({n}, {m_samples}), got {term.shape}"
                 )
             sample_w[np.broadcast_to(term.reshape(n, -1), (n, m_samples))] = 0.0
-        use_sparse = self.solver == "sparse" or (self.solver == "auto" and n > self.dense_max_n)
+        grid_ok = (self.p_method in ("auto", "grid") and nsb_arr is not None
+                   and 1 <= len(space.continuous) <= 2)
+        use_sparse = self.solver == "sparse" or (self.solver == "auto" and (
+            n > self.dense_max_n or (grid_ok and n >= _FACTORED_MIN_N)))
         P = self._transition_matrix(space, states, ns3, sample_w, nsb_arr, use_sparse)
         theta, iters = solve_theta(P, rewards, float(self.gamma))
         self.space_ = space

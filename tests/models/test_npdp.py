@@ -48,11 +48,16 @@ def test_constant_reward_mixed_discrete(rng):
 def test_gamma_zero_is_nadaraya_watson_of_rewards(rng):
     s, r, ns = _linear_data(rng)
     h = 0.04
-    m = NPDP(h, 0.0).fit(s, r, ns)
     q = np.linspace(0, 1, 31)[:, None]
     k = np.exp(-0.5 * ((q - s[:, 0]) / h) ** 2)
+    m = NPDP(h, 0.0, solver="dense").fit(s, r, ns)
     assert_allclose(m.value(q), k @ r / k.sum(1), rtol=1e-10)
     assert_allclose(m.theta_, r, rtol=1e-12)
+    # default (factored, kernels truncated at 4 bandwidths): same up to the truncation
+    m = NPDP(h, 0.0).fit(s, r, ns)
+    assert m.solver_ == "sparse"
+    assert_allclose(m.value(q), k @ r / k.sum(1), atol=1e-3)
+    assert_allclose(m.theta_, r, atol=1e-8)  # Krylov tolerance relative to |r|
 
 
 def _tabular_values(s, r, ns, n_states, gamma):
@@ -82,16 +87,17 @@ def test_sampled_next_states_are_the_empirical_psi(rng):
     m = NPDP(0.05, 0.9).fit(s, r, ns)
     # P row i is the mean of the normalised kernel weights at the m samples
     w = m.weights(ns.reshape(-1, 1)).reshape(120, 6, 120).mean(axis=1)
-    assert_allclose(m.P_, w, rtol=1e-10, atol=1e-14)
+    assert_allclose(m.P_, w, rtol=1e-10, atol=1e-14)  # empirical psi: dense path
     assert_allclose(m.P_.sum(1), 1.0, atol=1e-12)
 
 
 def test_quadrature_methods_agree_and_approx_error_is_measured(rng):
     s, r, ns = _linear_data(rng)
-    ref = NPDP(0.03, 0.9, p_method="quadrature", n_quadrature=48).fit(s, r, ns)
-    grid = NPDP(0.03, 0.9, p_method="grid").fit(s, r, ns)
-    gh8 = NPDP(0.03, 0.9, p_method="quadrature", n_quadrature=8).fit(s, r, ns)
-    approx = NPDP(0.03, 0.9, p_method="approx").fit(s, r, ns)
+    kw = dict(solver="dense")
+    ref = NPDP(0.03, 0.9, p_method="quadrature", n_quadrature=48, **kw).fit(s, r, ns)
+    grid = NPDP(0.03, 0.9, p_method="grid", **kw).fit(s, r, ns)
+    gh8 = NPDP(0.03, 0.9, p_method="quadrature", n_quadrature=8, **kw).fit(s, r, ns)
+    approx = NPDP(0.03, 0.9, p_method="approx", **kw).fit(s, r, ns)
     err = lambda a: np.abs(a.P_ - ref.P_).sum(1).max()  # noqa: E731
     assert err(grid) < 1e-5
     assert err(gh8) < 5e-3
