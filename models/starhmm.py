@@ -37,13 +37,15 @@ from models import ar_dynamics as ar
 from models import hmm_inference as inf
 from models import phase_init as pinit
 from models.persistence import load_model, save_model
+from models.phase_sampling import rollout
+from models.sequence_checks import check_sequences
 from models.transition_model import EntryExitTransitions, check_transition_mask
 from models.validation import check_array, check_rng
 
 __all__ = ["STARHMM", "ARHMM"]
 
 _KIND, _SCHEMA = "STARHMM", 1
-_INITS = ("kmeans", "contacts", "segments", "random")
+_INITS = pinit.INIT_METHODS
 
 
 class STARHMM:
@@ -79,12 +81,16 @@ class STARHMM:
         training data's Viterbi paths are removed from the mask and EM continues (``max_iter`` more
         iterations at most): the learned transition graph, like the thesis' phase graph of
         the transitions observed in demonstrations. ``transition_mask_`` holds the result.
-    init : {"kmeans", "contacts", "segments", "random"} or list of ndarray
+    init : {"kmeans", "contacts", "kernel", "segments", "random"} or list of ndarray
         Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
-        (``features[:, contact_columns] > 0.5``, most frequent first); K equal consecutive
-        segments; random blocks; or one (T,) int label array per sequence.
+        (``features[:, contact_columns] > 0.5``, most frequent first); kernel k-medoids of the
+        steps' contact distributions with the contact-distribution kernel
+        (:mod:`models.contact_kernel`); K equal consecutive segments; random blocks; or one
+        (T,) int label array per sequence. Restarts perturb the deterministic ones.
     contact_columns : sequence of int, optional
-        Feature columns holding contact-active flags (``init="contacts"``).
+        ``init="contacts"``: feature columns holding contact-active flags;
+        ``init="kernel"``: first columns of the 15-number contact distributions in the
+        features (docs/ports.md layout).
     regressor_columns : sequence of int, optional
         State columns fed to the autoregression (default all). Leaving out step-like
         signals such as contact flags makes the phase predict them by its offset ``c_k``
@@ -160,7 +166,7 @@ class STARHMM:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if isinstance(self.init, str) and self.init not in _INITS:
             raise ValueError(f"init must be one of {_INITS} or a list of label arrays")
-        if self.init == "contacts" and not self.contact_columns:
+        if self.init in ("contacts", "kernel") and not self.contact_columns:
             raise ValueError("init='contacts' needs contact_columns (feature columns of flags)")
 
     @staticmethod
@@ -172,47 +178,13 @@ class STARHMM:
             raise ValueError(f"regressor_columns must be distinct state columns in [0, {ds})")
         return cols
 
-    def _check_sequence(self, seq: object, idx: int) -> tuple[np.ndarray, ...]:
-        if not isinstance(seq, (tuple, list)) or len(seq) not in (2, 3):
-            raise ValueError(
-                f"sequences[{idx}] must be a tuple (states, actions) or (states, actions, features)"
-            )
-        s = check_array(seq[0], f"sequences[{idx}] states", ndim=2, min_rows=2)
-        a = check_array(seq[1], f"sequences[{idx}] actions", ndim=2)
-        if len(a) != len(s):
-            raise ValueError(
-                f"sequences[{idx}] actions must have shape ({len(s)}, da), got {a.shape}"
-            )
-        if len(seq) == 3:
-            f = check_array(seq[2], f"sequences[{idx}] features", ndim=2)
-            if len(f) != len(s):
-                raise ValueError(
-                    f"sequences[{idx}] features must have shape ({len(s)}, df), got {f.shape}"
-                )
-            return s, a, f
-        return s, a
-
     def _check_sequences(self, sequences: object, fitting: bool) -> list[tuple[np.ndarray, ...]]:
-        if isinstance(sequences, tuple) or not isinstance(sequences, Sequence):
-            raise ValueError("sequences must be a list of (states, actions[, features]) tuples")
-        if len(sequences) == 0:
-            raise ValueError("sequences must hold at least one sequence")
-        seqs = [self._check_sequence(q, i) for i, q in enumerate(sequences)]
-        if len({len(q) for q in seqs}) != 1:
-            raise ValueError("either every sequence has features or none has")
-        dims = [tuple(x.shape[1] for x in q) for q in seqs]
-        if fitting and len(set(dims)) != 1:
-            raise ValueError(f"sequences have different state/action/feature sizes: {set(dims)}")
-        if not fitting:
-            expected = (self.n_states_in_, self.n_actions_in_) + (
-                (self.n_features_in_,) if self.uses_features_ else ()
-            )
-            for i, d in enumerate(dims):
-                if d != expected:
-                    raise ValueError(
-                        f"sequences[{i}] has (ds, da[, df]) = {d}, the model was fit on {expected}"
-                    )
-        return seqs
+        if fitting:
+            return check_sequences(sequences)
+        expected = (self.n_states_in_, self.n_actions_in_) + (
+            (self.n_features_in_,) if self.uses_features_ else ()
+        )
+        return check_sequences(sequences, expected)
 
     def _raw_features(self, seq: tuple[np.ndarray, ...]) -> np.ndarray:
         """Unstandardised transition inputs of every step: ``feature_map(features)`` (features
@@ -280,28 +252,8 @@ class STARHMM:
         self.transitions_.fit(batch["phi"][valid], xi_valid, float(self.transition_reg))
 
     def _initial_labels(self, seqs: list, rng: np.random.Generator, restart: int) -> list:
-        k = self.n_phases
-        if not isinstance(self.init, str):
-            labels = [check_array(lab, "init labels", ndim=1, dtype=int) for lab in self.init]
-            if len(labels) != len(seqs) or any(
-                len(lab) != len(q[0]) for lab, q in zip(labels, seqs, strict=False)
-            ):
-                raise ValueError("init labels must be one (T,) array per sequence")
-            if any(lab.min() < 0 or lab.max() >= k for lab in labels):
-                raise ValueError(f"init labels must lie in [0, {k})")
-        elif self.init == "kmeans":
-            labels = pinit.kmeans_labels([q[0] for q in seqs], k, rng)
-        elif self.init == "segments":
-            labels = pinit.segment_labels([len(q[0]) for q in seqs], k)
-        elif self.init == "contacts":
-            feats = [q[2] if len(q) == 3 else q[0] for q in seqs]
-            labels = pinit.contact_pattern_labels(feats, list(self.contact_columns), k)
-        else:
-            labels = pinit.random_block_labels([len(q[0]) for q in seqs], k, rng)
-        deterministic = not isinstance(self.init, str) or self.init in ("contacts", "segments")
-        if restart > 0 and deterministic:
-            labels = [pinit.perturb_labels(lab, k, rng) for lab in labels]
-        return labels
+        return pinit.initial_labels(self.init, seqs, int(self.n_phases), rng, restart,
+                                    self.contact_columns)
 
     def _init_params(self, seqs: list, batch: dict, rng: np.random.Generator, restart: int):
         k, ds = self.n_phases, seqs[0][0].shape[1]
@@ -507,77 +459,34 @@ class STARHMM:
         """
         if not hasattr(self, "dynamics_"):
             raise ValueError("this STARHMM is not fitted yet: call fit first")
-        ds, da, k = self.n_states_in_, self.n_actions_in_, self.n_phases
-        s0 = check_array(initial_state, "initial_state", shape=(ds,))
-        if int(n_steps) < 1:
-            raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-        if self.uses_features_ and features_fn is None:
-            raise ValueError("this model was fit with features: pass features_fn(state)")
-        if not callable(controller):
-            acts = check_array(controller, "controller", ndim=2, min_rows=int(n_steps) - 1)
-            if acts.shape[1] != da:
-                raise ValueError(f"controller actions must have shape (n, {da}), got {acts.shape}")
-        gen = check_rng(rng)
-        chol = np.linalg.cholesky(self.covariances_)
-        states, phases = np.empty((int(n_steps), ds)), np.empty(int(n_steps), dtype=np.int64)
-        actions = np.empty((max(int(n_steps) - 1, 0), da))
-        states[0] = s0
-        if phase is None:
-            start = self.startprob_
-            phases[0] = np.argmax(start) if deterministic else gen.choice(k, p=start)
-        elif not 0 <= int(phase) < k:
-            raise ValueError(f"phase must lie in [0, {k}), got {phase}")
-        else:
-            phases[0] = int(phase)
-        for t in range(int(n_steps) - 1):
-            s = states[t]
-            a = controller(t, s.copy()) if callable(controller) else acts[t]
-            actions[t] = check_array(a, "controller(t, state)", shape=(da,))
-            f = s if features_fn is None else np.asarray(features_fn(s), float)
-            phi = self._phi(self._raw_features((s, actions[t][None, :], f[None, :])))[0]
-            probs = np.exp(self.transitions_.log_matrices(phi)[phases[t]])
-            probs /= probs.sum()
-            z = int(np.argmax(probs)) if deterministic else int(gen.choice(k, p=probs))
-            x = np.concatenate([s[self.regressor_columns_], actions[t], [1.0]])
-            mean = self.dynamics_[z] @ x
-            noise = 0.0 if deterministic else chol[z] @ gen.standard_normal(ds)
-            states[t + 1], phases[t + 1] = mean + noise, z
-            if not np.all(np.isfinite(states[t + 1])):
-                raise ValueError(f"the sampled state diverged at step {t + 1} (unstable dynamics)")
-        return states, phases, actions
+        return rollout(self, initial_state, phase, controller, n_steps, rng,
+                       features_fn=features_fn, deterministic=deterministic)
 
     # ------------------------------------------------------------------ persistence
+    _HYPER = ("n_restarts", "max_iter", "tol", "reg", "transition_reg", "state_dependent",
+              "transition_actions", "min_transition_count", "contact_columns")
+    _FITTED = ("n_states_in_", "n_actions_in_", "n_features_in_", "uses_features_",
+               "log_likelihood_", "n_iter_", "converged_")
+
     def save(self, path: str | Path) -> Path:
         """Write the fitted model to ``path`` (npz + JSON; the feature map by name)."""
         if not hasattr(self, "dynamics_"):
             raise ValueError("this STARHMM is not fitted yet: call fit first")
-        fmap = None
-        if self.feature_map is not None:
-            fmap = f"{self.feature_map.__module__}:{self.feature_map.__qualname__}"
+        fmap = self.feature_map
         t = self.transitions_
         arrays = {"dynamics": self.dynamics_, "covariances": self.covariances_,
                   "startprob": self.startprob_, "transition_mask": self.transition_mask_,
                   "exit_weights": t.exit_weights, "entry_weights": t.entry_weights,
-                  "feature_mean": self.feature_mean_, "feature_scale": self.feature_scale_}
-        meta = {
-            "class": type(self).__name__, "n_phases": int(self.n_phases),
-            "n_restarts": int(self.n_restarts), "max_iter": int(self.max_iter),
-            "tol": float(self.tol), "reg": float(self.reg),
-            "transition_reg": float(self.transition_reg),
-            "state_dependent": bool(self.state_dependent),
-            "transition_actions": bool(self.transition_actions),
-            "min_transition_count": float(self.min_transition_count),
-            "regressor_columns": [int(c) for c in self.regressor_columns_],
-            "init": self.init if isinstance(self.init, str) else "labels",
-            "contact_columns": None if self.contact_columns is None else
-            [int(c) for c in self.contact_columns],
-            "feature_map": fmap, "n_states_in": int(self.n_states_in_),
-            "n_actions_in": int(self.n_actions_in_), "n_features_in": int(self.n_features_in_),
-            "uses_features": bool(self.uses_features_),
-            "log_likelihood": float(self.log_likelihood_), "n_iter": int(self.n_iter_),
-            "converged": bool(self.converged_),
-        }
-        return save_model(path, _KIND, _SCHEMA, arrays, meta)
+                  "feature_mean": self.feature_mean_, "feature_scale": self.feature_scale_,
+                  "regressor_columns": self.regressor_columns_}
+        hyper = {k: getattr(self, k) for k in self._HYPER}
+        if hyper["contact_columns"] is not None:
+            hyper["contact_columns"] = [int(c) for c in hyper["contact_columns"]]
+        meta = {"class": type(self).__name__, "n_phases": int(self.n_phases),
+                "init": self.init if isinstance(self.init, str) else "kmeans", "hyper": hyper,
+                "feature_map": None if fmap is None else f"{fmap.__module__}:{fmap.__qualname__}",
+                "fitted": {k: getattr(self, k) for k in self._FITTED}}
+        return save_model(path, _KIND, _SCHEMA, arrays, json_safe(meta))
 
     @classmethod
     def load(cls, path: str | Path, feature_map: Callable | None = None) -> STARHMM:
@@ -585,27 +494,21 @@ class STARHMM:
         arrays, meta = load_model(path, _KIND, _SCHEMA)
         if feature_map is None and meta["feature_map"] is not None:
             feature_map = _import_callable(meta["feature_map"])
-        init = "kmeans" if meta["init"] == "labels" else meta["init"]
-        kwargs = dict(feature_map=feature_map, transition_mask=arrays["transition_mask"],
-                      n_restarts=meta["n_restarts"], max_iter=meta["max_iter"], tol=meta["tol"],
-                      reg=meta["reg"], transition_reg=meta["transition_reg"], init=init,
-                      contact_columns=meta["contact_columns"],
-                      transition_actions=meta["transition_actions"],
-                      min_transition_count=meta["min_transition_count"],
-                      regressor_columns=meta["regressor_columns"])
-        if cls is STARHMM:
-            kwargs["state_dependent"] = meta["state_dependent"]
-        model = cls(meta["n_phases"], **kwargs)
+        hyper = dict(meta["hyper"])
+        if cls is not STARHMM:
+            hyper.pop("state_dependent")
+        model = cls(meta["n_phases"], feature_map=feature_map, init=meta["init"],
+                    transition_mask=arrays["transition_mask"],
+                    regressor_columns=arrays["regressor_columns"].tolist(), **hyper)
         model.transition_mask_ = arrays["transition_mask"].astype(bool)
         model._set_params({"dynamics": arrays["dynamics"], "cov": arrays["covariances"],
                            "start": arrays["startprob"], "exit": arrays["exit_weights"],
                            "entry": arrays["entry_weights"]})
         model.feature_mean_, model.feature_scale_ = arrays["feature_mean"], arrays["feature_scale"]
-        model.n_states_in_, model.n_actions_in_ = meta["n_states_in"], meta["n_actions_in"]
-        model.regressor_columns_ = np.asarray(meta["regressor_columns"], dtype=np.int64)
-        model.n_features_in_, model.uses_features_ = meta["n_features_in"], meta["uses_features"]
-        model.log_likelihood_, model.n_iter_ = meta["log_likelihood"], meta["n_iter"]
-        model.converged_, model.history_ = meta["converged"], []
+        model.regressor_columns_ = arrays["regressor_columns"].astype(np.int64)
+        for k, v in meta["fitted"].items():
+            setattr(model, k, v)
+        model.history_ = []
         return model
 
     # convenience views
@@ -633,6 +536,15 @@ class ARHMM(STARHMM):
         if "state_dependent" in kwargs:
             raise ValueError("ARHMM has state-independent transitions; use STARHMM instead")
         super().__init__(n_phases, state_dependent=False, **kwargs)
+
+
+def json_safe(obj: object) -> object:
+    """numpy scalars and containers to plain JSON types."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj.item() if isinstance(obj, np.generic) else obj
 
 
 def _import_callable(name: str) -> Callable:

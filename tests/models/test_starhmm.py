@@ -297,3 +297,33 @@ def test_sample_divergence_raises_clearly():
     model.dynamics_[:, :, :2] *= 100.0  # explosive dynamics
     with np.errstate(all="ignore"), pytest.raises(ValueError, match="diverged"):
         model.sample(np.ones(2), 0, np.zeros((400, 2)), 400, rng=0)
+
+
+def contact_vectors(z: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Two 15-number contact distributions per step: pair 0 active from phase 1, pair 1 from 2."""
+    out = np.zeros((len(z), 30))
+    for pair, first in ((0, 1), (1, 2)):
+        on = z >= first
+        block = out[:, 15 * pair : 15 * (pair + 1)]
+        block[on, 0], block[on, 1] = 1.0, 5.0
+        block[on, 3:6] = [0.0, 0.1 if pair == 0 else -0.1, 0.0]
+        block[on, 3:6] += 1e-3 * rng.normal(size=(on.sum(), 3))
+        block[on, 6:] = (np.eye(3) * 1e-4).ravel()
+    return out
+
+
+def test_contact_kernel_initialisation(rng):
+    from models.phase_init import contact_kernel_labels
+
+    _, seqs, phases = sample_data(8, 150, seed=17)
+    feats = [contact_vectors(z, rng) for z in phases]
+    labels = contact_kernel_labels(feats, [0, 15], 3, rng)
+    true, flat = np.concatenate(phases), np.concatenate(labels)
+    assert matched_accuracy(true, flat, match_phases(true, flat, 3, 3)) == 1.0
+    data = [(s, a, f) for (s, a), f in zip(seqs, feats, strict=True)]
+    est = STARHMM(3, init="kernel", contact_columns=[0, 15], feature_map=lambda f: f[:, [0, 15]],
+                  n_restarts=1, max_iter=10, random_state=0).fit(data)
+    pred = np.concatenate([est.predict(*q) for q in data])
+    assert matched_accuracy(true, pred, match_phases(true, pred, 3, 3)) >= 0.98
+    with pytest.raises(ValueError, match="15 feature columns"):
+        contact_kernel_labels(feats, [20], 3, rng)
