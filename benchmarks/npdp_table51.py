@@ -272,6 +272,73 @@ def _fmt(ms: tuple[float, float]) -> str:
     return f"{ms[0]:.4f} ± {ms[1]:.4f}"
 
 
+def _conditioning_notes(res: dict) -> list[str]:
+    """Condition numbers of the LSTD / KTD linear systems in their worst and median trials."""
+    from models.value_baselines import KTD, LSTD, rbf_features
+
+    seeds = np.random.SeedSequence(EVAL_SEED).spawn(res["n_eval"])
+    out = []
+    for name in ("LSTD", "KTD"):
+        e = np.asarray(res["errors_mc"][name])[:, 0]
+        picks = list(np.argsort(e)[-3:][::-1]) + [int(np.argmin(np.abs(e - np.median(e))))]
+        cfg = res["chosen"][name]
+        conds = []
+        for k in picks:
+            s, r, ns = sample_trial(seeds[k])
+            if name == "LSTD":
+                m = LSTD(GAMMA, int(cfg["n_features"]), width_factor=cfg["width_factor"],
+                         ridge=1e-10, bounds=[0.0, 1.0]).fit(s, r, ns)
+                phi = rbf_features(s, m.centres_, m.widths_)
+                A = phi.T @ (phi - GAMMA * rbf_features(ns, m.centres_, m.widths_))
+            else:
+                m = KTD(cfg["bandwidth"], GAMMA, regularization=cfg["regularization"])
+                A = (m.fit(s, r, ns)._kernel(s, s) + cfg["regularization"] * np.eye(len(s))
+                     - GAMMA * m._kernel(ns, s))
+            conds.append(np.linalg.cond(A))
+        worst = ", ".join(f"{e[k]:.3g}" for k in picks[:3])
+        cstr = ", ".join(f"{c:.3g}" for c in conds[:3])
+        out.append(f"- {name}'s worst three trials (E_unif {worst}) have condition numbers "
+                   f"{cstr} of its "
+                   f"non-symmetric linear system, against {conds[3]:.3g} in its median trial: "
+                   "the outliers are near-singular solves. NPDP's row-stochastic P bounds "
+                   "|theta| <= max|r| / (1 - gamma), so it cannot blow up.")
+    return out
+
+
+def findings(res: dict) -> list[str]:
+    """Plain-language summary of which claims of the seed hold in this run."""
+    mc, med = summary(res["errors_mc"]), medians(res["errors_mc"])
+    main = [n for n in mc if n in SEED_TABLE]
+    comps = comparisons(res["errors_mc"])
+    out = []
+    for m in METRICS:
+        best_mean = min(main, key=lambda n: mc[n][m][0])
+        best_med = min(main, key=lambda n: med[n][m][0])
+        sig = [c["other"] for c in comps if c["metric"] == m and c["other"] in main
+               and c["paired_2se"] and c["diff"] < 0]
+        not_sig = [c["other"] for c in comps if c["metric"] == m and c["other"] in main
+                   and not c["paired_2se"]]
+        worse = [c["other"] for c in comps if c["metric"] == m and c["other"] in main
+                 and c["paired_2se"] and c["diff"] > 0]
+        won = [f"{c['other']} ({100 * c['npdp_win_fraction']:.0f}%)" for c in comps
+               if c["metric"] == m and c["other"] in main and c["sign_test_p"] < 0.05
+               and c["npdp_win_fraction"] > 0.5]
+        lost = [f"{c['other']} (NPDP better in only {100 * c['npdp_win_fraction']:.0f}%)"
+                for c in comps if c["metric"] == m and c["other"] in main
+                and c["sign_test_p"] < 0.05 and c["npdp_win_fraction"] < 0.5]
+        out.append(f"- {m}: lowest mean {best_mean}, lowest median {best_med}. NPDP's mean is "
+                   f"lower by more than 2 SE than: {', '.join(sig) or 'none'}; within 2 SE of: "
+                   f"{', '.join(not_sig) or 'none'}; higher by more than 2 SE than: "
+                   f"{', '.join(worse) or 'none'}. Trial by trial (sign test p < 0.05) NPDP is "
+                   f"better in most trials than {', '.join(won) or 'none'} and worse in most "
+                   f"trials than {', '.join(lost) or 'none'}.")
+    out += _conditioning_notes(res)
+    worst_mean = {m: max(main, key=lambda n: mc[n][m][0]) for m in METRICS}
+    out.append("- Seed ordering (NPDP best, DSDP worst on all three): worst mean here is "
+               + ", ".join(f"{m} {n}" for m, n in worst_mean.items()) + ".")
+    return out
+
+
 def write_markdown(res: dict, path: Path, command: str) -> str:
     mc, dn = summary(res["errors_mc"]), summary(res["errors_dense"])
     lines = [
@@ -328,7 +395,8 @@ def write_markdown(res: dict, path: Path, command: str) -> str:
                      f" | {c['se_unpaired']:.4f} | {'yes' if c['paired_2se'] else 'no'} | "
                      f"{'yes' if c['unpaired_2se'] else 'no'} | {c['median_diff']:+.4f} | "
                      f"{100 * c['npdp_win_fraction']:.0f}% | {c['sign_test_p']:.2g} |")
-    lines += ["", "![value functions](npdp_table51.png)", ""]
+    lines += ["", "Findings (generated from the numbers above):", ""] + findings(res) + [
+        "", "![value functions](npdp_table51.png)", ""]
     text = "\n".join(lines)
     path.write_text(text)
     return text
@@ -365,21 +433,28 @@ def main() -> None:
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--n-eval", type=int, default=None)
     parser.add_argument("--n-tune", type=int, default=None)
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite the markdown and figure from the existing JSON")
     args = parser.parse_args()
     n_eval = args.n_eval or (20 if args.quick else 500)
     n_tune = args.n_tune or (5 if args.quick else 20)
-    res = run(n_eval, n_tune, args.processes)
     RESULTS.mkdir(parents=True, exist_ok=True)
     stem = "npdp_table51_quick" if args.quick else "npdp_table51"
+    if args.report_only:
+        res = json.loads((RESULTS / f"{stem}.json").read_text())
+    else:
+        res = run(n_eval, n_tune, args.processes)
     command = "python benchmarks/npdp_table51.py" + (" --quick" if args.quick else "")
     plot(res, RESULTS / f"{stem}.png")
     text = write_markdown(res, RESULTS / f"{stem}.md", command)
     if args.quick:
         text = text.replace("npdp_table51.png", f"{stem}.png")
         (RESULTS / f"{stem}.md").write_text(text)
+    keys = ("summary_mc", "summary_dense", "medians_mc", "comparisons_mc", "seed_table")
     summ = {"summary_mc": summary(res["errors_mc"]), "summary_dense": summary(res["errors_dense"]),
             "medians_mc": medians(res["errors_mc"]),
-            "comparisons_mc": comparisons(res["errors_mc"]), "seed_table": SEED_TABLE, **res}
+            "comparisons_mc": comparisons(res["errors_mc"]), "seed_table": SEED_TABLE,
+            **{k: v for k, v in res.items() if k not in keys}}
     (RESULTS / f"{stem}.json").write_text(json.dumps(summ, indent=1))
     print(text)
 
