@@ -1,0 +1,412 @@
+"""The three tactile experiments of Kroemer's thesis, section 6.4.3, plus WMCA/uMCA learning speed.
+
+Experiments (each repeated ``--repetitions`` times with a new seed, for q = 1 .. ``--q-max``):
+
+1. Performance: a random half of each material's strokes and images is the learning set, weakly
+   paired by material (g = n_materials); the other half of the strokes is the testing set.
+   Leave-one-out 1-NN classification accuracy and k-means clustering (c = n_materials) scored by
+   the conditional entropy H(material | cluster) in bits (Algorithm 6).
+2. Generalisation: learn on all data of 10 random materials (g = 10); test on the strokes of the
+   other materials (leave-one-out 1-NN).
+3. Robustness: as 1, but strokes and images are allocated to g = n_materials groups at random.
+
+Methods: naive (standardised histograms, no projection), PCA, uMCA (q is capped at g), WMCA (ten
+annealing steps) and scikit-learn's CCA (on random strong pairings drawn inside each group) as an
+extra baseline. Features are computed once per data set (seed 6.4.2): the codebook is learned
+without labels from the segments of all strokes, and every feature dimension is standardised over
+all samples, as the seed describes.
+
+Data set (``--dataset PATH``): an npz with the arrays of
+``models.synthetic_materials.DATASET_LAYOUT``:
+``tactile_signals`` (n_strokes, n_samples) float, ``tactile_fs`` () float, ``stroke_material``,
+``stroke_surface``, ``stroke_region`` (n_strokes,) int, ``images`` (n_images, H, W) uint8,
+``image_surface``, ``image_material`` (n_images,) int; optional ``synthetic`` () bool. Without
+``--dataset`` the seeded synthetic generator ``models.synthetic_materials.make_materials_dataset``
+is used and every output says so.
+
+Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH] [--repetitions N]``;
+writes ``benchmarks/results/tactile_experiments{_quick}.{md,json,png}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from models.features import FeatureStandardizer, StripLBPFeatures, TactileBagOfFeatures
+from models.material_classifier import (
+    conditional_entropy,
+    kmeans_labels,
+    loo_nn_accuracy,
+    pca_weights,
+)
+from models.mca import MeanMCA, WeaklyPairedMCA
+from models.synthetic_materials import make_materials_dataset
+
+RESULTS = Path(__file__).resolve().parent / "results"
+METHODS = ("naive", "pca", "umca", "wmca", "cca")
+SEED_NUMBERS = {  # thesis section 6.4.4, experiment 1 (best over q)
+    "accuracy": {"umca": 95.15, "wmca": None, "pca": 90.85, "naive": 72.14},
+    "entropy": {"umca": 0.262, "wmca": 0.335, "pca": 0.520, "naive": 0.900},
+    "exp2_accuracy": {"umca": 96.5, "wmca": 96.5, "pca": 96.5, "naive": 92.0},
+    "learning_ms": {"wmca": 1617.0, "umca": 22.0, "pca": 19.0, "naive": 0.0},
+}
+
+
+# --------------------------------------------------------------------------- data and features
+def load_dataset(path: str | None, seed: int = 0, small: bool = False) -> dict[str, np.ndarray]:
+    """Read a data-set npz, or generate the synthetic one (``small``: 6 materials, for tests)."""
+    if path is None:
+        if small:
+            return make_materials_dataset(n_materials=6, n_surfaces=8, n_similar=1,
+                                          duration=1.0, image_shape=(96, 96), random_state=seed)
+        return make_materials_dataset(random_state=seed)
+    with np.load(path, allow_pickle=False) as f:
+        ds = {k: f[k] for k in f.files}
+    missing = [k for k in ("tactile_signals", "tactile_fs", "stroke_material", "images",
+                           "image_material") if k not in ds]
+    if missing:
+        raise ValueError(f"{path} lacks the arrays {missing} (see DATASET_LAYOUT)")
+    ds.setdefault("synthetic", np.array(False))
+    return ds
+
+
+def compute_features(ds: dict, n_words: int = 1000, n_strips: int = 32, seed: int = 0,
+                     log_compress: bool = False, overlap: float = 0.0125,
+                     n_coefficients: int | None = None) -> dict[str, np.ndarray]:
+    """Standardised tactile histograms X (n_strokes, n_words), strip features Y (n_strips, 58)."""
+    t0 = time.perf_counter()
+    bag = TactileBagOfFeatures(float(ds["tactile_fs"]), n_words=n_words, overlap=overlap,
+                               n_coefficients=n_coefficients, log_compress=log_compress,
+                               random_state=seed)
+    H = bag.fit_transform(list(ds["tactile_signals"]))
+    t1 = time.perf_counter()
+    V, strip_image = StripLBPFeatures(n_strips).transform(ds["images"],
+                                                          np.arange(len(ds["images"])))
+    t2 = time.perf_counter()
+    return {"X": FeatureStandardizer().fit_transform(H),
+            "Y": FeatureStandardizer().fit_transform(V),
+            "stroke_material": np.asarray(ds["stroke_material"]),
+            "strip_image": strip_image,
+            "strip_material": np.asarray(ds["image_material"])[strip_image],
+            "tactile_seconds": t1 - t0, "visual_seconds": t2 - t1}
+
+
+# --------------------------------------------------------------------------- splits
+def _half(rng: np.random.Generator, labels: np.ndarray) -> np.ndarray:
+    """Boolean mask: a random half (rounded at random) of the items of every label."""
+    mask = np.zeros(len(labels), dtype=bool)
+    for lab in np.unique(labels):
+        idx = rng.permutation(np.flatnonzero(labels == lab))
+        n = len(idx) // 2 + (int(rng.integers(0, 2)) if len(idx) % 2 else 0)
+        mask[idx[:max(n, 1)]] = True
+    return mask
+
+
+def make_split(exp: int, F: dict, rng: np.random.Generator, n_learned: int = 10) -> dict:
+    """Learning/testing indices and weak-pairing groups for experiment 1, 2 or 3."""
+    sm, im = F["stroke_material"], F["strip_material"]
+    image_material = np.array([im[F["strip_image"] == i][0] for i in np.unique(F["strip_image"])])
+    mats = np.unique(sm)
+    if exp in (1, 3):
+        learn_s = _half(rng, sm)
+        learn_i = _half(rng, image_material)
+        test_s = ~learn_s
+        gx, gi = sm[learn_s], image_material[learn_i]
+        if exp == 3:  # random allocation to g = n_materials groups, none empty
+            g = len(mats)
+            gx = rng.permutation(np.arange(learn_s.sum()) % g)
+            gi = rng.permutation(np.arange(learn_i.sum()) % g)
+    elif exp == 2:
+        learned = rng.choice(mats, size=min(n_learned, len(mats) - 2), replace=False)
+        learn_s = np.isin(sm, learned)
+        learn_i = np.isin(image_material, learned)
+        test_s = ~learn_s
+        gx, gi = sm[learn_s], image_material[learn_i]
+    else:
+        raise ValueError(f"exp must be 1, 2 or 3, got {exp}")
+    strip_sel = learn_i[F["strip_image"]]
+    gy = np.repeat(gi, np.bincount(F["strip_image"])[learn_i])  # strips follow their image
+    return {"x_idx": np.flatnonzero(learn_s), "y_idx": np.flatnonzero(strip_sel), "gx": gx,
+            "gy": gy, "test_idx": np.flatnonzero(test_s)}
+
+
+# --------------------------------------------------------------------------- methods
+def _cca_weights(X: np.ndarray, Y: np.ndarray, gx: np.ndarray, gy: np.ndarray, q: int,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """scikit-learn CCA on strong pairings drawn at random inside each group (nested in q)."""
+    from sklearn.cross_decomposition import CCA
+
+    partner = np.array([rng.choice(np.flatnonzero(gy == g)) for g in gx])
+    cca = CCA(n_components=q, scale=False, max_iter=200)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cca.fit(X, Y[partner])
+    return cca._x_mean, cca.x_rotations_
+
+
+def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator,
+                   methods: tuple[str, ...], clustering: bool, n_clusters: int) -> dict:
+    """Accuracy (and entropy) per method and q for one split; learning times in seconds."""
+    X, Y = F["X"], F["Y"]
+    Xl, Yl = X[split["x_idx"]], Y[split["y_idx"]]
+    gx, gy = split["gx"], split["gy"]
+    Xt, lt = X[split["test_idx"]], F["stroke_material"][split["test_idx"]]
+    g = len(np.unique(gx))
+    out = {m: {"accuracy": [], "entropy": [], "seconds": []} for m in methods}
+
+    def score(m: str, Z: np.ndarray) -> None:
+        out[m]["accuracy"].append(loo_nn_accuracy(Z, lt))
+        if clustering:
+            c = kmeans_labels(Z, n_clusters, n_init=3, random_state=rng)
+            out[m]["entropy"].append(conditional_entropy(lt, c))
+
+    q_max = max(qs)
+    nested = {}
+    if "naive" in methods:  # q-independent: scored once
+        score("naive", Xt)
+        out["naive"]["seconds"].append(0.0)
+    if "pca" in methods:
+        t = time.perf_counter()
+        nested["pca"] = pca_weights(Xl, min(q_max, min(Xl.shape)))
+        out["pca"]["seconds"].append(time.perf_counter() - t)
+    if "umca" in methods:
+        t = time.perf_counter()
+        u = MeanMCA(min(q_max, g)).fit(Xl, Yl, gx, gy)
+        out["umca"]["seconds"].append(time.perf_counter() - t)
+        nested["umca"] = (u.x_mean_, u.x_weights_)
+    if "cca" in methods:
+        t = time.perf_counter()
+        nested["cca"] = _cca_weights(Xl, Yl, gx, gy, min(q_max, Yl.shape[1], len(Xl) - 1), rng)
+        out["cca"]["seconds"].append(time.perf_counter() - t)
+    for q in qs:
+        for m in ("pca", "umca", "cca"):
+            if m in nested:
+                mean, w = nested[m]
+                score(m, (Xt - mean) @ w[:, :min(q, w.shape[1])])
+        if "wmca" in methods:
+            t = time.perf_counter()
+            w = WeaklyPairedMCA(min(q, len(Xl), Yl.shape[1])).fit(Xl, Yl, gx, gy)
+            out["wmca"]["seconds"].append(time.perf_counter() - t)
+            score("wmca", w.transform(Xt))
+    return out
+
+
+def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int,
+                   methods: tuple[str, ...] = METHODS, progress: bool = True) -> dict:
+    """Mean and standard error over repetitions of accuracy (and entropy for exp 1) per q."""
+    n_mat = len(np.unique(F["stroke_material"]))
+    runs = []
+    for r in tqdm(range(repetitions), desc=f"experiment {exp}", disable=not progress):
+        rng = np.random.default_rng([seed, exp, r])
+        split = make_split(exp, F, rng)
+        n_clusters = len(np.unique(F["stroke_material"][split["test_idx"]]))
+        runs.append(evaluate_split(F, split, qs, rng, methods, clustering=(exp == 1),
+                                   n_clusters=n_clusters))
+    res = {"qs": qs, "n_materials": n_mat, "repetitions": repetitions, "methods": {}}
+    for m in methods:
+        entry = {}
+        for key in ("accuracy", "entropy"):
+            vals = np.array([run[m][key] for run in runs], dtype=float)
+            if vals.size == 0 or vals.shape[1] == 0:
+                continue
+            if m == "naive":
+                vals = np.repeat(vals, len(qs), axis=1)
+            entry[key] = {"mean": vals.mean(0).tolist(),
+                          "sem": (vals.std(0, ddof=1) / np.sqrt(len(vals))).tolist()
+                          if len(vals) > 1 else [0.0] * len(qs)}
+        secs = np.concatenate([run[m]["seconds"] for run in runs])
+        entry["learning_ms_median"] = float(np.median(secs) * 1e3)
+        res["methods"][m] = entry
+    return res
+
+
+# --------------------------------------------------------------------------- speed
+def time_learning(F: dict, repeats: int, seed: int) -> dict:
+    """Median learning time of WMCA (q = 16 and q = max) and uMCA on an experiment-1 split."""
+    rng = np.random.default_rng([seed, 99])
+    split = make_split(1, F, rng)
+    Xl, Yl = F["X"][split["x_idx"]], F["Y"][split["y_idx"]]
+    gx, gy = split["gx"], split["gy"]
+    g = len(np.unique(gx))
+    out = {"x_shape": list(Xl.shape), "y_shape": list(Yl.shape), "groups": g}
+    q_hi = min(55, len(Xl), Yl.shape[1])
+    for name, make in (("wmca_q16", lambda: WeaklyPairedMCA(min(16, q_hi))),
+                       (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi)),
+                       ("umca", lambda: MeanMCA(min(16, g)))):
+        ts = []
+        for _ in range(repeats):
+            est = make()
+            t = time.perf_counter()
+            est.fit(Xl, Yl, gx, gy)
+            ts.append(time.perf_counter() - t)
+        out[name + "_ms_median"] = float(np.median(ts) * 1e3)
+        out[name + "_ms_all"] = [float(x * 1e3) for x in ts]
+    return out
+
+
+# --------------------------------------------------------------------------- report
+def _best(entry: dict, key: str, qs: list[int], maximise: bool) -> tuple[float, int, float]:
+    mean = np.array(entry[key]["mean"])
+    sem = np.array(entry[key]["sem"])
+    i = int(np.argmax(mean) if maximise else np.argmin(mean))
+    return float(mean[i]), int(qs[i]), float(sem[i])
+
+
+def _plateau(entry: dict, qs: list[int], points: float = 1.0) -> int:
+    """Number of q values whose mean accuracy is within ``points`` % of the best."""
+    acc = 100 * np.array(entry["accuracy"]["mean"])
+    return int(np.sum(acc >= acc.max() - points))
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(20, 4.2))
+    panels = [(1, "accuracy", "6.6A: exp. 1 classification error"),
+              (1, "entropy", "6.6B: exp. 1 clustering H(material|cluster) [bits]"),
+              (2, "accuracy", "6.7: exp. 2 error on unseen materials"),
+              (3, "accuracy", "6.8: exp. 3 error with mixed groups")]
+    for ax, (exp, key, title) in zip(axes, panels, strict=True):
+        r = results[f"experiment_{exp}"]
+        qs = np.array(r["qs"])
+        for m, entry in r["methods"].items():
+            if key not in entry:
+                continue
+            mean, sem = np.array(entry[key]["mean"]), np.array(entry[key]["sem"])
+            y = 1 - mean if key == "accuracy" else mean
+            ax.errorbar(qs, y, yerr=2 * sem, label=m, capsize=2, lw=1.2)
+        if key == "accuracy":
+            ax.set_yscale("log")
+        ax.set_xlabel("output dimensions q")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend()
+    fig.suptitle(results["dataset_label"], fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_markdown(results: dict, path: Path, command: str) -> None:
+    e1, e2, e3 = (results[f"experiment_{k}"] for k in (1, 2, 3))
+    lines = [f"# Tactile experiments (thesis 6.4.3): {results['dataset_label']}", "",
+             f"Command: `{command}`", "",
+             f"{e1['repetitions']} repetitions, q in {e1['qs'][0]} .. {e1['qs'][-1]} "
+             f"({len(e1['qs'])} values), {e1['n_materials']} materials, "
+             f"{results['n_strokes']} strokes, {results['n_strips']} visual strips, "
+             f"{results['n_words']} codebook words. Accuracy: leave-one-out 1-NN on the test "
+             "strokes (mean over repetitions, best q; +- 2 s.e.m.). Entropy: k-means with c = "
+             "n_materials clusters, H(material | cluster) in bits.", "",
+             "## Experiment 1 (performance) beside the seed", "",
+             "| method | accuracy % (best q) | seed % | entropy (best q) | seed | "
+             "q within 1 pt of best | learning ms (median) | seed ms |",
+             "|---|---|---|---|---|---|---|---|"]
+    for m, entry in e1["methods"].items():
+        acc, qa, sa = _best(entry, "accuracy", e1["qs"], True)
+        ent, qe, se = _best(entry, "entropy", e1["qs"], False)
+        sa_ = SEED_NUMBERS["accuracy"].get(m)
+        se_ = SEED_NUMBERS["entropy"].get(m)
+        st_ = SEED_NUMBERS["learning_ms"].get(m)
+        lines.append(
+            f"| {m} | {100 * acc:.2f} +- {200 * sa:.2f} (q={qa}) | "
+            f"{'-' if sa_ is None else ('~95 (similar to uMCA)' if m == 'wmca' else sa_)} | "
+            f"{ent:.3f} +- {2 * se:.3f} (q={qe}) | {'-' if se_ is None else se_} | "
+            f"{_plateau(entry, e1['qs'])} | {entry['learning_ms_median']:.1f}"
+            f"{' per q' if m == 'wmca' else ''} | {'-' if st_ is None else st_} |")
+    if e1["methods"].get("wmca", {}).get("accuracy") and 1 in e1["qs"]:
+        lines.append("")
+    lines += ["", "(seed WMCA accuracy: \"similar\" to uMCA's, no number given.)", "",
+              "## Experiments 2 (unseen materials) and 3 (mixed groups)", "",
+              "| method | exp 1 acc % | exp 2 acc % (seed) | exp 3 acc % | exp 3 - exp 1 (pts) |",
+              "|---|---|---|---|---|"]
+    for m in e1["methods"]:
+        a1, q1, _ = _best(e1["methods"][m], "accuracy", e1["qs"], True)
+        a2, q2, _ = _best(e2["methods"][m], "accuracy", e2["qs"], True)
+        a3, q3, _ = _best(e3["methods"][m], "accuracy", e3["qs"], True)
+        seed2 = SEED_NUMBERS["exp2_accuracy"].get(m, "-")
+        lines.append(f"| {m} | {100 * a1:.2f} (q={q1}) | {100 * a2:.2f} (q={q2}) ({seed2}) | "
+                     f"{100 * a3:.2f} (q={q3}) | {100 * (a3 - a1):+.2f} |")
+    sp = results["speed"]
+    lines += ["", "## Learning speed (median of repeated fits, one process)", "",
+              f"Learning-set size: tactile {sp['x_shape'][0]} x {sp['x_shape'][1]}, visual "
+              f"{sp['y_shape'][0]} x {sp['y_shape'][1]}, {sp['groups']} groups, WMCA with 10 "
+              "annealing steps (seed size: 65 x 1000, 1664 x 58, 17 groups).", "",
+              "| fit | median ms | target | seed |", "|---|---|---|---|"]
+    for key, val in sp.items():
+        if key.endswith("_ms_median"):
+            name = key[: -len("_ms_median")]
+            target = "<= 100 ms" if name.startswith("wmca") else "<= 5 ms"
+            seed = "1617 ms (WMCA)" if name.startswith("wmca") else "22 ms"
+            lines.append(f"| {name} | {val:.2f} | {target} | {seed} |")
+    lines += ["", f"Features: tactile bag of words {results['feature_seconds']['tactile']:.1f} s, "
+              f"visual strips {results['feature_seconds']['visual']:.2f} s.",
+              f"Data set: {results['dataset_seconds']:.1f} s to load or generate "
+              f"({1e3 * results['dataset_seconds'] / results['n_strokes']:.1f} ms per stroke).",
+              "", f"Machine: {results['machine']}. Figure: `{results['figure']}`.", ""]
+    path.write_text("\n".join(lines))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--dataset", default=None, help="data-set npz (default: synthetic generator)")
+    p.add_argument("--repetitions", type=int, default=None, help="default 500 (--quick: 5)")
+    p.add_argument("--q-max", type=int, default=55)
+    p.add_argument("--n-words", type=int, default=1000)
+    p.add_argument("--log-compress", action="store_true", help="log(1 + cepstrum) features")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="5 repetitions, 12 values of q")
+    p.add_argument("--small", action="store_true", help="small synthetic set (tests)")
+    p.add_argument("--name", default=None, help="output file stem")
+    p.add_argument("--speed-repeats", type=int, default=21)
+    args = p.parse_args(argv)
+    reps = args.repetitions if args.repetitions is not None else (5 if args.quick else 500)
+    qs = list(range(1, args.q_max + 1))
+    if args.quick:
+        qs = sorted({q for q in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 45, 55) if q <= args.q_max})
+    name = args.name or ("tactile_experiments_quick" if args.quick else "tactile_experiments")
+    t = time.perf_counter()
+    ds = load_dataset(args.dataset, seed=args.seed, small=args.small)
+    ds_seconds = time.perf_counter() - t
+    synthetic = bool(ds.get("synthetic", False))
+    label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation)" if synthetic
+             else f"data set {args.dataset}")
+    print(label, flush=True)
+    F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress)
+    q_cap = min(len(F["X"]) // 2, F["Y"].shape[1])
+    qs = [q for q in qs if q <= q_cap]
+    results = {"dataset_label": label, "synthetic": synthetic, "dataset": args.dataset,
+               "n_strokes": int(len(F["X"])), "n_strips": int(len(F["Y"])),
+               "n_words": int(F["X"].shape[1]), "dataset_seconds": ds_seconds,
+               "feature_seconds": {"tactile": F["tactile_seconds"], "visual": F["visual_seconds"]},
+               "seed_numbers": SEED_NUMBERS,
+               "machine": f"{platform.processor() or platform.machine()}, Python "
+                          f"{platform.python_version()}, numpy {np.__version__}"}
+    for exp in (1, 2, 3):
+        results[f"experiment_{exp}"] = run_experiment(exp, F, qs, reps, args.seed)
+    results["speed"] = time_learning(F, args.speed_repeats, args.seed)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    fig = RESULTS / f"{name}.png"
+    results["figure"] = str(fig.relative_to(RESULTS.parent.parent))
+    plot(results, fig)
+    (RESULTS / f"{name}.json").write_text(json.dumps(results, indent=1))
+    command = "python benchmarks/tactile_experiments.py " + " ".join(
+        sys.argv[1:] if argv is None else argv)
+    write_markdown(results, RESULTS / f"{name}.md", command.strip())
+    print((RESULTS / f"{name}.md").read_text())
+    return results
+
+
+if __name__ == "__main__":
+    main()
