@@ -24,8 +24,8 @@ Mean and covariance are expressed in the pair's frame: the frame of ``body_b`` b
 with ``frame="world"``, or any named body's frame. Poses come from the ``body_poses`` input (connect
 the plant's body poses output); it may stay unconnected if every pair uses ``frame="world"``.
 
-:class:`PinContactForce` is the light sibling: the net contact force (3) on one body (the tactile
-pin), one ``F_Ac_W`` per surface, for :class:`systems.vibration_sensor.VibrationSensor`.
+:class:`systems.pin_contact_force.PinContactForce` is the light sibling: the net contact force (3)
+on one body (the tactile pin), one ``F_Ac_W`` per surface, for the vibration sensor.
 
 Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them one by one from
 ``ContactResults`` takes three pybind calls per face (``centroid``, ``area``, pressure
@@ -47,7 +47,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults, ContactResultsToLcmSystem, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import (
-    BasicVector,
     Context,
     DiagramBuilder,
     LeafSystem,
@@ -74,7 +73,6 @@ __all__ = [
     "ContactDistribution",
     "ContactDistributions",
     "ContactPair",
-    "PinContactForce",
     "add_contact_distributions",
     "resolve_body",
 ]
@@ -475,64 +473,3 @@ def add_contact_distributions(
             builder.Connect(plant.get_contact_results_output_port(), to_lcm.get_input_port())
         builder.Connect(to_lcm.get_output_port(), system.get_contact_results_lcm_input_port())
     return system
-
-
-class PinContactForce(LeafSystem):
-    """The net contact force on one body (N, world frame) from the plant's ``ContactResults``.
-
-    Sums ``F_Ac_W`` of every hydroelastic surface touching the body's collision geometries (negated
-    where the body is the surface's N side) and the point-contact forces (negated where the body is
-    A). One ``F_Ac_W`` call per surface: no per-face work.
-
-    Parameters
-    ----------
-    plant : MultibodyPlant
-        Finalised plant.
-    body_name : str
-        The pin body (plain or ``"model::body"``); ``ValueError`` naming it if unknown.
-
-    Ports
-    -----
-    Input ``contact_results`` (abstract); output ``pin.contact_force`` (3).
-    """
-
-    def __init__(self, plant: MultibodyPlant, body_name: str):
-        super().__init__()
-        if not plant.is_finalized():
-            raise ValueError("plant must be finalized before building PinContactForce")
-        body = resolve_body(plant, body_name, "body_name")
-        self._geoms = {g.get_value() for g in plant.GetCollisionGeometriesForBody(body)}
-        if not self._geoms:
-            raise ValueError(f"body_name: body {body_name!r} has no collision geometry")
-        self._body = int(body.index())
-        self._port = self.DeclareAbstractInputPort(
-            "contact_results", AbstractValue.Make(ContactResults())
-        )
-        self.DeclareVectorOutputPort("pin.contact_force", 3, self._calc)
-        self.set_name("pin_contact_force")
-
-    def get_contact_results_input_port(self):
-        return self._port
-
-    def force(self, context: Context) -> np.ndarray:
-        """The net contact force on the body, shape (3,)."""
-        results: ContactResults = self._port.Eval(context)
-        F = np.zeros(3)
-        geoms = self._geoms
-        for i in range(results.num_hydroelastic_contacts()):
-            info = results.hydroelastic_contact_info(i)
-            s = info.contact_surface()
-            if s.id_M().get_value() in geoms:
-                F += info.F_Ac_W().translational()
-            elif s.id_N().get_value() in geoms:
-                F -= info.F_Ac_W().translational()
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            if int(info.bodyB_index()) == self._body:
-                F += info.contact_force()
-            elif int(info.bodyA_index()) == self._body:
-                F -= info.contact_force()
-        return F
-
-    def _calc(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.force(context))

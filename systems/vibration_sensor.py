@@ -55,7 +55,7 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from scipy.signal import cont2discrete
 
 from models.validation import check_array, check_positive
-from systems.contact_distribution import PinContactForce  # re-exported: the sensor's input
+from systems.pin_contact_force import PinContactForce  # re-exported: the sensor's input
 
 __all__ = [
     "PinContactForce",
