@@ -16,6 +16,7 @@ the tiles plus the fine texture of tiles and cement, section 6.4.1):
   paper, stone, fabric-like roughness).
 - :func:`mosaic`: tiles (running bond or grid) with random heights and tilts, a fine grain on each
   tile, and recessed cement joints with their own grain.
+- :func:`layered`: the sum of several of the above (e.g. coarse ridges with a fine grain on top).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from scipy.ndimage import gaussian_filter
 
 from models.validation import check_array, check_positive
 
-__all__ = ["bumps", "crosshatch", "flat", "grains", "mosaic", "ridges"]
+__all__ = ["bumps", "crosshatch", "flat", "grains", "layered", "mosaic", "ridges"]
 
 _PROFILES = ("sine", "triangle", "square")
 
@@ -280,3 +281,49 @@ def mosaic(
     w = np.clip((edge - half_joint) / shoulder, 0.0, 1.0)
     w = w * w * (3 - 2 * w)  # smoothstep: 0 in the joint, 1 on the tile
     return w * tile_face + (1 - w) * cement
+
+
+#: Layer kinds of :func:`layered`: name -> (function, whether it takes an rng).
+_LAYER_KINDS = {
+    "flat": (flat, False),
+    "ridges": (ridges, False),
+    "crosshatch": (crosshatch, False),
+    "bumps": (bumps, True),
+    "grains": (grains, True),
+    "mosaic": (mosaic, True),
+}
+
+
+def layered(x, y, rng: np.random.Generator, layers=()) -> np.ndarray:
+    """The sum of several textures (multi-scale reliefs).
+
+    Parameters
+    ----------
+    x, y : array_like, shape (ny, nx)
+        Grid coordinates, m.
+    rng : numpy.random.Generator
+        Each random layer draws from its own child generator (``rng.spawn``), in order.
+    layers : sequence of dict
+        One dict per layer: ``"kind"`` (``"ridges"``, ``"crosshatch"``, ``"bumps"``, ``"grains"``,
+        ``"mosaic"`` or ``"flat"``) and that function's keyword arguments (SI units), e.g.
+        ``[{"kind": "ridges", "period": 4e-3}, {"kind": "grains", "rms": 2e-5}]``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (ny, nx)
+        The summed heights, m.
+    """
+    x, y, _ = _grid(x, y)
+    if not isinstance(layers, (list, tuple)) or not layers:
+        raise ValueError(f"layers must be a non-empty list of dicts, got {layers!r}")
+    h = np.zeros_like(x)
+    children = rng.spawn(len(layers))
+    for i, layer in enumerate(layers):
+        if not isinstance(layer, dict) or layer.get("kind") not in _LAYER_KINDS:
+            raise ValueError(
+                f"layers[{i}] must be a dict with 'kind' in {sorted(_LAYER_KINDS)}, got {layer!r}"
+            )
+        func, random = _LAYER_KINDS[layer["kind"]]
+        params = {k: v for k, v in layer.items() if k != "kind"}
+        h = h + (func(x, y, children[i], **params) if random else func(x, y, **params))
+    return h

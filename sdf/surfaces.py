@@ -51,6 +51,7 @@ _KINDS = {
     "bumps": (heightfields.bumps, True),
     "grains": (heightfields.grains, True),
     "mosaic": (heightfields.mosaic, True),
+    "layered": (heightfields.layered, True),
 }
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _FORMAT_VERSION = 1  # bump when the generated files change for the same arguments
@@ -64,7 +65,7 @@ class SurfaceSpec:
     ----------
     kind : str
         One of ``"flat"``, ``"ridges"``, ``"crosshatch"``, ``"bumps"``, ``"grains"``,
-        ``"mosaic"``; the function of that name in :mod:`sdf.heightfields`.
+        ``"mosaic"``, ``"layered"``; the function of that name in :mod:`sdf.heightfields`.
     params : dict
         Keyword arguments of that function (SI units: metres, radians); unset ones take the
         function's defaults.
@@ -116,6 +117,9 @@ MATERIALS: dict[str, SurfaceSpec] = {
     "mosaic": SurfaceSpec("mosaic", {"tile_size": 1e-2}, seed=4),
     "mosaic_small_tiles": SurfaceSpec("mosaic", {"tile_size": 5e-3, "cement_width": 1e-3},
                                       seed=5),
+    "ridges_on_grain": SurfaceSpec("layered", {"layers": [
+        {"kind": "ridges", "period": 4e-3, "depth": 3e-4},
+        {"kind": "grains", "rms": 3e-5, "correlation_length": 4e-4}]}, seed=6),
 }
 
 

@@ -27,8 +27,9 @@ plates:
   - {name: ridges_2mm, kind: ridges, params: {period: 0.002, depth: 0.0003}, xyz: [0.6, 0.0, 0.756]}
   - {name: ridges_4mm, kind: ridges, params: {period: 0.004, depth: 0.0004}, xyz: [0.6, 0.03, 0.756]}
   - {name: mosaic, kind: mosaic, params: {tile_size: 0.01}, seed: 4, xyz: [0.6, -0.03, 0.756]}
-contact_pairs:
-  - {name: pin.surface, body_a: "hand::pin", body_b: "ridges_2mm::plate", frame_body: "ridges_2mm::plate"}
+# no contact-distribution pair: the pin's force goes to the vibration sensor directly; add e.g.
+# {name: pin.surface, body_a: "hand::pin", body_b: "ridges_2mm::plate"} to export contact.pin.surface
+contact_pairs: []
 vibration:
   pin_body: "hand::pin"
   rate_hz: 5000.0

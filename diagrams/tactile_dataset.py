@@ -1,0 +1,481 @@
+"""The simulated materials data set of seed section 6.4.1: strokes and images of textured plates.
+
+Materials (:data:`DATASET_MATERIALS`, 17): procedurally generated reliefs (``sdf.surfaces``) with
+multi-scale textures: ridges of several periods and profiles, ridges with a grain, two ridge
+periods superposed, crosshatch knurls, studs, grains (sand paper, stone) and mosaics (a coarse tile
+layout with fine tile and cement textures). Some are deliberately similar (sine vs square 2 mm
+ridges, sine vs triangle 3 mm ridges, studs with and without a grain).
+
+Surfaces: one per material, plus a second instance of the materials in
+:data:`SECOND_INSTANCES` (9; random textures, so the second instance has a different relief seed),
+26 in all. Every surface has its own colour and baked albedo pattern (the second instance of a
+material has a clearly different hue), which only the camera sees.
+
+Touch (``diagrams.tactile_stroke.StrokeRig`` on the ``tactile_bench`` station, plant at the
+sensor's 5 kHz): each surface is a ``plate_size`` plate; ``n_regions`` parallel lines
+``region_spacing`` apart, all with the same task-space motion (the pin starts ``approach_height``
+above the line, presses ``press_depth`` in ``press_time``, settles, strokes ``stroke_length`` at
+``stroke_speed``; no lift is simulated). The signal kept is the vibration sensor's output during the
+constant-speed part. The robot's own vibrations (motor hum with harmonics, broadband noise; per
+stroke a seeded hum fundamental, level and noise) reach the tactile signal through the same sensor
+chain: the sensor (``systems.vibration_sensor``) is linear, so they are filtered offline with
+``simulate_sensor`` and added to the station's noise-free signal, exactly what the in-loop
+``RobotNoise`` would give, but without rebuilding the station per stroke.
+
+Vision (``diagrams.surface_camera``): ``n_images`` grayscale images per surface from ``RgbdSensor``
+cameras (VTK, headless) with different in-plane rotations and light intensities, under a raking
+light; the robot's vibrations do not reach them.
+
+Output: one npz in the layout of ``models.synthetic_materials.DATASET_LAYOUT`` (``synthetic`` =
+False) plus JSON metadata (``models.persistence.save_model``, kind ``TactileMaterialsDataset``):
+material names and specs, surface colours and seeds, stroke parameters, per-stroke noise and
+per-image rotation and light. Cached under ``sdf.cache_dir() / "tactile_datasets"`` by a hash of
+the :class:`DatasetConfig`; generated in parallel (``multiprocessing`` spawn, one task per surface)
+with a progress bar.
+
+CLI: ``python -m diagrams.tactile_dataset --out PATH [--small] [--processes N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import colorsys
+import dataclasses as dc
+import hashlib
+import json
+import multiprocessing as mp
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from models.persistence import load_model, save_model
+
+__all__ = [
+    "DATASET_KIND",
+    "DATASET_MATERIALS",
+    "SECOND_INSTANCES",
+    "DatasetConfig",
+    "build_dataset",
+    "load_tactile_dataset",
+    "plan_surfaces",
+    "simulate_surface",
+]
+
+DATASET_KIND = "TactileMaterialsDataset"
+SCHEMA_VERSION = 1
+
+
+def _layers(*layers: dict) -> dict:
+    return {"layers": list(layers)}
+
+
+#: name -> (kind, params) of the 17 materials (SI units; see ``sdf.heightfields``).
+DATASET_MATERIALS: dict[str, tuple[str, dict]] = {
+    "ridges_2mm": ("ridges", {"period": 2e-3, "depth": 3e-4}),
+    "ridges_2mm_square": ("ridges", {"period": 2e-3, "depth": 3e-4, "profile": "square"}),
+    "ridges_3mm": ("ridges", {"period": 3e-3, "depth": 3e-4}),
+    "ridges_3mm_triangle": ("ridges", {"period": 3e-3, "depth": 3.5e-4, "profile": "triangle"}),
+    "ridges_5mm_grain": ("layered", _layers(
+        {"kind": "ridges", "period": 5e-3, "depth": 4e-4},
+        {"kind": "grains", "rms": 2.5e-5, "correlation_length": 3e-4})),
+    "ridges_dual": ("layered", _layers(
+        {"kind": "ridges", "period": 1.5e-3, "depth": 1.5e-4},
+        {"kind": "ridges", "period": 4.5e-3, "depth": 3e-4})),
+    "corduroy_angled": ("layered", _layers(
+        {"kind": "ridges", "period": 3e-3, "depth": 3e-4, "angle": 0.6},
+        {"kind": "grains", "rms": 1.5e-5, "correlation_length": 3e-4})),
+    "knurl": ("crosshatch", {"period": 2.5e-3, "depth": 3e-4}),
+    "knurl_coarse_grain": ("layered", _layers(
+        {"kind": "crosshatch", "period": 4e-3, "depth": 4e-4, "angle": 0.5},
+        {"kind": "grains", "rms": 2e-5, "correlation_length": 3e-4})),
+    "studs": ("bumps", {"spacing": 3e-3, "radius": 1e-3, "height": 4e-4}),
+    "studs_large": ("bumps", {"spacing": 5e-3, "radius": 2e-3, "height": 5e-4}),
+    "studs_on_grain": ("layered", _layers(
+        {"kind": "bumps", "spacing": 3e-3, "radius": 1e-3, "height": 3e-4},
+        {"kind": "grains", "rms": 4e-5, "correlation_length": 4e-4})),
+    "sandpaper_fine": ("grains", {"rms": 3e-5, "correlation_length": 3e-4}),
+    "sandpaper_coarse": ("grains", {"rms": 8e-5, "correlation_length": 6e-4}),
+    "stone": ("layered", _layers(
+        {"kind": "grains", "rms": 1.2e-4, "correlation_length": 1.2e-3},
+        {"kind": "grains", "rms": 2.5e-5, "correlation_length": 3e-4})),
+    "mosaic": ("mosaic", {"tile_size": 1e-2}),
+    "mosaic_small_tiles": ("mosaic", {"tile_size": 5e-3, "cement_width": 1e-3,
+                                      "running_bond": False, "tile_rms": 4e-5}),
+}
+
+#: Materials with a second surface instance (random reliefs: a new seed gives a new relief).
+SECOND_INSTANCES: tuple[str, ...] = (
+    "ridges_5mm_grain", "corduroy_angled", "knurl_coarse_grain", "studs", "studs_large",
+    "studs_on_grain", "sandpaper_coarse", "stone", "mosaic",
+)
+
+
+@dc.dataclass(frozen=True)
+class DatasetConfig:
+    """Everything that defines a data set (lengths in metres, times in seconds, forces in N).
+
+    ``processes`` only changes how fast it is made, not what is made (not part of :meth:`key`).
+    """
+
+    materials: tuple[str, ...] = tuple(DATASET_MATERIALS)
+    second_instances: tuple[str, ...] = SECOND_INSTANCES
+    n_regions: int = 5
+    region_spacing: float = 7e-3
+    plate_size: tuple[float, float] = (0.06, 0.04)
+    plate_resolution: float = 2.5e-4
+    stroke_length: float = 0.03
+    stroke_speed: float = 0.06
+    press_depth: float = 1e-3
+    approach_height: float = 3e-4
+    press_time: float = 0.03
+    settle_time: float = 0.03
+    hum_hz_range: tuple[float, float] = (80.0, 160.0)
+    hum_amplitudes: tuple[float, ...] = (0.004, 0.002, 0.001)
+    broadband_std: float = 0.001
+    noise_scale_range: tuple[float, float] = (0.5, 1.5)
+    n_images: int = 4
+    image_pixels: int = 160
+    image_view_size: float = 0.024
+    light_intensity_range: tuple[float, float] = (0.8, 2.2)
+    albedo_variation_range: tuple[float, float] = (0.1, 0.35)
+    seed: int = 0
+    processes: int = 2
+
+    def __post_init__(self):
+        unknown = [m for m in self.materials if m not in DATASET_MATERIALS]
+        if unknown or not self.materials:
+            raise ValueError(f"materials must be names in DATASET_MATERIALS, unknown: {unknown}")
+        extra = [m for m in self.second_instances if m not in self.materials]
+        if extra:
+            raise ValueError(f"second_instances must be among materials, got {extra}")
+        for name in ("n_regions", "n_images", "image_pixels", "processes"):
+            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
+        for name in ("region_spacing", "plate_resolution", "stroke_length", "stroke_speed",
+                     "press_depth", "approach_height", "press_time", "image_view_size"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        half_span = 0.5 * (self.n_regions - 1) * self.region_spacing
+        if half_span + 4e-3 > 0.5 * self.plate_size[1]:
+            raise ValueError(
+                f"n_regions * region_spacing ({self.n_regions} x {self.region_spacing:g} m) "
+                f"does not fit across the plate (plate_size[1] = {self.plate_size[1]:g} m)"
+            )
+        if self.stroke_length + 8e-3 > self.plate_size[0]:
+            raise ValueError(
+                f"stroke_length ({self.stroke_length:g} m) must be at least 8 mm shorter "
+                f"than plate_size[0] ({self.plate_size[0]:g} m)"
+            )
+        if self.image_view_size * np.sqrt(2) > min(self.plate_size):
+            raise ValueError("image_view_size * sqrt(2) must fit inside the plate")
+
+    @classmethod
+    def small(cls, seed: int = 0, processes: int = 2) -> DatasetConfig:
+        """4 materials (two with a second instance: 6 surfaces) x 3 regions, 1.5 cm strokes,
+        2 images of 96 px per surface: for tests."""
+        return cls(
+            materials=("ridges_2mm", "studs", "sandpaper_coarse", "mosaic"),
+            second_instances=("studs", "mosaic"),
+            n_regions=3,
+            stroke_length=0.015,
+            n_images=2,
+            image_pixels=96,
+            seed=seed,
+            processes=processes,
+        )
+
+    def to_dict(self) -> dict:
+        d = dc.asdict(self)
+        d.pop("processes")
+        return d
+
+    def key(self) -> str:
+        """A 12-hex-digit hash of everything that defines the data (and the generator version)."""
+        text = json.dumps({"v": SCHEMA_VERSION, **self.to_dict()}, sort_keys=True, default=float)
+        return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+    @property
+    def n_stroke_samples(self) -> int:
+        """Samples per stroke kept: the constant-speed part at 5 kHz."""
+        return int(round(self.stroke_length / self.stroke_speed * 5000.0))
+
+
+# --------------------------------------------------------------------------- plan
+def plan_surfaces(config: DatasetConfig) -> list[dict]:
+    """The surfaces of a data set, each a JSON-able dict: ``surface``, ``material`` (label),
+    ``material_name``, ``instance`` (0 or 1), ``kind``, ``params``, ``relief_seed``, ``color``
+    (RGB), ``albedo_variation``, ``texture_seed`` and ``seed`` (of its strokes and images)."""
+    rng = np.random.default_rng([config.seed, 6401])
+    surfaces = []
+    base_hue = rng.uniform(0, 1, len(config.materials))
+    jobs = [(m, 0) for m in range(len(config.materials))]
+    jobs += [(config.materials.index(name), 1) for name in config.second_instances]
+    for sid, (mid, inst) in enumerate(jobs):
+        name = config.materials[mid]
+        kind, params = DATASET_MATERIALS[name]
+        hue = (base_hue[mid] + (0.5 if inst else 0.0) + rng.uniform(-0.05, 0.05)) % 1.0
+        sat = rng.uniform(0.3, 0.8)
+        val = rng.uniform(0.45, 0.95) if inst == 0 else rng.uniform(0.35, 0.7)
+        surfaces.append({
+            "surface": sid,
+            "material": mid,
+            "material_name": name,
+            "instance": inst,
+            "kind": kind,
+            "params": params,
+            "relief_seed": int(1000 * config.seed + 10 * mid + inst + 1),
+            "color": [round(c, 4) for c in colorsys.hsv_to_rgb(hue, sat, val)],
+            "albedo_variation": float(rng.uniform(*config.albedo_variation_range)),
+            "texture_seed": int(rng.integers(0, 2**31)),
+            "seed": int(rng.integers(0, 2**31)),
+        })
+    return surfaces
+
+
+def _region_starts(config: DatasetConfig) -> list[tuple[float, float]]:
+    ys = (np.arange(config.n_regions) - 0.5 * (config.n_regions - 1)) * config.region_spacing
+    return [(-0.5 * config.stroke_length, float(y)) for y in ys]
+
+
+# --------------------------------------------------------------------------- one surface
+def _robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
+    """The robot's own vibration force (N) over ``n`` samples and its parameters."""
+    from systems.vibration_sensor import RobotNoise, robot_hum
+
+    scale = rng.uniform(*config.noise_scale_range)
+    noise = RobotNoise(
+        hum_fundamental_hz=float(rng.uniform(*config.hum_hz_range)),
+        hum_amplitudes=tuple(float(scale * a) for a in config.hum_amplitudes),
+        broadband_std=float(config.broadband_std * rng.uniform(*config.noise_scale_range)),
+        seed=int(rng.integers(0, 2**31)),
+    )
+    t = np.arange(n) * period
+    force = robot_hum(t, noise) + noise.broadband_std * rng.standard_normal(n)
+    meta = {"hum_hz": noise.hum_fundamental_hz, "hum_amplitudes": list(noise.hum_amplitudes),
+            "broadband_std": noise.broadband_std, "hum_phase_seed": noise.seed}
+    return force, meta
+
+
+def simulate_surface(config: DatasetConfig, surface: dict) -> dict:
+    """Strokes and images of one planned surface (see :func:`plan_surfaces`).
+
+    Returns
+    -------
+    dict
+        ``signals`` (n_regions, n_stroke_samples) float32, ``images`` (n_images, P, P) uint8,
+        ``strokes`` / ``images_meta`` (lists of dicts), ``cpu_seconds``, ``sim_seconds``
+        (simulated time) and ``wall_seconds``.
+    """
+    from diagrams.scenario import PlateConfig, load_scenario
+    from diagrams.surface_camera import CameraConfig, render_plate_images
+    from diagrams.tactile_stroke import StrokeConfig, StrokeRig
+    from sdf.surfaces import SurfaceSpec, write_surface_sdf
+    from systems.vibration_sensor import simulate_sensor
+
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    rng = np.random.default_rng(surface["seed"])
+    scenario = load_scenario("tactile_bench")
+    plate = PlateConfig(
+        name="surface", kind=surface["kind"], params=dict(surface["params"]),
+        seed=surface["relief_seed"], size=list(config.plate_size),
+        xyz=list(scenario.plates[0].xyz), resolution=config.plate_resolution,
+    )
+    scenario.plates = [plate]
+    scenario.contact_pairs = []
+    vib = dc.replace(scenario.vibration, robot_hum_amplitudes=[], robot_broadband_std=0.0)
+    scenario.vibration = vib  # noise-free in the loop; the robot's vibrations are added below
+    period = 1.0 / vib.rate_hz
+    strokes = [
+        StrokeConfig(plate="surface", start=start, angle_deg=0.0, length=config.stroke_length,
+                     speed=config.stroke_speed, press_depth=config.press_depth,
+                     press_time=config.press_time, settle_time=config.settle_time,
+                     lift_time=0.0, approach_height=config.approach_height)
+        for start in _region_starts(config)
+    ]
+    rig = StrokeRig("surface", scenario, first=strokes[0])
+    n_keep = config.n_stroke_samples
+    signals, meta, sim_seconds = [], [], 0.0
+    for r, stroke in enumerate(strokes):
+        result = rig.run(stroke)
+        sim_seconds += stroke.duration
+        force, noise_meta = _robot_vibration(config, len(result.vibration), period, rng)
+        y = result.vibration + simulate_sensor(force, period)
+        a, b = stroke.stroke_window
+        first = int(np.searchsorted(result.t_sensor, a - 1e-9))
+        seg = y[first:first + n_keep]
+        if len(seg) != n_keep:
+            raise RuntimeError(f"stroke {r} logged {len(seg)} samples, expected {n_keep}")
+        fz = result.force[first:first + n_keep, 2]
+        signals.append(seg.astype(np.float32))
+        meta.append({"region": r, "start": list(stroke.start), **noise_meta,
+                     "mean_force_n": float(fz.mean()),
+                     "contact_fraction": float(np.mean(np.linalg.norm(
+                         result.force[first:first + n_keep], axis=1) > 1e-6))})
+    # images: the same relief (same grid), dense visual mesh, colour + albedo map
+    spec = SurfaceSpec(surface["kind"], dict(surface["params"]), seed=surface["relief_seed"])
+    sdf_path = write_surface_sdf(
+        spec, size=config.plate_size, resolution=config.plate_resolution,
+        visual_max_triangles=400_000, color=tuple(surface["color"]), texture=True,
+        albedo_variation=surface["albedo_variation"], texture_seed=surface["texture_seed"],
+        max_triangles=400_000,
+    )
+    k = np.arange(config.n_images)
+    yaws = (rng.uniform(0, 360) + k * 360.0 / config.n_images + rng.uniform(-20, 20, len(k)))
+    yaws = yaws % 360.0
+    intensities = rng.uniform(*config.light_intensity_range, len(k))
+    camera = CameraConfig(pixels=config.image_pixels, view_size=config.image_view_size)
+    images = render_plate_images(sdf_path.with_name(sdf_path.stem + "_visual.obj"), yaws,
+                                 intensities, camera)
+    return {
+        "signals": np.stack(signals),
+        "images": images,
+        "strokes": meta,
+        "images_meta": [{"yaw_deg": float(a), "light_intensity": float(b)}
+                        for a, b in zip(yaws, intensities, strict=True)],
+        "cpu_seconds": time.process_time() - cpu0,
+        "wall_seconds": time.perf_counter() - wall0,
+        "sim_seconds": sim_seconds,
+    }
+
+
+def _worker(args):
+    config, surface = args
+    return surface["surface"], simulate_surface(config, surface)
+
+
+# --------------------------------------------------------------------------- assemble
+def default_path(config: DatasetConfig) -> Path:
+    """Where :func:`build_dataset` caches ``config``'s data set."""
+    import sdf
+
+    return sdf.cache_dir() / "tactile_datasets" / f"dataset_{config.key()}.npz"
+
+
+def build_dataset(
+    config: DatasetConfig | None = None, path: str | Path | None = None, progress: bool = True,
+    force: bool = False,
+) -> Path:
+    """Generate (or reuse from the cache) a data set; return the npz path.
+
+    Parameters
+    ----------
+    config : DatasetConfig, optional
+        What to make (default: the full data set).
+    path : str or Path, optional
+        Also copy the data set there.
+    progress : bool
+        Show a ``tqdm`` bar over surfaces.
+    force : bool
+        Regenerate even if cached.
+    """
+    from tqdm import tqdm
+
+    config = config or DatasetConfig()
+    cached = default_path(config)
+    if force or not cached.exists():
+        surfaces = plan_surfaces(config)
+        tasks = [(config, s) for s in surfaces]
+        wall = time.perf_counter()
+        results: dict[int, dict] = {}
+        bar = tqdm(total=len(tasks), desc="tactile data set (surfaces)", disable=not progress)
+        if config.processes > 1:
+            with mp.get_context("spawn").Pool(config.processes) as pool:
+                for sid, res in pool.imap_unordered(_worker, tasks):
+                    results[sid] = res
+                    bar.update()
+        else:
+            for task in tasks:
+                sid, res = _worker(task)
+                results[sid] = res
+                bar.update()
+        bar.close()
+        wall = time.perf_counter() - wall
+        _write(cached, config, surfaces, results, wall)
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.resolve() != cached.resolve():
+            shutil.copyfile(cached, path)
+        return path
+    return cached
+
+
+def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dict,
+           wall: float) -> None:
+    signals, s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], [], []
+    for s in surfaces:
+        res = results[s["surface"]]
+        for r, sig in enumerate(res["signals"]):
+            signals.append(sig)
+            s_mat.append(s["material"])
+            s_surf.append(s["surface"])
+            s_reg.append(r)
+        for img in res["images"]:
+            images.append(img)
+            i_surf.append(s["surface"])
+        strokes += [{"surface": s["surface"], **m} for m in res["strokes"]]
+        imeta += [{"surface": s["surface"], **m} for m in res["images_meta"]]
+    surface_material = np.array([s["material"] for s in surfaces])
+    i_surf = np.array(i_surf)
+    arrays = {
+        "tactile_signals": np.stack(signals).astype(np.float32),
+        "tactile_fs": np.array(5000.0),
+        "stroke_material": np.array(s_mat),
+        "stroke_surface": np.array(s_surf),
+        "stroke_region": np.array(s_reg),
+        "images": np.stack(images).astype(np.uint8),
+        "image_surface": i_surf,
+        "image_material": surface_material[i_surf],
+        "synthetic": np.array(False),
+    }
+    cpu = sum(r["cpu_seconds"] for r in results.values())
+    sim = sum(r["sim_seconds"] for r in results.values())
+    n_strokes = len(signals)
+    metadata = {
+        "config": config.to_dict(),
+        "config_key": config.key(),
+        "material_names": list(config.materials),
+        "material_specs": {m: list(DATASET_MATERIALS[m]) for m in config.materials},
+        "surfaces": surfaces,
+        "strokes": strokes,
+        "images": imeta,
+        "cost": {"wall_seconds": wall, "processes": config.processes, "cpu_seconds": cpu,
+                 "simulated_seconds": sim, "n_strokes": n_strokes,
+                 "cpu_seconds_per_stroke": cpu / n_strokes,
+                 "cpu_per_simulated_second": cpu / sim},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    save_model(tmp, DATASET_KIND, SCHEMA_VERSION, arrays, metadata)
+    tmp.replace(path)
+
+
+def load_tactile_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
+    """Arrays (``DATASET_LAYOUT``) and metadata of a data set written by :func:`build_dataset`."""
+    return load_model(path, DATASET_KIND, SCHEMA_VERSION)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", required=True, help="npz path to write")
+    parser.add_argument("--small", action="store_true", help="the small test data set")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--force", action="store_true", help="regenerate even if cached")
+    args = parser.parse_args(argv)
+    config = (DatasetConfig.small(args.seed, args.processes) if args.small
+              else DatasetConfig(seed=args.seed, processes=args.processes))
+    t = time.perf_counter()
+    out = build_dataset(config, args.out, force=args.force)
+    arrays, meta = load_tactile_dataset(out)
+    print(f"{out}: {arrays['tactile_signals'].shape[0]} strokes x "
+          f"{arrays['tactile_signals'].shape[1]} samples, {arrays['images'].shape[0]} images "
+          f"{arrays['images'].shape[1:]}, {len(meta['material_names'])} materials; "
+          f"generation {meta['cost']['wall_seconds']:.0f} s wall "
+          f"({meta['cost']['processes']} processes), this call {time.perf_counter() - t:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
