@@ -30,26 +30,37 @@ writes ``benchmarks/results/tactile_experiments{_quick}.{md,json,png}``.
 
 from __future__ import annotations
 
-import argparse
-import json
-import platform
-import sys
-import time
-import warnings
-from pathlib import Path
+import os
 
-import numpy as np
-from tqdm import tqdm
+# One BLAS thread: the small SVDs gain nothing from threads and an oversubscribed shared machine
+# makes multi-threaded timings meaningless. Set before numpy is imported; override from outside.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from models.features import FeatureStandardizer, StripLBPFeatures, TactileBagOfFeatures
-from models.material_classifier import (
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from models.features import (  # noqa: E402
+    FeatureStandardizer,
+    StripLBPFeatures,
+    TactileBagOfFeatures,
+)
+from models.material_classifier import (  # noqa: E402
     conditional_entropy,
     kmeans_labels,
     loo_nn_accuracy,
     pca_weights,
 )
-from models.mca import MeanMCA, WeaklyPairedMCA
-from models.synthetic_materials import make_materials_dataset
+from models.mca import MeanMCA, WeaklyPairedMCA  # noqa: E402
+from models.synthetic_materials import make_materials_dataset  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 METHODS = ("naive", "pca", "umca", "wmca", "cca")
