@@ -366,7 +366,8 @@ class STARHMM:
         return self._batch(self._check_sequences([seq], fitting=False))
 
     def filter(self, states, actions, features=None) -> np.ndarray:
-        """Causal phase beliefs p(z_t | s_0..t, a_0..t-1), shape (T, K); rows sum to 1."""
+        """Causal phase beliefs p(z_t | s_0..t, a_0..t-1), shape (T, K); rows sum to 1.
+        One step at a time: :class:`models.online_filter.OnlinePhaseFilter`."""
         b = self._single(states, actions, features)
         log_alpha, _ = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
         return np.exp(log_alpha[0])
@@ -388,33 +389,6 @@ class STARHMM:
         b = self._single(states, actions, features)
         _, ll = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
         return float(ll[0])
-
-    def filter_step(self, log_belief, prev_state, prev_action, prev_features, state) -> np.ndarray:
-        """One online filter step, identical to a row of :meth:`filter`.
-
-        Parameters
-        ----------
-        log_belief : ndarray, shape (K,)
-            Normalised log belief at step t (``log(startprob_)`` at t = 0).
-        prev_state, prev_action : ndarray, shape (ds,), (da,)
-            s_t and a_t.
-        prev_features : ndarray, shape (df,) or None
-            f_t (None if the model uses the states as features).
-        state : ndarray, shape (ds,)
-            s_{t+1}.
-
-        Returns
-        -------
-        ndarray, shape (K,): the normalised log belief at t+1.
-        """
-        f_prev = prev_state if prev_features is None else prev_features
-        phi = self._phi(self._raw_features((None, prev_action[None, :], f_prev[None, :])))
-        x = np.concatenate([prev_state[self.regressor_columns_], prev_action, [1.0]])
-        batch = {"x": x[None, None], "y": np.asarray(state, float)[None, None],
-                 "phi": phi[None], "valid": np.ones((1, 1), bool)}
-        log_b, _ = inf.filter_step(log_belief, self._log_trans(batch)[0, 0],
-                                   self._log_emit(batch)[0, 0])
-        return log_b
 
     # ------------------------------------------------------------------ generation
     def sample(

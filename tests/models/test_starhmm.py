@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from models import hmm_inference as inf
+from models.online_filter import OnlinePhaseFilter
 from models.phase_metrics import detection_delays, match_phases, matched_accuracy
 from models.starhmm import ARHMM, STARHMM
 from models.transition_model import EntryExitTransitions
@@ -123,10 +124,11 @@ def test_filter_step_matches_offline_filter(fitted):
     _, est, seqs, _ = fitted
     s, a = seqs[0]
     offline = np.log(est.filter(s, a))
-    log_b = np.log(est.startprob_)
+    online = OnlinePhaseFilter(est)
+    log_b = online.log_startprob
     assert_allclose(np.exp(log_b), np.exp(offline[0]), atol=1e-12)
     for t in range(len(s) - 1):
-        log_b = est.filter_step(log_b, s[t], a[t], None, s[t + 1])
+        log_b = online.step(log_b, s[t], a[t], None, s[t + 1])
         assert_allclose(np.exp(log_b), np.exp(offline[t + 1]), atol=1e-12)
 
 

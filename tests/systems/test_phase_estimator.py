@@ -95,15 +95,15 @@ def test_reset_restarts_the_episode():
     assert_allclose(beliefs[80:], model.filter(*seqs[1]), atol=1e-9, rtol=0)
 
 
-def test_online_filter_step_matches_model_filter_step():
+def test_online_filter_step_matches_model_filter():
     model, seqs, _ = sample_data(1, 30, seed=2)
     s, a = seqs[0]
     online = OnlinePhaseFilter(model)
-    lb_fast = lb_ref = online.log_startprob
+    offline = model.filter(s, a)
+    log_b = online.log_startprob
     for t in range(len(s) - 1):
-        lb_fast = online.step(lb_fast, s[t], a[t], None, s[t + 1])
-        lb_ref = model.filter_step(lb_ref, s[t], a[t], None, s[t + 1])
-        assert_allclose(np.exp(lb_fast), np.exp(lb_ref), atol=1e-12)
+        log_b = online.step(log_b, s[t], a[t], None, s[t + 1])
+        assert_allclose(np.exp(log_b), offline[t + 1], atol=1e-12)
 
 
 def test_bad_arguments():
