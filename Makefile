@@ -6,6 +6,10 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 BENCH_STAMP := $(VENV)/.installed-bench
 JOBS ?= 2
+# one BLAS thread per process: small numpy operations inside 1 kHz callbacks run several times
+# slower with a BLAS thread pool, and test workers already use both cores
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 
 .PHONY: demo test bench lint clean
 

@@ -94,16 +94,17 @@ class PlateConfig:
 
 @dc.dataclass
 class ContactPairConfig:
-    """A pair of bodies whose contact distribution is exported as ``contact.<name>``.
+    """A pair of body groups whose contact distribution is exported as ``contact.<name>``.
 
-    Bodies are given as ``model_instance::body`` (or a plain name unique in the plant); the
-    distribution is expressed in the frame of ``frame_body`` (default: ``body_b``; ``world`` for
-    the world frame).
+    Bodies are given as ``model_instance::body`` (or a plain name unique in the plant); each side
+    is a list of bodies whose contacts with the other side are pooled (e.g. a hand's palm,
+    fingers and pin). The distribution is expressed in the frame of ``frame_body`` (default: the
+    first body of ``body_b``; ``world`` for the world frame).
     """
 
     name: str = "left_hand.box"
-    body_a: str = "left_hand::palm"
-    body_b: str = "box::box"
+    body_a: list[str] = dc.field(default_factory=lambda: ["left_hand::palm"])
+    body_b: list[str] = dc.field(default_factory=lambda: ["box::box"])
     frame_body: str = ""
 
 

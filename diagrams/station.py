@@ -216,23 +216,20 @@ def _add_contact_sensing(
     builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario
 ) -> None:
     """Contact distributions for the configured pairs and the tactile pin's vibration sensor."""
-    from systems.contact_distribution import ContactDistributions, ContactPair
-
     if scenario.contact_pairs:
+        from systems.contact_distribution import ContactPair, add_contact_distributions
+
         pairs = [
-            ContactPair(p.name, p.body_a, p.body_b, frame=p.frame_body or None)
+            ContactPair(p.name, tuple(p.body_a), tuple(p.body_b), frame=p.frame_body or None)
             for p in scenario.contact_pairs
         ]
-        contacts = builder.AddSystem(ContactDistributions(plant, pairs))
+        contacts = add_contact_distributions(builder, plant, pairs)
         contacts.set_name("contact_distributions")
-        builder.Connect(
-            plant.get_contact_results_output_port(), contacts.GetInputPort("contact_results")
-        )
-        builder.Connect(plant.get_body_poses_output_port(), contacts.GetInputPort("body_poses"))
         for p in scenario.contact_pairs:
-            builder.ExportOutput(contacts.GetOutputPort(f"contact.{p.name}"), f"contact.{p.name}")
+            builder.ExportOutput(contacts.get_pair_output_port(p.name), f"contact.{p.name}")
     if scenario.vibration is not None:
-        from systems.vibration_sensor import PinContactForce, RobotNoise, VibrationSensor
+        from systems.pin_contact_force import PinContactForce
+        from systems.vibration_sensor import RobotNoise, VibrationSensor
 
         v = scenario.vibration
         pin = builder.AddSystem(PinContactForce(plant, v.pin_body))

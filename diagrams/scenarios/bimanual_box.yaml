@@ -36,9 +36,14 @@ boxes:
     compliant: true
     hydroelastic_modulus: 1.0e6
 contact_pairs:
-  - {name: left_hand.box, body_a: "left_hand::finger_right", body_b: "box::box"}
-  - {name: right_hand.box, body_a: "right_hand::finger_right", body_b: "box::box"}
-  - {name: box.table, body_a: "box::box", body_b: "table::table", frame_body: "box::box"}
+  # each hand's palm, fingers and pin pooled; distributions in the box frame
+  - name: left_hand.box
+    body_a: ["left_hand::palm", "left_hand::finger_left", "left_hand::finger_right", "left_hand::pin"]
+    body_b: ["box::box"]
+  - name: right_hand.box
+    body_a: ["right_hand::palm", "right_hand::finger_left", "right_hand::finger_right", "right_hand::pin"]
+    body_b: ["box::box"]
+  - {name: box.table, body_a: ["box::box"], body_b: ["table::table"], frame_body: "box::box"}
 vibration:
   pin_body: "left_hand::finger_right"
   axis: []

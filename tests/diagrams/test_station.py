@@ -154,6 +154,6 @@ def test_bad_scenarios_give_clear_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing_arm.sdf"):
         make_station(s)
     s = load_scenario("bimanual_box")
-    s.contact_pairs[0].body_b = "box::no_such_body"
+    s.contact_pairs[0].body_b = ["box::no_such_body"]
     with pytest.raises(ValueError, match="no_such_body"):
         make_station(s)
