@@ -17,7 +17,13 @@ from collections.abc import Callable
 
 import numpy as np
 
-from models.mca import _check_q, check_weakly_paired, mca_directions, weakly_paired_directions
+from models.mca import (
+    _check_q,
+    _group_sums,
+    check_weakly_paired,
+    mca_directions,
+    weakly_paired_directions,
+)
 from models.validation import check_array
 
 __all__ = ["linear_kernel", "rbf_kernel", "center_kernel", "KernelMCA", "KernelMeanMCA",
@@ -152,12 +158,8 @@ class KernelMeanMCA(_KernelProjection):
         zx, zy = self.x_view_.Z, self.y_view_.Z
         q = _check_q(self.n_components, min(g, zx.shape[1], zy.shape[1]),
                      "kernel uMCA: q <= g and the kernels' ranks")
-        mx = np.zeros((g, zx.shape[1]))
-        my = np.zeros((g, zy.shape[1]))
-        np.add.at(mx, ix, zx)
-        np.add.at(my, iy, zy)
-        mx /= np.bincount(ix, minlength=g)[:, None]
-        my /= np.bincount(iy, minlength=g)[:, None]
+        mx = _group_sums(zx, ix, g) / np.bincount(ix, minlength=g)[:, None]
+        my = _group_sums(zy, iy, g) / np.bincount(iy, minlength=g)[:, None]
         B, Bp, self.singular_values_ = mca_directions(mx, my, q)
         self._set_duals(B, Bp)
         return self

@@ -46,6 +46,13 @@ def _row_space(X: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
     return q, r.T
 
 
+def _group_sums(data: np.ndarray, index: np.ndarray, n_groups: int) -> np.ndarray:
+    """Row sums per group, shape (n_groups, d): one (g, n) one-hot product (faster than add.at)."""
+    onehot = np.zeros((n_groups, data.shape[0]))
+    onehot[index, np.arange(data.shape[0])] = 1.0
+    return onehot @ data
+
+
 def _sign_fix(U: np.ndarray, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Deterministic signs: the largest-magnitude entry of each column of ``U`` is positive."""
     idx = np.argmax(np.abs(U), axis=0)
@@ -387,8 +394,7 @@ class MeanMCA(_LinearProjection):
                 total = getattr(self, f"{side}_mean_") * n_total
             idx = np.searchsorted(labels, g)
             batch_counts = np.bincount(idx, minlength=len(labels))
-            batch_sums = np.zeros_like(means)
-            np.add.at(batch_sums, idx, data)
+            batch_sums = _group_sums(data, idx, len(labels))
             new_counts = counts + batch_counts
             upd = new_counts > 0
             means[upd] = (means[upd] * counts[upd, None] + batch_sums[upd]) / new_counts[upd, None]

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from models.mca import _check_q, _row_space
+from models.mca import _check_q, _group_sums, _row_space
 from models.validation import check_array
 
 __all__ = ["MultiModalMCA"]
@@ -66,8 +66,7 @@ class MultiModalMCA:
             rows = []
             for x, g in zip(cent, groups, strict=True):
                 idx = np.searchsorted(labels, np.asarray(g))
-                s = np.zeros((len(labels), x.shape[1]))
-                np.add.at(s, idx, x)
+                s = _group_sums(x, idx, len(labels))
                 rows.append(s / np.bincount(idx, minlength=len(labels))[:, None])
             k = len(labels)
         elif self.pairing == "full":
