@@ -62,6 +62,8 @@ def load_demonstrations(path: str | Path) -> list[dict[str, np.ndarray]]:
         A file misses a key or has inconsistent lengths.
     """
     path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path} does not exist")
     files = sorted(path.glob("*.npz")) if path.is_dir() else [path]
     if not files:
         raise ValueError(f"no .npz demonstrations in {path}")
