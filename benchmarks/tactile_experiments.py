@@ -61,6 +61,7 @@ from models.material_classifier import (  # noqa: E402
 )
 from models.mca import MeanMCA, WeaklyPairedMCA  # noqa: E402
 from models.synthetic_materials import make_materials_dataset  # noqa: E402
+from models.tactile_features import segment_signal  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 METHODS = ("naive", "pca", "umca", "wmca", "cca")
@@ -73,13 +74,18 @@ SEED_NUMBERS = {  # thesis section 6.4.4, experiment 1 (best over q)
 
 
 # --------------------------------------------------------------------------- data and features
-def load_dataset(path: str | None, seed: int = 0, small: bool = False) -> dict[str, np.ndarray]:
-    """Read a data-set npz, or generate the synthetic one (``small``: 6 materials, for tests)."""
+def load_dataset(path: str | None, seed: int = 0, small: bool = False,
+                 **synthetic: float) -> dict[str, np.ndarray]:
+    """Read a data-set npz, or generate the synthetic one (``small``: 6 materials, for tests).
+
+    ``synthetic`` keyword arguments go to ``make_materials_dataset`` (e.g. ``hum_level``).
+    """
     if path is None:
         if small:
             return make_materials_dataset(n_materials=6, n_surfaces=8, n_similar=1,
-                                          duration=1.0, image_shape=(96, 96), random_state=seed)
-        return make_materials_dataset(random_state=seed)
+                                          duration=1.0, image_shape=(96, 96), random_state=seed,
+                                          **synthetic)
+        return make_materials_dataset(random_state=seed, **synthetic)
     with np.load(path, allow_pickle=False) as f:
         ds = {k: f[k] for k in f.files}
     missing = [k for k in ("tactile_signals", "tactile_fs", "stroke_material", "images",
@@ -245,8 +251,13 @@ def time_learning(F: dict, repeats: int, seed: int) -> dict:
     """Median learning time of WMCA (q = 16 and q = max) and uMCA on an experiment-1 split."""
     rng = np.random.default_rng([seed, 99])
     split = make_split(1, F, rng)
-    Xl, Yl = F["X"][split["x_idx"]], F["Y"][split["y_idx"]]
-    gx, gy = split["gx"], split["gy"]
+    x_idx, gx = split["x_idx"], split["gx"]
+    target = len(F["X"]) // 2  # exactly half the strokes (the seed: 65 of 130)
+    while len(x_idx) > target:  # drop one stroke from the largest group
+        big = np.flatnonzero(gx == np.bincount(gx).argmax())[0]
+        x_idx, gx = np.delete(x_idx, big), np.delete(gx, big)
+    Xl, Yl = F["X"][x_idx], F["Y"][split["y_idx"]]
+    gy = split["gy"]
     g = len(np.unique(gx))
     out = {"x_shape": list(Xl.shape), "y_shape": list(Yl.shape), "groups": g}
     q_hi = min(55, len(Xl), Yl.shape[1])
@@ -317,7 +328,8 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
              f"{e1['repetitions']} repetitions, q in {e1['qs'][0]} .. {e1['qs'][-1]} "
              f"({len(e1['qs'])} values), {e1['n_materials']} materials, "
              f"{results['n_strokes']} strokes, {results['n_strips']} visual strips, "
-             f"{results['n_words']} codebook words. Accuracy: leave-one-out 1-NN on the test "
+             f"{results['n_words']} codebook words, {results['segments_per_stroke']} segments "
+             f"per stroke. Accuracy: leave-one-out 1-NN on the test "
              "strokes (mean over repetitions, best q; +- 2 s.e.m.). Entropy: k-means with c = "
              "n_materials clusters, H(material | cluster) in bits.", "",
              "## Experiment 1 (performance) beside the seed", "",
@@ -376,7 +388,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--q-max", type=int, default=55)
     p.add_argument("--n-words", type=int, default=1000)
     p.add_argument("--log-compress", action="store_true", help="log(1 + cepstrum) features")
+    p.add_argument("--overlap", type=float, default=0.0125,
+                   help="segment overlap in s (seed: 0.0125 with 50 ms segments)")
+    p.add_argument("--n-coefficients", type=int, default=None,
+                   help="cepstrum quefrencies kept (default: all)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--hum-level", type=float, default=None,
+                   help="synthetic data only: motor hum relative to the texture (default 1)")
     p.add_argument("--quick", action="store_true", help="5 repetitions, 12 values of q")
     p.add_argument("--small", action="store_true", help="small synthetic set (tests)")
     p.add_argument("--name", default=None, help="output file stem")
@@ -388,18 +406,23 @@ def main(argv: list[str] | None = None) -> dict:
         qs = sorted({q for q in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 45, 55) if q <= args.q_max})
     name = args.name or ("tactile_experiments_quick" if args.quick else "tactile_experiments")
     t = time.perf_counter()
-    ds = load_dataset(args.dataset, seed=args.seed, small=args.small)
+    synthetic_kw = {} if args.hum_level is None else {"hum_level": args.hum_level}
+    ds = load_dataset(args.dataset, seed=args.seed, small=args.small, **synthetic_kw)
     ds_seconds = time.perf_counter() - t
     synthetic = bool(ds.get("synthetic", False))
-    label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation)" if synthetic
-             else f"data set {args.dataset}")
+    label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation"
+             + (f", hum_level={args.hum_level})" if args.hum_level is not None else ")")
+             if synthetic else f"data set {args.dataset}")
     print(label, flush=True)
-    F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress)
+    F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress,
+                         overlap=args.overlap, n_coefficients=args.n_coefficients)
     q_cap = min(len(F["X"]) // 2, F["Y"].shape[1])
     qs = [q for q in qs if q <= q_cap]
     results = {"dataset_label": label, "synthetic": synthetic, "dataset": args.dataset,
                "n_strokes": int(len(F["X"])), "n_strips": int(len(F["Y"])),
                "n_words": int(F["X"].shape[1]), "dataset_seconds": ds_seconds,
+               "segments_per_stroke": len(segment_signal(
+                   ds["tactile_signals"][0], float(ds["tactile_fs"]), 0.05, args.overlap)),
                "feature_seconds": {"tactile": F["tactile_seconds"], "visual": F["visual_seconds"]},
                "seed_numbers": SEED_NUMBERS,
                "machine": f"{platform.processor() or platform.machine()}, Python "
