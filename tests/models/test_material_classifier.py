@@ -111,3 +111,28 @@ def test_experiment_script_runs_small(tmp_path, monkeypatch):
     md = (tmp_path / "small.md").read_text()
     assert "SYNTHETIC" in md and "95.15" in md
     assert (tmp_path / "small.png").exists() and (tmp_path / "small.json").exists()
+
+
+@pytest.mark.slow
+def test_experiments_on_full_synthetic_set_reproduce_the_seed_ordering(tmp_path, monkeypatch):
+    """Experiment 1: uMCA and WMCA beat PCA, which beats naive, on accuracy and entropy;
+    experiment 3: uMCA loses more than WMCA when groups are mixed (seed 6.4.4)."""
+    spec = importlib.util.spec_from_file_location(
+        "tactile_experiments", ROOT / "benchmarks" / "tactile_experiments.py")
+    te = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(te)
+    monkeypatch.setattr(te, "RESULTS", tmp_path)
+    res = te.main(["--quick", "--repetitions", "8", "--name", "slow", "--speed-repeats", "5"])
+    e1, e3 = res["experiment_1"]["methods"], res["experiment_3"]["methods"]
+
+    def best(entry, key, fn):
+        return fn(entry[key]["mean"])
+
+    acc = {m: best(e, "accuracy", max) for m, e in e1.items()}
+    ent = {m: best(e, "entropy", min) for m, e in e1.items()}
+    assert acc["umca"] > acc["pca"] > acc["naive"], acc
+    assert acc["wmca"] > acc["pca"], acc
+    assert ent["umca"] < ent["pca"] < ent["naive"], ent
+    drop = {m: acc[m] - best(e3[m], "accuracy", max) for m in ("umca", "wmca")}
+    assert drop["umca"] > drop["wmca"], drop
+    assert res["speed"]["wmca_q16_ms_median"] < 100.0
