@@ -27,6 +27,7 @@ import numpy as np
 
 RESULTS = Path(__file__).resolve().parent / "results"
 H500 = 0.01
+LOAD = [0.0, 0.0]
 
 _CHILD = r"""
 import json, resource, sys, time, tracemalloc
@@ -88,7 +89,10 @@ def plan(quick: bool) -> list[tuple[int, str, str, int]]:
 
 def write(rows: list[dict], command: str, path: Path, wall: float) -> str:
     lines = ["## NPDP fit cost: time and memory vs n", "",
-             f"Command: `{command}` ({wall:.0f} s wall). Each row is a fresh subprocess with one "
+             f"Command: `{command}` ({wall:.0f} s wall; 1-minute load average "
+             f"{LOAD[0]:.1f} at the start and {LOAD[1]:.1f} at the end, on 2 cores: medians are "
+             "inflated by other processes, minima are closer to the unloaded cost). "
+             "Each row is a fresh subprocess with one "
              "BLAS thread; data and bandwidth rule in the script docstring "
              f"(h(n) = {H500} (500/n)^(1/5)). The machine is shared (2 cores), so times are "
              "noisy; ratios between rows were measured in the same run.", "",
@@ -100,14 +104,16 @@ def write(rows: list[dict], command: str, path: Path, wall: float) -> str:
                      f"{r['median_s']:.4f} | {r['min_s']:.4f} | {r['repeats']} | "
                      f"{r['tracemalloc_peak_mb']:.1f} | {r['rss_increase_mb']:.1f} | "
                      f"{r['nnz_P']} | {r['iterations']} |")
-    small = [r for r in rows if r["n"] == 500 and r["solver"] == "dense"]
+    small = [r for r in rows if r["n"] == 500]
     big = [r for r in rows if r["n"] == 20_000]
     lines += [""]
     if small:
-        best = min(small, key=lambda r: r["median_s"])
-        lines.append(f"- n = 500: fastest dense fit {1e3 * best['median_s']:.1f} ms median "
-                     f"({best['p_method']}); target <= 10 ms: "
-                     f"{'met' if best['median_s'] <= 0.010 else 'NOT met'}.")
+        default = [r for r in small if r["solver"] == "sparse" and r["p_method"] == "grid"]
+        best = default[0] if default else min(small, key=lambda r: r["median_s"])
+        lines.append(f"- n = 500, default path (`NPDP(h, gamma)`: auto = {best['solver']}/"
+                     f"{best['p_method']}): {1e3 * best['median_s']:.1f} ms median, "
+                     f"{1e3 * best['min_s']:.1f} ms fastest of {best['repeats']}; target <= 10 ms "
+                     f"median: {'met' if best['median_s'] <= 0.010 else 'NOT met'} at this load.")
     for b in big:
         mem = max(b["tracemalloc_peak_mb"], b["rss_increase_mb"])
         lines.append(f"- n = 20 000 (sparse, {b['p_method']}): {b['median_s']:.1f} s, peak "
@@ -170,7 +176,9 @@ def main() -> None:
     from tqdm import tqdm
 
     start = time.perf_counter()
+    LOAD[0] = os.getloadavg()[0]
     rows = [measure(*p) for p in tqdm(plan(args.quick), desc="fit-cost runs")]
+    LOAD[1] = os.getloadavg()[0]
     wall = time.perf_counter() - start
     RESULTS.mkdir(parents=True, exist_ok=True)
     stem = "npdp_scaling_quick" if args.quick else "npdp_scaling"
@@ -180,7 +188,8 @@ def main() -> None:
     if args.quick:
         (RESULTS / f"{stem}.md").write_text(text.replace("npdp_scaling.png", f"{stem}.png"))
     (RESULTS / f"{stem}.json").write_text(json.dumps({"rows": rows, "h500": H500,
-                                                      "wall_seconds": wall}, indent=1))
+                                                      "wall_seconds": wall, "load_average": LOAD},
+                                                     indent=1))
     print(text)
 
 
