@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -70,11 +71,17 @@ def imitation(t: np.ndarray, Y: np.ndarray, mp_dmp_cls) -> dict:
 
 
 def speed(ours: DMP, theirs, goals: np.ndarray, n_loop: int, repeats: int) -> dict:
-    t_batch = []
+    t_batch, t_full, load = [], [], []
     for _ in range(repeats):
-        start = time.perf_counter()
-        _, Yb, _, _ = ours.rollout_batch(duration=DURATION - DT, dt=DT, goal=goals)
+        load.append(os.getloadavg()[0])
+        start = time.perf_counter()  # positions only, what open_loop returns
+        _, Yb, _, _ = ours.rollout_batch(duration=DURATION - DT, dt=DT, goal=goals,
+                                         derivatives=False)  # fmt: skip
         t_batch.append(time.perf_counter() - start)
+        start = time.perf_counter()  # with velocities and accelerations
+        _, Yf, _, _ = ours.rollout_batch(duration=DURATION - DT, dt=DT, goal=goals)
+        t_full.append(time.perf_counter() - start)
+        del Yf
     assert Yb.shape == (len(goals), 1000, N_DIMS)
     t_loop = []
     for _ in range(max(1, repeats // 3)):
@@ -86,6 +93,8 @@ def speed(ours: DMP, theirs, goals: np.ndarray, n_loop: int, repeats: int) -> di
     final_err = np.abs(Yb[:, -1] - goals) / np.maximum(np.abs(goals - ours.y0_), 1e-9)
     return {
         "batch_s_median": float(np.median(t_batch)), "batch_s_all": t_batch,
+        "batch_with_derivatives_s_median": float(np.median(t_full)),
+        "batch_with_derivatives_s_all": t_full, "load_average_1min": load,
         "loop_s_median": float(np.median(t_loop)), "loop_s_all": t_loop,
         "loop_calls_timed": n_loop, "ratio": float(np.median(t_loop) / np.median(t_batch)),
         "final_error_at_T_rel_median": float(np.median(final_err)),
@@ -255,16 +264,22 @@ def main() -> int:
         "|---|---|---|",
         f"| imitation RMS / amplitude (max over dims) | {im['ours_rms_rel']:.2e} | "
         f"{im['mp_rms_rel']:.2e} |",
-        f"| 1000 rollouts x 7 dims x 1000 steps [s] (median) | {sp['batch_s_median']:.3f} "
-        f"(batch) | {sp['loop_s_median']:.2f} (loop of `open_loop`"
+        f"| 1000 rollouts x 7 dims x 1000 steps, positions [s] (median) | "
+        f"{sp['batch_s_median']:.3f} (`rollout_batch(derivatives=False)`) | "
+        f"{sp['loop_s_median']:.2f} (loop of `open_loop`"
         + (f", {n_loop} calls timed and scaled x{1000 // n_loop}" if n_loop < 1000 else "")
         + ") |",
+        f"| the same with velocities and accelerations [s] (median) | "
+        f"{sp['batch_with_derivatives_s_median']:.3f} | - |",
         f"| speed ratio (same run) | {sp['ratio']:.0f}x | 1x |",
         "",
         f"Acceptance: batch <= 0.5 s: **{'met' if sp['batch_s_median'] <= 0.5 else 'NOT met'}**"
         f" ({sp['batch_s_median']:.3f} s; all runs "
         f"{', '.join(f'{x:.3f}' for x in sp['batch_s_all'])});"
-        f" >= 10x faster: **{'met' if sp['ratio'] >= 10 else 'NOT met'}** ({sp['ratio']:.0f}x).",
+        f" >= 10x faster: **{'met' if sp['ratio'] >= 10 else 'NOT met'}** ({sp['ratio']:.0f}x)."
+        f" 1-minute load average of the 2-core machine during the timed runs: "
+        f"{min(sp['load_average_1min']):.1f}-{max(sp['load_average_1min']):.1f} (other jobs"
+        " running; timings scale with it).",
         "",
         "Generalisation to 1000 random goals (2 s): max final error "
         f"{gen['final_error_rel_max']:.1e} of the start-goal distance, max final speed "

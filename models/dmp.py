@@ -343,7 +343,8 @@ class DMP:
         goal: object = None,
         weights: object = None,
         tau: float = 1.0,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        derivatives: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         """Integrate B trajectories at once (vectorised over starts, goals and weight vectors).
 
         Parameters
@@ -357,6 +358,8 @@ class DMP:
             Flat weight vectors (default: the fitted weights).
         tau : float
             Temporal scaling.
+        derivatives : bool
+            Also compute ``Yd`` and ``Ydd`` (False: positions only, faster; they are None).
 
         Returns
         -------
@@ -388,7 +391,7 @@ class DMP:
         goal = np.broadcast_to(goal, (B, self.n_dims))
         return integrate_batch(
             duration, dt, y0, goal, W, self.amplitude(y0, goal), self.centers_, self.widths_,
-            self.gains_, tau * self.duration_, self.attractor,
+            self.gains_, tau * self.duration_, self.attractor, derivatives,
         )  # fmt: skip
 
     # -------------------------------------------------------------- persistence

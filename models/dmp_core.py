@@ -273,7 +273,8 @@ def integrate_batch(
     gains: DmpGains,
     time_constant: float,
     attractor: str = "goal",
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    derivatives: bool = True,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Integrate B DMPs from rest; the phase-dependent forcing is precomputed by one product.
 
     Parameters
@@ -286,6 +287,9 @@ def integrate_batch(
     gains : DmpGains
     time_constant : float
     attractor : {"goal", "minimum_jerk"}
+    derivatives : bool
+        Also return velocities and accelerations (False: positions only, ~40% less work;
+        ``Yd`` and ``Ydd`` are then None).
 
     Returns
     -------
@@ -307,7 +311,7 @@ def integrate_batch(
         f_now = phi_now @ W[0].T
     else:  # (T, B, d) by one batched product
         f_mid = np.einsum("kb,ndb->knd", phi_mid, W, optimize=True) * amp
-        f_now = np.einsum("kb,ndb->knd", phi_now, W, optimize=True) * amp
+        f_now = np.einsum("kb,ndb->knd", phi_now, W, optimize=True) * amp if derivatives else None
     inv_t = 1.0 / time_constant
     c_e = -gains.alpha_z * gains.beta_z * inv_t**2
     c_z = -gains.alpha_z * inv_t**2
@@ -316,12 +320,21 @@ def integrate_batch(
     p, dp, ddp = reference_profile(x, gains.alpha_x, attractor)
     moving = attractor != "goal"
     E = np.empty((n_steps + 1, B, d))
-    Zd = np.empty((n_steps + 1, B, d))
-    Ydd = np.empty((n_steps + 1, B, d))
     e = (y0 - goal) * p[0]
     z = np.zeros((B, d)) - (goal - y0) * dp[0]
     a00, a01, a10, a11, b0, b1 = A[0, 0], A[0, 1], A[1, 0], A[1, 1], b[0], b[1]
     E[0] = e
+    if not derivatives:
+        for k in range(n_steps):
+            fk = amp * f_mid[k] if shared else f_mid[k]
+            e, z = a00 * e + a01 * z + b0 * fk, a10 * e + a11 * z + b1 * fk
+            E[k + 1] = e
+        E += goal
+        if moving:
+            E -= (goal - y0) * (1.0 - p)[:, None, None]
+        return np.arange(n_steps + 1) * dt, E.transpose(1, 0, 2), None, None
+    Zd = np.empty((n_steps + 1, B, d))
+    Ydd = np.empty((n_steps + 1, B, d))
     Zd[0] = z
     Ydd[0] = c_e * e + c_z * z + c_f * (amp * f_now[0] if shared else f_now[0])
     for k in range(n_steps):

@@ -117,6 +117,16 @@ def test_batch_rollout_matches_single_rollouts(rng: np.random.Generator) -> None
     _, Yg, _, _ = dmp.rollout_batch(dt=0.01, goal=goals)
     assert Yg.shape == (B, len(tb), 3)
     assert_allclose(Yg[:, -1], goals, atol=2e-3)
+    # positions only: the same positions, for both the shared and the per-rollout weights
+    for kwargs in ({"goal": goals}, {"y0": y0, "goal": goals, "weights": W}):
+        _, Yfull, _, _ = dmp.rollout_batch(dt=0.01, **kwargs)
+        _, Ypos, Yd_none, Ydd_none = dmp.rollout_batch(dt=0.01, derivatives=False, **kwargs)
+        assert Yd_none is None and Ydd_none is None
+        assert_allclose(Ypos, Yfull, atol=1e-14)
+    moving = DMP(3, n_basis=15, attractor="minimum_jerk").fit(t, Y)
+    _, Ym, _, _ = moving.rollout_batch(dt=0.01, goal=goals)
+    _, Ym_pos, _, _ = moving.rollout_batch(dt=0.01, goal=goals, derivatives=False)
+    assert_allclose(Ym_pos, Ym, atol=1e-14)
 
 
 def test_weights_round_trip_and_change_the_rollout() -> None:

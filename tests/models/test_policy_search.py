@@ -34,7 +34,7 @@ class ViaPointTask:
         self.r_star = -self.alpha * self.beta * delta**2 / denom
 
     def via(self, W: np.ndarray) -> np.ndarray:
-        _, Y, _, _ = self.dmp.rollout_batch(dt=0.01, weights=W)
+        _, Y, _, _ = self.dmp.rollout_batch(dt=0.01, weights=W, derivatives=False)
         return Y[:, 50, 0]
 
     def __call__(self, W: np.ndarray) -> np.ndarray:
