@@ -22,8 +22,9 @@ low at a tick after the decision), so it never re-decides mid-primitive nor twic
 ``done`` of the previous primitive. If a consumer can start and finish a primitive within one
 period, set ``start_timeout`` (s): the primitive then counts as started that long after the
 decision. After a terminal primitive (the policy's ``terminal_actions``, e.g. a task primitive)
-has finished, the trial is over and the sequencer holds its last output. The decision state
-lives in the Context (abstract state).
+has finished, the trial is over and the sequencer holds its last output. An unconnected
+``primitive.done`` counts as always done (the sequencer then decides at every tick). The
+decision state lives in the Context (abstract state).
 """
 
 from __future__ import annotations
