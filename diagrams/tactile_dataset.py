@@ -64,7 +64,7 @@ __all__ = [
 ]
 
 DATASET_KIND = "TactileMaterialsDataset"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 
 def _layers(*layers: dict) -> dict:
@@ -132,8 +132,8 @@ class DatasetConfig:
     press_time: float = 0.03
     settle_time: float = 0.03
     hum_hz_range: tuple[float, float] = (80.0, 160.0)
-    hum_amplitudes: tuple[float, ...] = (0.004, 0.002, 0.001)
-    broadband_std: float = 0.001
+    hum_amplitudes: tuple[float, ...] = (0.008, 0.004, 0.002)
+    broadband_std: float = 0.002
     noise_scale_range: tuple[float, float] = (0.5, 1.5)
     n_images: int = 4
     image_pixels: int = 160
@@ -301,7 +301,8 @@ def simulate_surface(config: DatasetConfig, surface: dict) -> dict:
         result = rig.run(stroke)
         sim_seconds += stroke.duration
         force, noise_meta = _robot_vibration(config, len(result.vibration), period, rng)
-        y = result.vibration + simulate_sensor(force, period)
+        # the station's logged signal lags its input by one sample: so does the added one
+        y = result.vibration + np.r_[0.0, simulate_sensor(force, period)[:-1]]
         a, b = stroke.stroke_window
         first = int(np.searchsorted(result.t_sensor, a - 1e-9))
         seg = y[first:first + n_keep]

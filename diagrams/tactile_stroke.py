@@ -153,7 +153,7 @@ def stroke_scenario(
     # the pin-surface pair follows the stroked plate (its distribution in the plate's frame)
     plate_body = f"{plate.name}::plate"
     scenario.contact_pairs = [
-        dc.replace(pair, body_b=plate_body, frame_body=plate_body)
+        dc.replace(pair, body_b=[plate_body], frame_body=plate_body)
         for pair in scenario.contact_pairs
     ]
     return scenario.validate()
@@ -278,8 +278,8 @@ class StrokeRig:
         q = solve_initial_posture(self._control, X, seed, self._arm.name)
         return q, pose
 
-    def run(self, config: StrokeConfig) -> StrokeResult:
-        """Simulate one stroke from a fresh Context; see the module docstring."""
+    def prepare(self, config: StrokeConfig):
+        """Load ``config``'s motion and return a fresh root Context at its initial state."""
         if config.plate != self.plate.name:
             raise ValueError(f"config.plate must be {self.plate.name!r}, got {config.plate!r}")
         t, poses = stroke_poses(config, self.plate, self.X_C_tip, self.dt)
@@ -293,11 +293,20 @@ class StrokeRig:
         self._interp.set_initial_position(self._interp.GetMyMutableContextFromRoot(context), q)
         hold_context = self._hold.GetMyMutableContextFromRoot(context)
         hold_context.get_mutable_discrete_state(0).SetFromVector(pose)
+        return context
+
+    def run(self, config: StrokeConfig) -> StrokeResult:
+        """Simulate one stroke from a fresh Context; see the module docstring."""
+        context = self.prepare(config)
         simulator = Simulator(self.diagram, context)
         wall = time.perf_counter()
-        simulator.AdvanceTo(t[-1])
+        simulator.AdvanceTo(config.duration)
         wall = time.perf_counter() - wall
         return self._result(context, config, wall)
+
+    def result(self, context, config: StrokeConfig) -> StrokeResult:
+        """The logs of a stroke simulated from :meth:`prepare`'s Context."""
+        return self._result(context, config, float("nan"))
 
     def _result(self, context, config: StrokeConfig, wall: float) -> StrokeResult:
         plog = self._pose.FindLog(context)
