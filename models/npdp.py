@@ -281,7 +281,7 @@ class NPDP:
         if ns3.shape[1] == 0:
             raise ValueError("next_states must hold at least one sample per state (m >= 1)")
         space = KernelSpace.build(self.bandwidth, self.discrete_dims, d, "bandwidth")
-        space.fit_codes(states, ns3.reshape(-1, d))
+        space.fit_codes(states)
         nsb = self.next_state_bandwidth
         if nsb is None:
             nsb_arr = None if sampled else space.bandwidth
@@ -372,7 +372,7 @@ class NPDP:
         """Write the fitted value function (states, theta, kernel) to ``path`` (npz + JSON)."""
         self._check_fitted()
         arrays = {"states": self.states_, "theta": self.theta_,
-                  "bandwidth": self.space_.bandwidth, **self.space_.code_arrays()}
+                  "bandwidth": self.space_.bandwidth}
         meta = {"gamma": float(self.gamma), "discrete_dims": [int(i) for i in self.discrete_dims],
                 "truncate": float(self.truncate), "solver": self.solver_,
                 "p_method": self.p_method, "n_quadrature": int(self.n_quadrature)}
@@ -391,5 +391,5 @@ class NPDP:
         obj.solver_ = meta["solver"]
         obj.space_ = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
                                        obj.n_features_in_, "bandwidth")
-        obj.space_.set_code_arrays(arrays)
+        obj.space_.fit_codes(obj.states_)
         return obj

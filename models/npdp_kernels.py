@@ -85,19 +85,13 @@ class KernelSpace:
         return replace(self, bandwidth=np.asarray(bandwidth, dtype=float))
 
     # --------------------------------------------------------------- discrete codes
-    def fit_codes(self, centres: np.ndarray, *_unused: np.ndarray) -> None:
-        """Learn the discrete value combinations present in the kernel centres."""
+    def fit_codes(self, centres: np.ndarray) -> None:
+        """Learn the discrete value combinations present in the kernel centres, shape (n, d).
+
+        Nothing else is learned, so a saved model rebuilds its codes from its saved centres.
+        """
         self._values = [np.unique(centres[:, k]) for k in self.discrete]
-        self._keys = np.zeros(0, dtype=np.int64)
         self._keys = np.unique(self._raw_keys(centres))
-
-    def code_arrays(self) -> dict[str, np.ndarray]:
-        """Nothing extra to save: codes are rebuilt from the saved centres."""
-        return {}
-
-    def set_code_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        """Rebuild the codes from saved centres."""
-        self.fit_codes(arrays["states"])
 
     def _raw_keys(self, x: np.ndarray) -> np.ndarray:
         key = np.zeros(len(x), dtype=np.int64)
