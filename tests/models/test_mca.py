@@ -230,3 +230,32 @@ def test_bad_input_raises_clear_errors():
         MultiModalMCA(2, pairing="nope").fit([x, x])
     with pytest.raises(ValueError, match="groups only in Y"):
         KernelWeaklyPairedMCA(2).fit(x, y, gx, gy)
+
+
+def test_multimodal_weak_pairing_recovers_pairings_for_three_modalities():
+    rng = np.random.default_rng(10)
+    n, k = 300, 4
+    z = rng.standard_normal((n, k))
+    groups = np.repeat(np.arange(n // 5), 5)
+    views, perms = [], []
+    for i, d in enumerate((20, 15, 12)):
+        basis = np.linalg.qr(rng.standard_normal((d, k)))[0]
+        v = z @ basis.T + 0.1 * rng.standard_normal((n, d))
+        perm = np.arange(n) if i == 0 else mixed_groups(rng, n, 5)[1]
+        views.append(v[perm])
+        perms.append(perm)
+    mm = MultiModalMCA(n_components=k, pairing="weak").fit(views, [groups] * 3)
+    for (i, j), (rows, cols) in mm.pairs_.items():
+        # Row r of view i holds latent perms[i][r]; a correct pair holds the same latent.
+        assert np.mean(perms[i][rows] == perms[j][cols]) >= 0.9, (i, j)
+    for eta in np.unique(mm.eta_trace_):
+        t = mm.objective_trace_[mm.eta_trace_ == eta]
+        assert np.all(np.diff(t) >= -1e-9 * np.abs(t).max())
+    # With two modalities the weak multi-modal fit equals WMCA's pairing and directions.
+    x, y = views[0], views[1]
+    mm2 = MultiModalMCA(n_components=k, pairing="weak").fit([x, y], [groups, groups])
+    w = WeaklyPairedMCA(n_components=k).fit(x, y, groups, groups)
+    order = np.argsort(w.x_pairs_)
+    rows, cols = mm2.pairs_[0, 1]
+    assert_allclose(cols[np.argsort(rows)], w.y_pairs_[order])
+    assert_allclose(np.abs(mm2.weights_[0].T @ w.x_weights_), np.eye(k), atol=1e-6)
