@@ -76,6 +76,12 @@ class NPDPPolicyIteration:
     terminal_actions_ : ndarray of int
     bandwidth_ : ndarray, shape (d_continuous,)
         Kernel standard deviations of the continuous dimensions.
+    space_ : KernelSpace
+        The state kernel (continuous bandwidths, discrete codes of the prototypes).
+    transition_matrices_ : ndarray, shape (A, n, n)
+        Each action's NPDP transition matrix ``W_a`` (not restored by :meth:`load`).
+    next_state_samples_ : ndarray, shape (A, n, m, d)
+        The sampled next states (not restored by :meth:`load`).
     n_iter_ : int
     converged_ : bool
     policy_history_ : list of ndarray
@@ -175,7 +181,14 @@ class NPDPPolicyIteration:
         # validates gamma, bandwidth and discrete_dims before any sampling
         NPDP(self.bandwidth, self.gamma, discrete_dims=self.discrete_dims,
              unmatched=self.unmatched)._check_params(protos.shape[1])
-        KernelSpace.build(self.bandwidth, self.discrete_dims, protos.shape[1], "bandwidth")
+        space = KernelSpace.build(self.bandwidth, self.discrete_dims, protos.shape[1], "bandwidth")
+        space.fit_codes(protos)
+        n = len(protos)
+        if initial_policy is not None:  # checked before any (possibly costly) sampling
+            pol = check_array(initial_policy, "initial_policy", shape=(n,), dtype=int)
+            if np.any((pol < 0) | (pol >= n_act)):
+                raise ValueError(f"initial_policy entries must be in [0, {n_act})")
+            pol = pol.copy()
         rng = check_rng(self.random_state)
         samples, done, rewards = self._draw(sampler, reward, protos, n_act, term, rng)
         W = []
@@ -183,23 +196,15 @@ class NPDPPolicyIteration:
             model = NPDP(self.bandwidth, self.gamma, discrete_dims=self.discrete_dims,
                          unmatched=self.unmatched, solver="dense")
             W.append(model.fit(protos, rewards[:, a], samples[a], terminal=done[a]).P_)
-        self.transition_matrices_ = np.stack(W)  # (A, n, n)
-        n = len(protos)
-        if initial_policy is None:
-            pol = np.argmax(rewards, axis=1)
-        else:
-            pol = check_array(initial_policy, "initial_policy", shape=(n,), dtype=int)
-            if np.any((pol < 0) | (pol >= n_act)):
-                raise ValueError(f"initial_policy entries must be in [0, {n_act})")
-            pol = pol.copy()
+        W = np.stack(W)  # (A, n, n)
+        pol = np.argmax(rewards, axis=1) if initial_policy is None else pol
         g = float(self.gamma)
         history = []
         converged = False
         rows = np.arange(n)
         for _it in range(int(self.max_iter)):
-            P = self.transition_matrices_[pol, rows, :]
-            theta, _ = solve_theta(P, rewards[rows, pol], g)
-            q = rewards + g * np.einsum("anj,j->na", self.transition_matrices_, theta)
+            theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
+            q = rewards + g * np.einsum("anj,j->na", W, theta)
             best = q.max(axis=1)
             tol = 1e-9 * max(1.0, float(np.abs(best).max()))
             keep = q[rows, pol] >= best - tol
@@ -210,8 +215,8 @@ class NPDPPolicyIteration:
                 break
             pol = new
         if not converged:  # evaluate the last improved policy
-            theta, _ = solve_theta(self.transition_matrices_[pol, rows, :], rewards[rows, pol], g)
-            q = rewards + g * np.einsum("anj,j->na", self.transition_matrices_, theta)
+            theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
+            q = rewards + g * np.einsum("anj,j->na", W, theta)
         self.prototypes_ = protos
         self.action_names_ = names
         self.terminal_actions_ = np.array(sorted(term), dtype=int)
@@ -220,13 +225,12 @@ class NPDPPolicyIteration:
         self.q_values_ = q
         self.rewards_ = rewards
         self.next_state_samples_ = samples
+        self.transition_matrices_ = W
         self.n_iter_ = len(history)
         self.converged_ = converged
         self.policy_history_ = history
-        self._space = KernelSpace.build(self.bandwidth, self.discrete_dims, protos.shape[1],
-                                        "bandwidth")
-        self._space.fit_codes(protos)
-        self.bandwidth_ = self._space.bandwidth
+        self.space_ = space
+        self.bandwidth_ = space.bandwidth
         return self
 
     # ------------------------------------------------------------------ prediction
@@ -234,7 +238,7 @@ class NPDPPolicyIteration:
         if not hasattr(self, "policy_"):
             raise RuntimeError("NPDPPolicyIteration is not fitted: call fit() or load() first")
         x = check_array(states, "states", shape=(None, self.prototypes_.shape[1]))
-        return normalised_weights(self._space, x, self.prototypes_, "error", "states")
+        return normalised_weights(self.space_, x, self.prototypes_, "error", "states")
 
     def action_probabilities(self, states: np.ndarray) -> np.ndarray:
         """Nadaraya-Watson action posterior ``pi(a | s)``, shape (k, d) -> (k, A)."""
@@ -257,7 +261,7 @@ class NPDPPolicyIteration:
             raise RuntimeError("NPDPPolicyIteration is not fitted")
         arrays = {"prototypes": self.prototypes_, "policy": self.policy_, "theta": self.theta_,
                   "q_values": self.q_values_, "rewards": self.rewards_,
-                  "bandwidth": self._space.bandwidth,
+                  "bandwidth": self.space_.bandwidth,
                   "terminal_actions": self.terminal_actions_}
         meta = {"gamma": float(self.gamma), "discrete_dims": [int(i) for i in self.discrete_dims],
                 "action_names": self.action_names_, "n_samples": int(self.n_samples),
@@ -279,8 +283,8 @@ class NPDPPolicyIteration:
         obj.action_names_ = list(meta["action_names"])
         obj.n_iter_ = meta["n_iter"]
         obj.converged_ = meta["converged"]
-        obj._space = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
+        obj.space_ = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
                                        obj.prototypes_.shape[1], "bandwidth")
-        obj._space.fit_codes(obj.prototypes_)
-        obj.bandwidth_ = obj._space.bandwidth
+        obj.space_.fit_codes(obj.prototypes_)
+        obj.bandwidth_ = obj.space_.bandwidth
         return obj
