@@ -167,7 +167,7 @@ class STARHMM:
         if isinstance(self.init, str) and self.init not in _INITS:
             raise ValueError(f"init must be one of {_INITS} or a list of label arrays")
         if self.init in ("contacts", "kernel") and not self.contact_columns:
-            raise ValueError("init='contacts' needs contact_columns (feature columns of flags)")
+            raise ValueError(f"init={self.init!r} needs contact_columns (feature columns)")
 
     @staticmethod
     def _check_columns(columns: Sequence[int] | None, ds: int) -> np.ndarray:
@@ -468,6 +468,8 @@ class STARHMM:
         arrays, meta = load_model(path, _KIND, _SCHEMA)
         if feature_map is None and meta["feature_map"] is not None:
             feature_map = _import_callable(meta["feature_map"])
+        if cls is not STARHMM and meta["class"] != cls.__name__:
+            raise ValueError(f"{path} holds a {meta['class']}, not a {cls.__name__}")
         hyper = dict(meta["hyper"])
         if cls is not STARHMM:
             hyper.pop("state_dependent")
