@@ -95,8 +95,8 @@ def build(mode: str, update_period: float | None = None):
     if mode == "measure":
         for bulk in (True, False):
             for pairs in (PAIRS[:1], PAIRS):
-                d = add_contact_distributions(builder, plant, pairs, bulk=bulk)
-                d.set_name(f"dist_{bulk}_{len(pairs)}")
+                d = add_contact_distributions(builder, plant, pairs, bulk=bulk,
+                                              name=f"dist_{bulk}_{len(pairs)}")
                 systems[(bulk, len(pairs))] = d
     elif mode in ("bulk", "faces"):
         d = add_contact_distributions(builder, plant, PAIRS, update_period, bulk=mode == "bulk")

@@ -162,6 +162,8 @@ class ContactDistributions(LeafSystem):
         the distributions are sampled by a periodic discrete update and held in the discrete state
         (``n_pairs x 15`` numbers), so a 1 ms simulation pays the extraction only every
         ``update_period`` (outputs lag by up to one period).
+    name : str
+        System name (unique within a diagram: give a second instance another name).
 
     Ports
     -----
@@ -181,6 +183,7 @@ class ContactDistributions(LeafSystem):
         plant: MultibodyPlant,
         pairs: Sequence[ContactPair],
         update_period: float | None = None,
+        name: str = "contact_distributions",
     ):
         super().__init__()
         if update_period is not None and not (
@@ -287,7 +290,7 @@ class ContactDistributions(LeafSystem):
                     ),
                     prerequisites_of_calc={self.xd_ticket()},
                 )
-        self.set_name("contact_distributions")
+        self.set_name(name)
 
     @property
     def pairs(self) -> list[ContactPair]:
@@ -450,14 +453,15 @@ def add_contact_distributions(
     pairs: Sequence[ContactPair],
     update_period: float | None = None,
     bulk: bool = True,
+    name: str = "contact_distributions",
 ) -> ContactDistributions:
     """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs.
 
     With ``bulk`` (default) a ``ContactResultsToLcmSystem`` is added too and feeds the
     ``contact_results_lcm`` input, so hydroelastic faces are decoded in bulk (numpy) instead of
-    face by face.
+    face by face. ``name`` is the system's name (unique within the diagram).
     """
-    system = builder.AddSystem(ContactDistributions(plant, pairs, update_period))
+    system = builder.AddSystem(ContactDistributions(plant, pairs, update_period, name))
     builder.Connect(
         plant.get_contact_results_output_port(), system.get_contact_results_input_port()
     )

@@ -25,13 +25,15 @@ class PinContactForce(LeafSystem):
         Finalised plant.
     body_name : str
         The pin body (plain or ``"model::body"``); ``ValueError`` naming it if unknown.
+    name : str
+        System name (unique within a diagram, e.g. one per hand's pin).
 
     Ports
     -----
     Input ``contact_results`` (abstract); output ``pin.contact_force`` (3).
     """
 
-    def __init__(self, plant: MultibodyPlant, body_name: str):
+    def __init__(self, plant: MultibodyPlant, body_name: str, name: str = "pin_contact_force"):
         super().__init__()
         if not plant.is_finalized():
             raise ValueError("plant must be finalized before building PinContactForce")
@@ -44,7 +46,7 @@ class PinContactForce(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults())
         )
         self.DeclareVectorOutputPort("pin.contact_force", 3, self._calc)
-        self.set_name("pin_contact_force")
+        self.set_name(name)
 
     def get_contact_results_input_port(self):
         return self._port

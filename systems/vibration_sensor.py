@@ -310,6 +310,8 @@ class VibrationSensor(LeafSystem):
         World-frame sensing axis (normalised); ``None`` senses ``|F|``.
     oversample : int
         Filter sub-steps per sample (default 4; no run-time cost).
+    name : str
+        System name (unique within a diagram).
 
     Ports
     -----
@@ -331,6 +333,7 @@ class VibrationSensor(LeafSystem):
         robot_noise: RobotNoise | None = None,
         axis: object | None = (0.0, 0.0, 1.0),
         oversample: int = 4,
+        name: str = "vibration_sensor",
     ):
         super().__init__()
         rate_hz = float(check_positive(rate_hz, "rate_hz"))
@@ -383,7 +386,7 @@ class VibrationSensor(LeafSystem):
         self.DeclareVectorOutputPort(
             "vibration.window", N, self._calc_window, prerequisites_of_calc={self.xd_ticket()}
         )
-        self.set_name("vibration_sensor")
+        self.set_name(name)
 
     @property
     def period(self) -> float:

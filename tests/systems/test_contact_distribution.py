@@ -320,8 +320,9 @@ def test_bulk_lcm_path_equals_face_by_face_path():
     Parser(plant).AddModelsFromString(scene_sdf(0.4), "sdf")
     plant.Finalize()
     bulk = add_contact_distributions(builder, plant, PAIRS, bulk=True)
-    faces = add_contact_distributions(builder, plant, PAIRS, bulk=False)
-    faces.set_name("contact_distributions_faces")
+    faces = add_contact_distributions(builder, plant, PAIRS, bulk=False,
+                                      name="contact_distributions_faces")
+    assert faces.get_name() == "contact_distributions_faces"
     assert bulk.get_contact_results_lcm_input_port() is not None
     sim = Simulator(builder.Build())
     sim.AdvanceTo(0.3)
