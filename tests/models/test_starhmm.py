@@ -329,3 +329,21 @@ def test_contact_kernel_initialisation(rng):
     assert matched_accuracy(true, pred, match_phases(true, pred, 3, 3)) >= 0.98
     with pytest.raises(ValueError, match="15 feature columns"):
         contact_kernel_labels(feats, [20], 3, rng)
+
+
+def test_padding_of_unequal_lengths_is_exact(fitted):
+    """Batched (padded) inference over sequences of different lengths equals one at a time."""
+    _, est, seqs, _ = fitted
+    pair = [(seqs[0][0][:120], seqs[0][1][:120]), seqs[1]]
+    b = est._batch(pair)
+    args = (est._log_pi(), est._log_trans(b), est._log_emit(b))
+    log_alpha, log_lik = inf.forward(*args)
+    gamma, xi, _ = inf.posteriors(*args)
+    paths, _ = inf.viterbi(*args)
+    for n, (s, a) in enumerate(pair):
+        t = len(s)
+        assert_allclose(np.exp(log_alpha[n, :t]), est.filter(s, a), atol=1e-12)
+        assert_allclose(gamma[n, :t], est.predict_proba(s, a), atol=1e-10)
+        assert_array_equal(paths[n, :t], est.predict(s, a))
+        assert log_lik[n] == pytest.approx(est.score(s, a), rel=1e-12)
+    assert_allclose(xi[0, 119:].sum(axis=(1, 2)), 1.0)  # padded steps carry a valid block
