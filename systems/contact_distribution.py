@@ -32,9 +32,12 @@ Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them o
 ``EvaluateCartesian``), ~1.2-1.5 us per face. :func:`add_contact_distributions` therefore also adds
 Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the optional
 ``contact_results_lcm`` input: one C++ serialisation, then the faces of all wanted surfaces are
-decoded and reduced with numpy in one pass (:mod:`systems.hydroelastic_faces`; same numbers to
-1e-9). Without that input the face-by-face path is used. All pairs share one pass through a cache
-entry, so evaluating every output costs one extraction; ``update_period`` samples it less often.
+decoded and reduced with numpy in one pass (:mod:`systems.hydroelastic_faces`). Without that input
+the face-by-face path is used. The two paths give the same means, covariances and areas to 1e-9;
+normal forces agree to ~1e-3, because the face-by-face path takes the patch normal from its
+``_NORMAL_FACES`` most loaded faces (to save pybind calls) and the bulk path from all faces.
+All pairs share one pass through a cache entry, so evaluating every output costs one extraction;
+``update_period`` samples it less often.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from models.contact_kernel import (
     ContactDistribution,
     distribution_vector,
 )
-from systems.hydroelastic_faces import parse_contact_lcm
+from systems.hydroelastic_faces import parse_contact_lcm, read_surface_faces
 
 try:  # pydrake's C++ serializer of the contact-results LCM message (one call -> bytes)
     from drake import lcmt_contact_results_for_viz
@@ -325,16 +328,10 @@ class ContactDistributions(LeafSystem):
             ks = hydro_key.get((surface.id_M().get_value(), surface.id_N().get_value()))
             if ks is None:
                 continue
-            nf = surface.num_faces()
-            if nf == 0:
+            if surface.num_faces() == 0:
                 continue
-            faces = range(nf)
-            centroids = list(map(surface.centroid, faces))
-            field = surface.tri_e_MN() if surface.is_triangle() else surface.poly_e_MN()
-            pressure = np.fromiter(map(field.EvaluateCartesian, faces, centroids), float, nf)
-            areas = np.fromiter(map(surface.area, faces), float, nf)
+            P, areas, pressure = read_surface_faces(surface)
             w = np.maximum(pressure, 0.0) * areas
-            P = np.array(centroids).reshape(nf, 3)
             fn = _normal_force(info.F_Ac_W().translational(), surface, w)
             total_area = areas.sum()
             for k in ks:

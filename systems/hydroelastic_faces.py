@@ -10,7 +10,8 @@ area centroids, areas, pressure at the centroids (exact for Drake's piecewise-li
 which is linear on each planar polygon) and normals with vectorised fan triangulation: the cost is a
 few microseconds per surface plus ~0.1 us per face.
 
-:func:`faces_from_surface` is the face-by-face reference on a ``ContactSurface`` (same quantities).
+:func:`read_surface_faces` reads centroids, areas and pressures face by face from a
+``ContactSurface`` (the fallback when no message is available).
 """
 
 from __future__ import annotations
@@ -22,10 +23,10 @@ import numpy as np
 
 __all__ = [
     "SurfaceFaces",
-    "faces_from_surface",
     "parse_contact_lcm",
     "polygon_moments",
     "polygon_starts",
+    "read_surface_faces",
 ]
 
 _FINGERPRINT = 8
@@ -226,16 +227,27 @@ def parse_contact_lcm(buf: bytes, wanted=None) -> list[SurfaceFaces]:
     return out
 
 
-def faces_from_surface(surface, force: np.ndarray) -> SurfaceFaces:
-    """The same data read face by face from a pydrake ``ContactSurface`` (3-4 calls per face)."""
+def read_surface_faces(surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Face data of a pydrake ``ContactSurface`` read face by face (3 pybind calls per face).
+
+    Parameters
+    ----------
+    surface : pydrake.geometry.ContactSurface
+        A polygon or triangle surface with ``F >= 0`` faces.
+
+    Returns
+    -------
+    centroids : ndarray, shape (F, 3)
+        Face centroids, world frame (m).
+    areas : ndarray, shape (F,)
+        Face areas (m^2).
+    pressure : ndarray, shape (F,)
+        Pressure at the centroids (Pa).
+    """
     nf = surface.num_faces()
     faces = range(nf)
     centroids = list(map(surface.centroid, faces))
     field = surface.tri_e_MN() if surface.is_triangle() else surface.poly_e_MN()
     pressure = np.fromiter(map(field.EvaluateCartesian, faces, centroids), float, nf)
     areas = np.fromiter(map(surface.area, faces), float, nf)
-    normals = np.array(list(map(surface.face_normal, faces))).reshape(nf, 3)
-    return SurfaceFaces(
-        ("", ""), ("", ""), np.array(centroids).reshape(nf, 3), areas, pressure, normals,
-        np.asarray(force, dtype=float),
-    )
+    return np.array(centroids).reshape(nf, 3), areas, pressure
