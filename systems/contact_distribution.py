@@ -77,6 +77,7 @@ __all__ = [
     "ContactDistributions",
     "ContactPair",
     "add_contact_distributions",
+    "points_in_frame",
     "resolve_body",
 ]
 
@@ -400,11 +401,17 @@ class ContactDistributions(LeafSystem):
             if body is not None:
                 if poses is None:
                     poses = self._poses_port.Eval(context)
-                X_WF = poses[body]
-                # p_F = R_WF' (p_W - p_WF), row-wise.
-                P = (P - X_WF.translation()) @ X_WF.rotation().matrix()
+                P = points_in_frame(P, poses[body])
             out[k] = distribution_vector(P, W, force[k], area[k])
         return out
+
+
+def points_in_frame(p_W: np.ndarray, X_WF) -> np.ndarray:
+    """World points (F, 3) expressed in frame F of pose ``X_WF`` (a ``RigidTransform``), (F, 3).
+
+    Row-wise ``p_F = R_WF' (p_W - p_WF)``: one matrix product for all points.
+    """
+    return (p_W - X_WF.translation()) @ X_WF.rotation().matrix()
 
 
 def _bulk_normal_force(force: np.ndarray, normals: np.ndarray, weights: np.ndarray) -> float:

@@ -15,6 +15,7 @@ from systems.contact_distribution import (
     ContactDistributions,
     ContactPair,
     add_contact_distributions,
+    points_in_frame,
 )
 
 G = 9.81
@@ -257,12 +258,11 @@ def test_bad_configuration_errors():
         dist.get_pair_output_port("b")
 
 
-def test_rigid_transform_helper_consistency():
-    # the frame change used inside compute(): p_F = (p_W - p_WF) @ R_WF
+def test_points_in_frame_matches_rigid_transform_inverse():
+    # the frame change used inside compute()
     X = RigidTransform(RollPitchYaw(0.3, -0.2, 1.1), [0.1, -0.4, 0.2])
     p_W = np.array([[0.3, 0.1, -0.2], [0.0, 0.5, 0.7]])
-    p_F = (p_W - X.translation()) @ X.rotation().matrix()
-    assert_allclose(p_F, (X.inverse() @ p_W.T).T, atol=1e-15)
+    assert_allclose(points_in_frame(p_W, X), (X.inverse() @ p_W.T).T, atol=1e-15)
 
 
 def test_sampled_variant_holds_the_last_sample(settled):
