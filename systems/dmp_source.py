@@ -3,10 +3,9 @@
 Ports (docs/ports.md). Inputs: ``primitive.index`` (1), ``primitive.trigger`` (1, a counter: the
 indexed primitive starts whenever it changes), ``object.pose`` (7) and ``<hand>.pose`` (7, the
 measured palm pose) per hand. Outputs: ``<hand>.pose_desired`` (7), ``<hand>.velocity_desired``
-(6: angular then translational, world frame), ``primitive.phase`` (1, the canonical variable x)
-and ``primitive.done`` (1); also ``<hand>.acceleration_desired`` (6, angular then translational;
-not in docs/ports.md: the DMP's acceleration, and for orientation DMPs the backward difference of
-the angular velocity over one control period).
+(6: angular then translational, world frame), ``<hand>.acceleration_desired`` (6, same order: the
+DMP's acceleration, and for orientation DMPs the backward difference of the angular velocity over
+one control period), ``primitive.phase`` (1, the canonical variable x) and ``primitive.done`` (1).
 
 Behaviour, all of it held in the Context's discrete state and advanced by one periodic update
 every ``control_period`` seconds (plus the same update at initialisation):
