@@ -8,7 +8,8 @@ Experiments (each repeated ``--repetitions`` times with a new seed, for q = 1 ..
    the conditional entropy H(material | cluster) in bits (Algorithm 6).
 2. Generalisation: learn on all data of 10 random materials (g = 10); test on the strokes of the
    other materials (leave-one-out 1-NN).
-3. Robustness: as 1, but strokes and images are allocated to g = n_materials groups at random.
+3. Robustness: as 1, but the samples (strokes and visual strips) are allocated to g = n_materials
+   groups at random, so every group mixes materials.
 
 Methods: naive (standardised histograms, no projection), PCA, uMCA (q is capped at g), WMCA (ten
 annealing steps) and scikit-learn's CCA (on random strong pairings drawn inside each group) as an
@@ -138,10 +139,9 @@ def make_split(exp: int, F: dict, rng: np.random.Generator, n_learned: int = 10)
         learn_i = _half(rng, image_material)
         test_s = ~learn_s
         gx, gi = sm[learn_s], image_material[learn_i]
-        if exp == 3:  # random allocation to g = n_materials groups, none empty
+        if exp == 3:  # samples (strokes, strips) allocated at random to g groups, none empty
             g = len(mats)
             gx = rng.permutation(np.arange(learn_s.sum()) % g)
-            gi = rng.permutation(np.arange(learn_i.sum()) % g)
     elif exp == 2:
         learned = rng.choice(mats, size=min(n_learned, len(mats) - 2), replace=False)
         learn_s = np.isin(sm, learned)
@@ -151,7 +151,10 @@ def make_split(exp: int, F: dict, rng: np.random.Generator, n_learned: int = 10)
     else:
         raise ValueError(f"exp must be 1, 2 or 3, got {exp}")
     strip_sel = learn_i[F["strip_image"]]
-    gy = np.repeat(gi, np.bincount(F["strip_image"])[learn_i])  # strips follow their image
+    if exp == 3:
+        gy = rng.permutation(np.arange(strip_sel.sum()) % len(mats))
+    else:
+        gy = np.repeat(gi, np.bincount(F["strip_image"])[learn_i])  # strips follow their image
     return {"x_idx": np.flatnonzero(learn_s), "y_idx": np.flatnonzero(strip_sel), "gx": gx,
             "gy": gy, "test_idx": np.flatnonzero(test_s)}
 
@@ -321,6 +324,50 @@ def plot(results: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def findings(results: dict) -> list[str]:
+    """The seed's findings (6.4.4), each checked on these results: 'reproduced' or 'NOT'."""
+    e1, e2, e3 = (results[f"experiment_{k}"]["methods"] for k in (1, 2, 3))
+    qs = results["experiment_1"]["qs"]
+    acc1 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e1.items()}
+    ent1 = {m: _best(e, "entropy", qs, False)[0] for m, e in e1.items()}
+    acc2 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e2.items()}
+    acc3 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e3.items()}
+    plateau = {m: _plateau(e, qs) for m, e in e1.items()}
+
+    def say(ok: bool, text: str) -> str:
+        return f"- {'reproduced' if ok else 'NOT reproduced'}: {text}"
+
+    out = [
+        say(min(acc1["umca"], acc1["wmca"]) > max(acc1["pca"], acc1["naive"]),
+            "exp. 1, uMCA and WMCA classify better than PCA and naive "
+            f"({100 * acc1['umca']:.1f} / {100 * acc1['wmca']:.1f} vs {100 * acc1['pca']:.1f} / "
+            f"{100 * acc1['naive']:.1f} %)"),
+        say(max(ent1["umca"], ent1["wmca"]) < min(ent1["pca"], ent1["naive"]),
+            "exp. 1, uMCA and WMCA cluster better (lower entropy) than PCA and naive "
+            f"({ent1['umca']:.3f} / {ent1['wmca']:.3f} vs {ent1['pca']:.3f} / "
+            f"{ent1['naive']:.3f})"),
+        say(acc1["umca"] >= acc1["wmca"] and ent1["umca"] <= ent1["wmca"],
+            "exp. 1, uMCA is the best method on both measures"),
+        say(min(plateau["umca"], plateau["wmca"]) > plateau["pca"],
+            f"plateau over q: q values within 1 point of the best: uMCA {plateau['umca']}, "
+            f"WMCA {plateau['wmca']}, PCA {plateau['pca']}"),
+        say(max(acc2[m] for m in ("umca", "wmca", "pca")) - min(acc2[m] for m in
+                                                                ("umca", "wmca", "pca")) < 0.03
+            and min(acc2[m] for m in ("umca", "wmca", "pca")) > acc2["naive"],
+            "exp. 2, uMCA, WMCA and PCA similar (within 3 points) and above naive "
+            f"({100 * acc2['umca']:.1f} / {100 * acc2['wmca']:.1f} / {100 * acc2['pca']:.1f} vs "
+            f"{100 * acc2['naive']:.1f} %)"),
+        say(acc1["wmca"] - acc3["wmca"] <= 0.03,
+            f"exp. 3, WMCA stays within 3 points of exp. 1 ({100 * acc3['wmca']:.1f} vs "
+            f"{100 * acc1['wmca']:.1f} %)"),
+        say(acc1["umca"] - acc3["umca"] > acc1["wmca"] - acc3["wmca"]
+            and acc3["umca"] <= acc3["pca"] + 0.03,
+            f"exp. 3, uMCA falls toward PCA ({100 * acc3['umca']:.1f} vs PCA "
+            f"{100 * acc3['pca']:.1f} %, exp. 1 {100 * acc1['umca']:.1f} %)"),
+    ]
+    return out
+
+
 def write_markdown(results: dict, path: Path, command: str) -> None:
     e1, e2, e3 = (results[f"experiment_{k}"] for k in (1, 2, 3))
     lines = [f"# Tactile experiments (thesis 6.4.3): {results['dataset_label']}", "",
@@ -348,8 +395,6 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
             f"{ent:.3f} +- {2 * se:.3f} (q={qe}) | {'-' if se_ is None else se_} | "
             f"{_plateau(entry, e1['qs'])} | {entry['learning_ms_median']:.1f}"
             f"{' per q' if m == 'wmca' else ''} | {'-' if st_ is None else st_} |")
-    if e1["methods"].get("wmca", {}).get("accuracy") and 1 in e1["qs"]:
-        lines.append("")
     lines += ["", "(seed WMCA accuracy: \"similar\" to uMCA's, no number given.)", "",
               "## Experiments 2 (unseen materials) and 3 (mixed groups)", "",
               "| method | exp 1 acc % | exp 2 acc % (seed) | exp 3 acc % | exp 3 - exp 1 (pts) |",
@@ -361,6 +406,7 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
         seed2 = SEED_NUMBERS["exp2_accuracy"].get(m, "-")
         lines.append(f"| {m} | {100 * a1:.2f} (q={q1}) | {100 * a2:.2f} (q={q2}) ({seed2}) | "
                      f"{100 * a3:.2f} (q={q3}) | {100 * (a3 - a1):+.2f} |")
+    lines += ["", "## The seed's findings on these data", "", *findings(results)]
     sp = results["speed"]
     lines += ["", "## Learning speed (median of repeated fits, one process)", "",
               f"Learning-set size: tactile {sp['x_shape'][0]} x {sp['x_shape'][1]}, visual "
