@@ -62,10 +62,12 @@ from models.dmp_core import (
     DmpGains,
     amplitude,
     basis_features,
+    check_demonstration,
     dmp_step,
     integrate_batch,
     minimum_jerk,
     reference_profile,
+    ridge_weights,
     transition_matrices,
 )
 from models.persistence import load_model, save_model
@@ -176,15 +178,7 @@ class DMP:
 
     def _check_demo(self, t: object, Y: object, k: int | None) -> tuple[np.ndarray, np.ndarray]:
         suffix = "" if k is None else f"[{k}]"
-        t = check_array(t, f"t{suffix}", shape=(None,))
-        Y = check_array(Y, f"Y{suffix}", shape=(len(t), self.n_dims))
-        if len(t) < self.n_basis:
-            raise ValueError(
-                f"Y{suffix} needs at least n_basis = {self.n_basis} samples, got {len(t)}"
-            )
-        if np.any(np.diff(t) <= 0):
-            raise ValueError(f"t{suffix} must be strictly increasing")
-        return t, Y
+        return check_demonstration(t, Y, self.n_dims, self.n_basis, f"t{suffix}", f"Y{suffix}")
 
     def fit(self, t: object, Y: object) -> DMP:
         """Learn the forcing weights from demonstrations by ridge regression.
@@ -240,11 +234,9 @@ class DMP:
                 raise ValueError("a demonstration has a zero forcing amplitude; check Y")
             features.append(basis_features(x, centers, widths))
             targets.append(force / amp)
-        Phi = np.concatenate(features)
-        F = np.concatenate(targets)
-        gram = Phi.T @ Phi
-        ridge = self.regularization * np.trace(gram) / self.n_basis
-        self.weights_ = np.linalg.solve(gram + ridge * np.eye(self.n_basis), Phi.T @ F).T
+        self.weights_ = ridge_weights(
+            np.concatenate(features), np.concatenate(targets), self.regularization
+        )
         self.centers_, self.widths_ = centers, widths
         self.gains_ = gains
         self.y0_ = y0s.mean(axis=0)

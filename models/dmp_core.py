@@ -14,16 +14,20 @@ from functools import lru_cache
 import numpy as np
 from scipy.linalg import expm
 
+from models.validation import check_array
+
 __all__ = [
     "AMPLITUDE_RULES",
     "ATTRACTORS",
     "DmpGains",
     "amplitude",
     "basis_features",
+    "check_demonstration",
     "dmp_step",
     "integrate_batch",
     "minimum_jerk",
     "reference_profile",
+    "ridge_weights",
     "transition_matrices",
 ]
 
@@ -78,6 +82,66 @@ def basis_features(x: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np
     x = np.asarray(x, dtype=float)
     psi = np.exp(-widths * (x[..., None] - centers) ** 2)
     return psi * (x[..., None] / np.maximum(psi.sum(axis=-1, keepdims=True), 1e-300))
+
+
+def check_demonstration(
+    t: object, Y: object, n_cols: int, n_basis: int, t_name: str = "t", y_name: str = "Y"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Validate one demonstration: finite, strictly increasing times, enough samples.
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times in seconds.
+    Y : array_like, shape (T, n_cols)
+        Samples (positions, or quaternions).
+    n_cols : int
+        Expected columns of ``Y``.
+    n_basis : int
+        Basis functions to fit: ``T >= n_basis`` is required.
+    t_name, y_name : str
+        Argument names for the error messages.
+
+    Returns
+    -------
+    t : ndarray, shape (T,)
+    Y : ndarray, shape (T, n_cols)
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, on a wrong shape, NaN/inf, too few samples or non-increasing times.
+    """
+    t = check_array(t, t_name, shape=(None,))
+    Y = check_array(Y, y_name, shape=(len(t), n_cols))
+    if len(t) < n_basis:
+        raise ValueError(f"{y_name} needs at least n_basis = {n_basis} samples, got {len(t)}")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"{t_name} must be strictly increasing")
+    return t, Y
+
+
+def ridge_weights(features: np.ndarray, targets: np.ndarray, regularization: float) -> np.ndarray:
+    """Ridge regression of forcing targets on basis features.
+
+    Parameters
+    ----------
+    features : ndarray, shape (N, n_basis)
+        Basis features of all samples (:func:`basis_features`).
+    targets : ndarray, shape (N, n_out)
+        Forcing-term targets.
+    regularization : float
+        Ridge coefficient relative to the mean diagonal of the Gram matrix ``features' features``.
+
+    Returns
+    -------
+    ndarray, shape (n_out, n_basis)
+        The weights.
+    """
+    n_basis = features.shape[1]
+    gram = features.T @ features
+    ridge = regularization * np.trace(gram) / n_basis
+    return np.linalg.solve(gram + ridge * np.eye(n_basis), features.T @ targets).T
 
 
 def _col(v: float | np.ndarray) -> float | np.ndarray:

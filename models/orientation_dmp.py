@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from models.dmp import DMP, DmpGains, basis_features
+from models.dmp_core import check_demonstration, ridge_weights
 from models.persistence import load_model, save_model
 from models.task_frame import quat_conjugate, quat_exp, quat_log, quat_multiply
 from models.validation import check_array, check_positive
@@ -140,12 +141,7 @@ class OrientationDMP:
         """
         helper = self._basis_dmp()
         gains = helper._check_params()
-        t = check_array(t, "t", shape=(None,))
-        Q = check_array(Q, "Q", shape=(len(t), 4))
-        if len(t) < self.n_basis:
-            raise ValueError(f"Q needs at least n_basis = {self.n_basis} samples, got {len(t)}")
-        if np.any(np.diff(t) <= 0):
-            raise ValueError("t must be strictly increasing")
+        t, Q = check_demonstration(t, Q, 4, self.n_basis, "t", "Q")
         if np.any(np.linalg.norm(Q, axis=1) < 1e-9):
             raise ValueError("Q contains a zero quaternion")
         Q = _continuous(Q)
@@ -162,9 +158,7 @@ class OrientationDMP:
         force = T**2 * omega_d - gains.alpha_z * (gains.beta_z * err - T * omega)
         centers, widths = helper._make_basis(gains)
         Phi = basis_features(np.exp(-gains.alpha_x * (t - t[0]) / T), centers, widths)
-        gram = Phi.T @ Phi
-        ridge = self.regularization * np.trace(gram) / self.n_basis
-        self.weights_ = np.linalg.solve(gram + ridge * np.eye(self.n_basis), Phi.T @ force).T
+        self.weights_ = ridge_weights(Phi, force, self.regularization)
         self.centers_, self.widths_, self.gains_ = centers, widths, gains
         self.q0_, self.goal_, self.duration_ = Q[0].copy(), goal.copy(), float(T)
         return self
