@@ -20,7 +20,7 @@ import numpy as np
 from models.dmp import DMP
 from models.orientation_dmp import OrientationDMP
 from models.persistence import load_model, save_model
-from models.task_frame import quat_conjugate, quat_multiply, quat_to_matrix
+from models.task_frame import quat_conjugate, quat_multiply, quat_to_matrix, to_frame
 from models.validation import check_array, check_positive
 
 __all__ = ["FRAMES", "Demonstration", "Primitive", "load_primitives", "save_primitives"]
@@ -45,10 +45,6 @@ class Demonstration:
     t: np.ndarray
     hand_poses: Mapping[str, np.ndarray]
     object_pose: np.ndarray | None = None
-
-
-def _world_to_object(points: np.ndarray, object_pose: np.ndarray) -> np.ndarray:
-    return (points - object_pose[:3]) @ quat_to_matrix(object_pose[3:])
 
 
 @dataclass
@@ -157,7 +153,7 @@ class Primitive:
                                 shape=(len(t), 7))  # fmt: skip
                 q = P[:, 3:] / np.linalg.norm(P[:, 3:], axis=1, keepdims=True)
                 if X_WO is not None:
-                    cols.append(_world_to_object(P[:, :3], X_WO))
+                    cols.append(to_frame(P[:, :3], quat_to_matrix(X_WO[3:]), X_WO[:3]))
                     q = quat_multiply(quat_conjugate(X_WO[3:]), q)
                 else:
                     cols.append(P[:, :3])

@@ -41,7 +41,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from models.dmp import dmp_step
 from models.orientation_dmp import orientation_step
 from models.primitive_library import Demonstration, Primitive, load_primitives, save_primitives
-from models.task_frame import quat_conjugate, quat_multiply
+from models.task_frame import from_frame, quat_conjugate, quat_multiply, to_frame
 from models.validation import check_array, check_positive
 
 __all__ = [
@@ -310,7 +310,7 @@ class DmpTrajectorySource(LeafSystem):
             pose = measured[i] if measured[i] is not None else self._measured(context, i)
             o = self._o_hand + _HAND * i
             v_W = s[o + 10 : o + 13] if s[_H_RUN] > 0.5 else np.zeros(3)
-            s[self._o_y + 3 * j : self._o_y + 3 * j + 3] = (pose[:3] - origin) @ R
+            s[self._o_y + 3 * j : self._o_y + 3 * j + 3] = to_frame(pose[:3], R, origin)
             s[self._o_z + 3 * j : self._o_z + 3 * j + 3] = T * (v_W @ R)
             q_start = pose[3:]
             if prim.frame == "object":
@@ -345,7 +345,7 @@ class DmpTrajectorySource(LeafSystem):
         s[self._o_z : self._o_z + n] = z
         X_WO = self._object_pose(context)
         R, origin = self._frame(prim, X_WO)
-        p_W = y.reshape(-1, 3) @ R.T + origin
+        p_W = from_frame(y.reshape(-1, 3), R, origin)
         v_W = yd.reshape(-1, 3) @ R.T
         a_W = ydd.reshape(-1, 3) @ R.T
         for j, h in enumerate(prim.hands):
