@@ -34,6 +34,8 @@ def model_path(name: str) -> Path:
 
     Raises
     ------
+    ValueError
+        If ``name`` is not a non-empty string or path.
     FileNotFoundError
         If no such file is shipped; the message names the file and lists what exists.
     """
