@@ -196,6 +196,17 @@ class NPDP:
     solver_ : str
         ``"dense"`` or ``"sparse"``.
     n_solver_iter_ : int
+        Krylov iterations of the sparse solve (0 when dense).
+    rewards_ : ndarray, shape (n,)
+    space_ : KernelSpace
+        The state kernel (continuous bandwidths, discrete codes of ``states_``).
+    n_features_in_ : int
+        State dimension ``d``.
+
+    Notes
+    -----
+    :meth:`load` restores what :meth:`value` needs (``states_``, ``theta_``, ``space_``), not
+    ``P_`` or ``rewards_``.
     """
 
     def __init__(

@@ -106,8 +106,13 @@ class LSTD:
     Attributes
     ----------
     centres_ : ndarray, shape (K, d)
+        RBF centres (the grid), state units.
     widths_ : ndarray, shape (d,)
+        RBF standard deviations, state units.
     theta_ : ndarray, shape (K,)
+        Linear value weights.
+    n_features_in_ : int
+        State dimension ``d``.
     """
 
     def __init__(self, gamma: float, n_features: int | Sequence[int] = 15, *,
@@ -168,7 +173,12 @@ class KTD:
     Attributes
     ----------
     states_ : ndarray, shape (n, d)
+        Kernel centres (the training states).
     weights_ : ndarray, shape (n,)
+        Kernel weights ``w`` of ``V(s) = k(s)' w``.
+    h_ : ndarray, shape (d,)
+        Kernel standard deviations, state units.
+    n_features_in_ : int
     """
 
     def __init__(self, bandwidth: float | Sequence[float], gamma: float, *,
@@ -236,7 +246,16 @@ class DSDP:
     Attributes
     ----------
     values_ : ndarray, shape (n_occupied,)
+        Value of each occupied bin.
     P_ : ndarray, shape (n_occupied, n_occupied)
+        Empirical bin transition frequencies (rows sum to one minus the terminal mass).
+    bins_ : ndarray of int, shape (d,)
+    bounds_ : ndarray, shape (d, 2)
+    occupied_bins_ : ndarray of int, shape (n_occupied,)
+        Flat indices of the occupied bins.
+    lookup_ : ndarray of int, shape (prod(bins_),)
+        Nearest occupied bin (index into ``values_``) of every bin.
+    n_features_in_ : int
     """
 
     def __init__(self, gamma: float, n_bins: int | Sequence[int] = 10, *,
