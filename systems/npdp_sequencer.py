@@ -38,6 +38,7 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
 from models.npdp_kernels import KernelSpace
 from models.npdp_policy import NPDPPolicyIteration
+from models.validation import check_array
 
 __all__ = ["NpdpSequencer", "SequencerState"]
 
@@ -147,9 +148,16 @@ class NpdpSequencer(LeafSystem):
 
     # ------------------------------------------------------------------ decisions
     def action_probabilities(self, features: np.ndarray, belief: np.ndarray) -> np.ndarray:
-        """``pi(a | s)`` for one feature vector (d,) and phase belief (K,) -> (A,)."""
-        features = np.asarray(features, dtype=float)
-        belief = np.asarray(belief, dtype=float)
+        """``pi(a | s)`` for one feature vector (d,) and phase belief (K,) -> (A,).
+
+        Raises
+        ------
+        ValueError
+            Naming ``features`` or ``phase.belief`` when it has the wrong size or holds NaN/inf
+            (a NaN belief would otherwise silently pick phase 0 or give NaN probabilities).
+        """
+        features = check_array(features, "features", shape=(self._n_features,))
+        belief = check_array(belief, "phase.belief", shape=(self._n_phases,))
         if self._phase_mode == "most_likely":
             x = np.append(features, float(np.argmax(belief)))
             return self._policy.action_probabilities(x[None, :])[0]

@@ -183,6 +183,19 @@ def test_sequencer_belief_mode_and_properties(policy_file):
     assert_allclose(p[[GRASP, RIGHT]], [0.5, 0.5], atol=1e-4)  # kernel tails at distance 1
 
 
+@pytest.mark.parametrize("phase_mode", ["most_likely", "belief"])
+@pytest.mark.parametrize(
+    ("features", "belief", "match"),
+    [([np.nan], [1.0, 0.0], "features"), ([2.0], [np.nan, 0.5], "phase.belief"),
+     ([2.0, 1.0], [1.0, 0.0], "features"), ([2.0], [1.0], "phase.belief")],
+)
+def test_bad_decision_inputs_raise_naming_the_port(policy_file, phase_mode, features, belief,
+                                                   match):
+    seq = NpdpSequencer(policy_file, n_features=1, n_phases=2, phase_mode=phase_mode)
+    with pytest.raises(ValueError, match=match):
+        seq.action_probabilities(features, belief)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [({"n_features": 2}, "n_features"), ({"n_phases": 0}, "n_phases"),
