@@ -227,14 +227,19 @@ class DmpTrajectorySource(LeafSystem):
         if not self._in_object.HasValue(context):
             return np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
         X = np.array(self._in_object.Eval(context), dtype=float)
-        X[3:] /= np.sqrt(X[3:] @ X[3:])
+        norm = np.sqrt(X[3:] @ X[3:])
+        if not (np.all(np.isfinite(X)) and norm > 1e-9):
+            raise ValueError(f"{self.get_name()}: object.pose is invalid (NaN/inf or a zero "
+                             f"quaternion): {X}")  # fmt: skip
+        X[3:] /= norm
         return X
 
-    def _frame(self, prim: Primitive, X_WO: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Rotation and origin of the primitive's frame in the world."""
+    def _frame(self, context, prim: Primitive) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
+        """Object pose (None for a world-frame primitive), rotation and origin of its frame."""
         if prim.frame == "world":
-            return np.eye(3), np.zeros(3)
-        return _rotation(X_WO[3:]), X_WO[:3]
+            return None, np.eye(3), np.zeros(3)
+        X_WO = self._object_pose(context)
+        return X_WO, _rotation(X_WO[3:]), X_WO[:3]
 
     # ------------------------------------------------------------------- update
     def _hold_measured(self, context, s: np.ndarray) -> list:
@@ -301,8 +306,7 @@ class DmpTrajectorySource(LeafSystem):
 
     def _start(self, context, s: np.ndarray, index: int, measured: list) -> None:
         prim = self._primitives[index]
-        X_WO = self._object_pose(context)
-        R, origin = self._frame(prim, X_WO)
+        X_WO, R, origin = self._frame(context, prim)
         n = prim.dmp.n_dims
         T = prim.duration
         for j, h in enumerate(prim.hands):
@@ -343,8 +347,7 @@ class DmpTrajectorySource(LeafSystem):
         )  # fmt: skip
         s[self._o_y : self._o_y + n] = y
         s[self._o_z : self._o_z + n] = z
-        X_WO = self._object_pose(context)
-        R, origin = self._frame(prim, X_WO)
+        X_WO, R, origin = self._frame(context, prim)
         p_W = from_frame(y.reshape(-1, 3), R, origin)
         v_W = yd.reshape(-1, 3) @ R.T
         a_W = ydd.reshape(-1, 3) @ R.T

@@ -257,6 +257,19 @@ def test_library_save_and_load(library, tmp_path) -> None:
     assert_allclose(logs[0], logs[1], atol=1e-14)
 
 
+def test_world_frame_primitive_ignores_the_object_pose() -> None:
+    """A world-frame reach plays the model's world trajectory wherever the object is (its pose is
+    not read: even an invalid one is never used)."""
+    reach = Primitive.learn("reach_world", _reach_demo(), frame="world", n_basis=30)
+    rig = Rig(_source([reach]), np.zeros(7))
+    rig.set(0, 1)
+    rig.run_until(1.6)
+    P = rig.logged("right_hand.pose_desired")
+    _, Y, _, _ = reach.dmp.rollout(dt=0.01, y0=START["right_hand"][:3])
+    assert_allclose(P[: len(Y), :3], Y, atol=1e-9)
+    assert_allclose(P[-1, :3], reach.dmp.goal_, atol=1e-3 * np.ptp(Y, axis=0).max())
+
+
 def test_bad_input_raises_clear_errors(library) -> None:
     source = DmpTrajectorySource(library, HANDS)
     with pytest.raises(ValueError, match="unknown primitive name 'grasp'"):
@@ -264,6 +277,10 @@ def test_bad_input_raises_clear_errors(library) -> None:
     rig = Rig(_source(library), BOX_A)
     rig.set(7, 1)
     with pytest.raises(ValueError, match="primitive.index 7 is out of range"):
+        rig.run_until(0.05)
+    rig = Rig(_source(library), np.zeros(7))  # a zero quaternion: no silent NaN
+    rig.set(0, 1)
+    with pytest.raises(ValueError, match="object.pose is invalid"):
         rig.run_until(0.05)
     with pytest.raises(ValueError, match="names must be unique"):
         DmpTrajectorySource([library[0], library[0]], HANDS)
