@@ -196,9 +196,14 @@ class OrientationDMP:
         self._check_fitted()
         tau = float(check_positive(tau, "tau"))
         dt = float(check_positive(dt, "dt"))
-        duration = tau * self.duration_ if duration is None else float(duration)
+        duration = tau * self.duration_ if duration is None else float(
+            check_positive(duration, "duration", allow_zero=True)
+        )
         q = self.q0_ if q0 is None else check_array(q0, "q0", shape=(4,))
         g = self.goal_ if goal is None else check_array(goal, "goal", shape=(4,))
+        for name, v in (("q0", q), ("goal", g)):
+            if np.linalg.norm(v) < 1e-9:
+                raise ValueError(f"{name} must be a non-zero quaternion (w, x, y, z)")
         q, g = q / np.linalg.norm(q), g / np.linalg.norm(g)
         n = int(round(duration / dt))
         Q, Om = np.empty((n + 1, 4)), np.zeros((n + 1, 3))

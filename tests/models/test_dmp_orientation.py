@@ -66,6 +66,12 @@ def test_orientation_dmp_reproduces_and_reaches_a_new_goal() -> None:
     assert np.linalg.norm(Omg[-1]) < 1e-2
     with pytest.raises(ValueError, match=r"goal must have shape \(4\)"):
         odmp.rollout(goal=[1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="goal must be a non-zero quaternion"):
+        odmp.rollout(goal=np.zeros(4))
+    with pytest.raises(ValueError, match="q0 must be a non-zero quaternion"):
+        odmp.rollout(q0=np.zeros(4))
+    with pytest.raises(ValueError, match="duration"):
+        odmp.rollout(duration=-1.0)
 
 
 def test_orientation_dmp_bad_input_and_persistence(tmp_path) -> None:
