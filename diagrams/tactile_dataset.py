@@ -33,7 +33,7 @@ per-image rotation and light. Cached under ``sdf.cache_dir() / "tactile_datasets
 the :class:`DatasetConfig`; generated in parallel (``multiprocessing`` spawn, one task per surface)
 with a progress bar.
 
-CLI: ``python -m diagrams.tactile_dataset --out PATH [--small] [--processes N]``.
+CLI: ``python -m diagrams.tactile_dataset --out PATH [--small] [--processes N] [--figure PNG]``.
 """
 
 from __future__ import annotations
@@ -60,6 +60,7 @@ __all__ = [
     "build_dataset",
     "load_tactile_dataset",
     "plan_surfaces",
+    "plot_dataset",
     "simulate_surface",
 ]
 
@@ -173,12 +174,14 @@ class DatasetConfig:
 
     @classmethod
     def small(cls, seed: int = 0, processes: int = 2) -> DatasetConfig:
-        """4 materials (two with a second instance: 6 surfaces) x 3 regions, 1.5 cm strokes,
-        2 images of 96 px per surface: for tests."""
+        """4 materials (two with a second instance: 6 surfaces) x 3 regions, 1.5 cm strokes on
+        4 x 3 cm plates, 2 images of 96 px per surface: for tests."""
         return cls(
             materials=("ridges_2mm", "studs", "sandpaper_coarse", "mosaic"),
             second_instances=("studs", "mosaic"),
             n_regions=3,
+            plate_size=(0.04, 0.03),
+            image_view_size=0.02,
             stroke_length=0.015,
             n_images=2,
             image_pixels=96,
@@ -458,6 +461,44 @@ def load_tactile_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]
     return load_model(path, DATASET_KIND, SCHEMA_VERSION)
 
 
+def plot_dataset(arrays: dict, meta: dict, path: str | Path) -> Path:
+    """Figure: the first image and the mean log spectrum (Welch) of every material's strokes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy.signal import welch
+
+    names = meta["material_names"]
+    n = len(names)
+    cols = min(n, 6)
+    rows = int(np.ceil(n / cols))
+    fig = plt.figure(figsize=(2.2 * cols, 2.3 * rows + 3.2))
+    grid = fig.add_gridspec(rows + 1, cols, height_ratios=[1.0] * rows + [1.4])
+    fs = float(arrays["tactile_fs"])
+    spec_ax = fig.add_subplot(grid[rows, :])
+    for m, name in enumerate(names):
+        ax = fig.add_subplot(grid[m // cols, m % cols])
+        ax.imshow(arrays["images"][np.flatnonzero(arrays["image_material"] == m)[0]],
+                  cmap="gray", vmin=0, vmax=255)
+        ax.set_title(name, fontsize=7)
+        ax.axis("off")
+        f, p = welch(arrays["tactile_signals"][arrays["stroke_material"] == m], fs=fs,
+                     nperseg=512)
+        band = (f > 5) & (f < 1500)
+        spec_ax.semilogy(f[band], p[:, band].mean(0), lw=0.8, label=name)
+    spec_ax.set_xlabel("frequency (Hz)")
+    spec_ax.set_ylabel("PSD (N$^2$/Hz)")
+    spec_ax.legend(fontsize=5, ncol=6)
+    fig.suptitle(f"Simulated materials: {n} materials, {len(arrays['tactile_signals'])} strokes, "
+                 f"{len(arrays['images'])} images", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", required=True, help="npz path to write")
@@ -465,6 +506,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--force", action="store_true", help="regenerate even if cached")
+    parser.add_argument("--figure", help="also write a figure (PNG) of images and spectra")
     args = parser.parse_args(argv)
     config = (DatasetConfig.small(args.seed, args.processes) if args.small
               else DatasetConfig(seed=args.seed, processes=args.processes))
@@ -476,6 +518,8 @@ def main(argv: list[str] | None = None) -> None:
           f"{arrays['images'].shape[1:]}, {len(meta['material_names'])} materials; "
           f"generation {meta['cost']['wall_seconds']:.0f} s wall "
           f"({meta['cost']['processes']} processes), this call {time.perf_counter() - t:.0f} s")
+    if args.figure:
+        print(f"figure: {plot_dataset(arrays, meta, args.figure)}")
 
 
 if __name__ == "__main__":
