@@ -65,6 +65,7 @@ from models.dmp_core import (
     check_demonstration,
     dmp_step,
     integrate_batch,
+    make_basis,
     minimum_jerk,
     reference_profile,
     ridge_weights,
@@ -171,10 +172,7 @@ class DMP:
         return self.gains if self.gains is not None else DmpGains()
 
     def _make_basis(self, gains: DmpGains) -> tuple[np.ndarray, np.ndarray]:
-        centers = np.exp(-gains.alpha_x * np.linspace(0.0, 1.0, self.n_basis))
-        spacing = np.abs(np.diff(centers))
-        spacing = np.append(spacing, spacing[-1])
-        return centers, 1.0 / (self.width * spacing) ** 2
+        return make_basis(self.n_basis, self.width, gains.alpha_x)
 
     def _check_demo(self, t: object, Y: object, k: int | None) -> tuple[np.ndarray, np.ndarray]:
         suffix = "" if k is None else f"[{k}]"

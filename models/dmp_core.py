@@ -25,6 +25,7 @@ __all__ = [
     "check_demonstration",
     "dmp_step",
     "integrate_batch",
+    "make_basis",
     "minimum_jerk",
     "reference_profile",
     "ridge_weights",
@@ -82,6 +83,31 @@ def basis_features(x: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np
     x = np.asarray(x, dtype=float)
     psi = np.exp(-widths * (x[..., None] - centers) ** 2)
     return psi * (x[..., None] / np.maximum(psi.sum(axis=-1, keepdims=True), 1e-300))
+
+
+def make_basis(n_basis: int, width: float, alpha_x: float) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and widths of the Gaussian basis, equally spaced in time over the movement.
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of basis functions (>= 2).
+    width : float
+        Basis width relative to the spacing of neighbouring centres.
+    alpha_x : float
+        Canonical-system gain.
+
+    Returns
+    -------
+    centers : ndarray, shape (n_basis,)
+        ``c_i = exp(-alpha_x i / (n_basis - 1))``.
+    widths : ndarray, shape (n_basis,)
+        ``h_i = 1 / (width (c_{i+1} - c_i))^2`` (the last one repeats the last spacing).
+    """
+    centers = np.exp(-alpha_x * np.linspace(0.0, 1.0, n_basis))
+    spacing = np.abs(np.diff(centers))
+    spacing = np.append(spacing, spacing[-1])
+    return centers, 1.0 / (width * spacing) ** 2
 
 
 def check_demonstration(

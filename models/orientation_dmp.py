@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from models.dmp import DMP, DmpGains, basis_features
-from models.dmp_core import check_demonstration, ridge_weights
+from models.dmp_core import check_demonstration, make_basis, ridge_weights
 from models.persistence import load_model, save_model
 from models.task_frame import quat_conjugate, quat_exp, quat_log, quat_multiply
 from models.validation import check_array, check_positive
@@ -120,9 +120,10 @@ class OrientationDMP:
         self.regularization = regularization
         self.gains = gains
 
-    def _basis_dmp(self) -> DMP:
+    def _check_params(self) -> DmpGains:
+        """Validate the hyper-parameters (as :class:`models.dmp.DMP` does) and return the gains."""
         return DMP(3, self.n_basis, width=self.width, regularization=self.regularization,
-                   gains=self.gains)  # fmt: skip
+                   gains=self.gains)._check_params()  # fmt: skip
 
     def fit(self, t: object, Q: object) -> OrientationDMP:
         """Learn from one demonstration.
@@ -139,8 +140,7 @@ class OrientationDMP:
         OrientationDMP
             ``self``.
         """
-        helper = self._basis_dmp()
-        gains = helper._check_params()
+        gains = self._check_params()
         t, Q = check_demonstration(t, Q, 4, self.n_basis, "t", "Q")
         if np.any(np.linalg.norm(Q, axis=1) < 1e-9):
             raise ValueError("Q contains a zero quaternion")
@@ -156,7 +156,7 @@ class OrientationDMP:
         goal = Q[-1]
         err = 2.0 * quat_log(quat_multiply(goal[None], quat_conjugate(Q)))
         force = T**2 * omega_d - gains.alpha_z * (gains.beta_z * err - T * omega)
-        centers, widths = helper._make_basis(gains)
+        centers, widths = make_basis(self.n_basis, self.width, gains.alpha_x)
         Phi = basis_features(np.exp(-gains.alpha_x * (t - t[0]) / T), centers, widths)
         self.weights_ = ridge_weights(Phi, force, self.regularization)
         self.centers_, self.widths_, self.gains_ = centers, widths, gains
@@ -231,7 +231,7 @@ class OrientationDMP:
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         odmp = cls(meta["n_basis"], width=meta["width"], regularization=meta["regularization"],
                    gains=gains)  # fmt: skip
-        odmp.centers_, odmp.widths_ = odmp._basis_dmp()._make_basis(gains)
+        odmp.centers_, odmp.widths_ = make_basis(odmp.n_basis, odmp.width, gains.alpha_x)
         odmp.gains_ = gains
         odmp.weights_ = np.asarray(arrays["weights"], dtype=float)
         odmp.q0_, odmp.goal_ = np.asarray(arrays["q0"]), np.asarray(arrays["goal"])
