@@ -264,9 +264,11 @@ def time_learning(F: dict, repeats: int, seed: int) -> dict:
     g = len(np.unique(gx))
     out = {"x_shape": list(Xl.shape), "y_shape": list(Yl.shape), "groups": g}
     q_hi = min(55, len(Xl), Yl.shape[1])
-    for name, make in (("wmca_q16", lambda: WeaklyPairedMCA(min(16, q_hi))),
-                       (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi)),
-                       ("umca", lambda: MeanMCA(min(16, g)))):
+    q_lo = min(16, q_hi)
+    fits = [(f"wmca_q{q_lo}", lambda: WeaklyPairedMCA(q_lo)),
+            (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi)),
+            (f"umca_q{min(16, g)}", lambda: MeanMCA(min(16, g)))]
+    for name, make in dict(fits).items():
         ts = []
         for _ in range(repeats):
             est = make()
