@@ -6,8 +6,8 @@
 - ``tactile_bench``: one stroke of the pin across a textured plate at the sensor rate; the cost
   per simulated second is reported.
 
-Usage: ``python benchmarks/station_speed.py [--quick]``; writes ``benchmarks/results/station_speed.md``
-and ``.json``.
+Usage: ``python benchmarks/station_speed.py [--quick]``; writes
+``benchmarks/results/station_speed.md`` and ``.json``.
 """
 
 from __future__ import annotations

@@ -337,7 +337,6 @@ def _record_station_reach(move_time: float = 1.5, settle: float = 0.8) -> Demons
     return Demonstration(data.sample_times(), {"right_hand": data.data().T}, box)
 
 
-@pytest.mark.slow
 def test_station_plays_a_learned_reach_to_a_moved_box_within_joint_limits() -> None:
     """bimanual_box: learn a reach from a recorded station run, play it to a moved, turned box."""
     from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
