@@ -3,8 +3,7 @@
 - ``bimanual_box`` at its default 1 ms step: holding posture with the box resting on the table,
   and a full scripted grasp-and-lift demonstration (contacts made, squeezing, lifting);
   median of 5 runs each.
-- ``tactile_bench``: one stroke of the pin across a textured plate at the sensor rate; the cost
-  per simulated second is reported.
+(The ``tactile_bench`` stroke cost is in ``benchmarks/tactile_dataset_cost.py``.)
 
 Usage: ``python benchmarks/station_speed.py [--quick]``; writes
 ``benchmarks/results/station_speed.md`` and ``.json``.
@@ -22,36 +21,25 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from diagrams.demonstrations import DemonstrationConfig, run_demonstration
-from diagrams.scenario import load_scenario
 from diagrams.station import make_station
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def hold_rtf(duration: float) -> float:
+def hold_rtf(duration: float) -> tuple[float, float]:
+    """(wall, CPU) real-time factors of the station holding posture with the box resting."""
     station = make_station("bimanual_box")
     simulator = Simulator(station)
     simulator.Initialize()
-    start = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(duration)
-    return duration / (time.perf_counter() - start)
+    return duration / (time.perf_counter() - wall), duration / (time.process_time() - cpu)
 
 
-def demonstration_rtf(seed: int) -> float:
-    return run_demonstration(DemonstrationConfig(seed=seed)).meta["real_time_factor"]
-
-
-def tactile_stroke_cost(duration: float) -> dict[str, float] | None:
-    try:
-        from diagrams.tactile_stroke import StrokeConfig, run_stroke
-    except ImportError:
-        return None
-    scenario = load_scenario("tactile_bench")
-    start = time.perf_counter()
-    run_stroke(StrokeConfig(duration=duration), scenario=scenario)
-    wall = time.perf_counter() - start
-    return {"sim_seconds": duration, "wall_seconds": wall, "wall_per_sim_second": wall / duration,
-            "time_step": scenario.time_step}
+def demonstration_rtf(seed: int) -> tuple[float, float]:
+    """(wall, CPU) real-time factors of one scripted grasp-and-lift (simulation only)."""
+    meta = run_demonstration(DemonstrationConfig(seed=seed)).meta
+    return meta["real_time_factor"], meta["cpu_real_time_factor"]
 
 
 def main() -> None:
@@ -59,15 +47,18 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="1 run each, shorter")
     args = parser.parse_args()
     runs = 1 if args.quick else 5
-    hold = [hold_rtf(1.0 if args.quick else 3.0) for _ in range(runs)]
-    demo = [demonstration_rtf(seed) for seed in range(runs)]
-    tactile = tactile_stroke_cost(0.2 if args.quick else 1.0)
+    hold_runs = [hold_rtf(1.0 if args.quick else 3.0) for _ in range(runs)]
+    demo_runs = [demonstration_rtf(seed) for seed in range(runs)]
+    hold, hold_cpu = (list(x) for x in zip(*hold_runs, strict=True))
+    demo, demo_cpu = (list(x) for x in zip(*demo_runs, strict=True))
     result = {
         "bimanual_box_hold_rtf": hold,
         "bimanual_box_demonstration_rtf": demo,
+        "bimanual_box_hold_cpu_rtf": hold_cpu,
+        "bimanual_box_demonstration_cpu_rtf": demo_cpu,
         "median_hold_rtf": float(np.median(hold)),
         "median_demonstration_rtf": float(np.median(demo)),
-        "tactile_bench": tactile,
+        "load_average": os.getloadavg()[0],
         "cpu_count": os.cpu_count(),
     }
     RESULTS.mkdir(exist_ok=True)
@@ -75,20 +66,17 @@ def main() -> None:
     lines = [
         "## Station speed (`python benchmarks/station_speed.py`)\n",
         "Real-time factor = simulated s / wall s, one process, dt = 1 ms, SAP, "
-        "hydroelastic_with_fallback, polygon surfaces. Target: bimanual_box >= 1.3x.\n",
-        "| run | median RTF | all runs |",
-        "|---|---|---|",
+        "hydroelastic_with_fallback, polygon surfaces. Target: bimanual_box >= 1.3x. "
+        "CPU RTF = simulated s / process CPU s (robust to other processes on the machine; "
+        f"1-minute load average at the end: {os.getloadavg()[0]:.1f}).\n",
+        "| run | median wall RTF | median CPU RTF | wall RTF of each run |",
+        "|---|---|---|---|",
         f"| bimanual_box, holding, box resting | {np.median(hold):.2f} | "
-        + ", ".join(f"{x:.2f}" for x in hold) + " |",
+        f"{np.median(hold_cpu):.2f} | " + ", ".join(f"{x:.2f}" for x in hold) + " |",
         f"| bimanual_box, scripted grasp-and-lift | {np.median(demo):.2f} | "
-        + ", ".join(f"{x:.2f}" for x in demo) + " |",
+        f"{np.median(demo_cpu):.2f} | " + ", ".join(f"{x:.2f}" for x in demo) + " |",
     ]
-    if tactile:
-        lines += [
-            "",
-            f"tactile_bench stroke at dt = {tactile['time_step']:.0e} s: "
-            f"{tactile['wall_per_sim_second']:.1f} wall s per simulated s.",
-        ]
+    lines += ["", "The tactile_bench stroke cost: `benchmarks/tactile_dataset_cost.py`."]
     (RESULTS / "station_speed.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

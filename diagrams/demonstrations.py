@@ -238,9 +238,9 @@ def run_demonstration(
     simulator = Simulator(diagram)
     if meshcat is not None and record:
         meshcat.StartRecording()
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(plan.t[-1])
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
@@ -296,6 +296,7 @@ def run_demonstration(
         "vibration_rate": float(scenario.vibration.rate_hz) if has_vibration else 0.0,
         "max_table_penetration": penetration,
         "real_time_factor": float(plan.t[-1] / wall),
+        "cpu_real_time_factor": float(plan.t[-1] / cpu),
         "phase_names": list(PHASE_NAMES),
     }
     return Demonstration(arrays, meta)
