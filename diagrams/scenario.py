@@ -118,6 +118,10 @@ class VibrationConfig:
     """
 
     pin_body: str = "left_hand::pin"
+    # the sensed force: the generalized contact force of this joint (the axial load at the pin's
+    # root, or a finger's squeeze), read from the plant in C++; empty: the net contact force on
+    # ``pin_body`` from the contact results (a Python pass over the contacts every sample)
+    sensing_joint: str = ""
     rate_hz: float = 1000.0
     window_s: float = 0.05
     axis: list[float] = dc.field(default_factory=list)

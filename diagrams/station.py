@@ -27,7 +27,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain
 
 import sdf
 from diagrams.arm_control import PALM_CONTACT, add_arm_control
@@ -228,12 +228,10 @@ def _add_contact_sensing(
         for p in scenario.contact_pairs:
             builder.ExportOutput(contacts.get_pair_output_port(p.name), f"contact.{p.name}")
     if scenario.vibration is not None:
-        from systems.pin_contact_force import PinContactForce
         from systems.vibration_sensor import RobotNoise, VibrationSensor
 
         v = scenario.vibration
-        pin = builder.AddSystem(PinContactForce(plant, v.pin_body))
-        pin.set_name("pin_contact_force")
+        pin = _pin_force_source(builder, plant, v)
         noise = None
         if v.robot_hum_amplitudes or v.robot_broadband_std > 0:
             noise = RobotNoise(
@@ -248,8 +246,51 @@ def _add_contact_sensing(
             )
         )
         sensor.set_name("vibration_sensor")
-        builder.Connect(plant.get_contact_results_output_port(), pin.get_input_port())
         builder.Connect(pin.get_output_port(), sensor.GetInputPort("pin.contact_force"))
         builder.ExportOutput(sensor.GetOutputPort("vibration.signal"), "vibration.signal")
         builder.ExportOutput(sensor.GetOutputPort("vibration.window"), "vibration.window")
         builder.ExportOutput(pin.get_output_port(), "pin.contact_force")
+
+
+def _pin_force_source(builder: DiagramBuilder, plant: MultibodyPlant, v) -> object:
+    """The system whose 3-vector output is the force the vibration sensor senses.
+
+    With ``sensing_joint`` a C++ ``MatrixGain`` puts that joint's generalized contact force
+    (newtons, sign flipped so that pressing is positive) in the z entry; the plant computes it
+    in every step anyway. Otherwise ``PinContactForce`` sums the contact results on the pin body,
+    which makes the plant compute its full contact results at the sensor rate.
+    """
+    if not v.sensing_joint:
+        from systems.pin_contact_force import PinContactForce
+
+        pin = builder.AddSystem(PinContactForce(plant, v.pin_body, name="pin_contact_force"))
+        builder.Connect(plant.get_contact_results_output_port(), pin.get_input_port())
+        return pin
+    if "::" not in v.sensing_joint:
+        raise ValueError(
+            f"VibrationConfig.sensing_joint must be 'model::joint', got {v.sensing_joint!r}"
+        )
+    model, joint_name = v.sensing_joint.split("::", 1)
+    if not plant.HasModelInstanceNamed(model):
+        raise ValueError(f"VibrationConfig.sensing_joint: unknown model instance {model!r}")
+    instance = plant.GetModelInstanceByName(model)
+    if not plant.HasJointNamed(joint_name, instance):
+        raise ValueError(f"VibrationConfig.sensing_joint: unknown joint {v.sensing_joint!r}")
+    joint = plant.GetJointByName(joint_name, instance)
+    if joint.num_velocities() != 1:
+        raise ValueError(f"VibrationConfig.sensing_joint {v.sensing_joint!r} must have 1 dof")
+    # velocity index of the joint within its model instance's generalized forces
+    start = joint.velocity_start()
+    first = min(
+        plant.get_joint(j).velocity_start()
+        for j in plant.GetJointIndices(instance)
+        if plant.get_joint(j).num_velocities() > 0
+    )
+    D = np.zeros((3, plant.num_velocities(instance)))
+    D[2, start - first] = -1.0
+    gain = builder.AddSystem(MatrixGain(D))
+    gain.set_name("pin_contact_force")
+    builder.Connect(
+        plant.get_generalized_contact_forces_output_port(instance), gain.get_input_port()
+    )
+    return gain

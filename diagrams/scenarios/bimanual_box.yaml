@@ -45,6 +45,7 @@ contact_pairs:
     body_b: ["box::box"]
   - {name: box.table, body_a: ["box::box"], body_b: ["table::table"], frame_body: "box::box"}
 vibration:
+  sensing_joint: "left_hand::finger_right_joint"
   pin_body: "left_hand::finger_right"
   axis: []
   rate_hz: 1000.0
