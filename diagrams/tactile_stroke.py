@@ -56,7 +56,7 @@ class StrokeConfig:
     angle_deg: float = 0.0
     length: float = 0.05
     speed: float = 0.05
-    press_depth: float = 3e-4
+    press_depth: float = 1e-3  # on the 500 N/m sprung pin: ~0.5 N (0.3 mm gave ~0.12 N)
     press_time: float = 0.08
     settle_time: float = 0.04
     lift_time: float = 0.03
