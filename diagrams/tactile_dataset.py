@@ -261,8 +261,9 @@ def _robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.rando
     return force, meta
 
 
-def simulate_surface(config: DatasetConfig, surface: dict) -> dict:
-    """Strokes and images of one planned surface (see :func:`plan_surfaces`).
+def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dict:
+    """Strokes and images of one planned surface (see :func:`plan_surfaces`) on ``scenario``
+    (default: ``tactile_bench`` as loaded now; its plates and contact pairs are replaced).
 
     Returns
     -------
@@ -279,7 +280,7 @@ def simulate_surface(config: DatasetConfig, surface: dict) -> dict:
 
     wall0, cpu0 = time.perf_counter(), time.process_time()
     rng = np.random.default_rng(surface["seed"])
-    scenario = load_scenario("tactile_bench")
+    scenario = dc.replace(scenario or load_scenario("tactile_bench"))
     plate = PlateConfig(
         name="surface", kind=surface["kind"], params=dict(surface["params"]),
         seed=surface["relief_seed"], size=list(config.plate_size),
@@ -345,16 +346,24 @@ def simulate_surface(config: DatasetConfig, surface: dict) -> dict:
 
 
 def _worker(args):
-    config, surface = args
-    return surface["surface"], simulate_surface(config, surface)
+    config, surface, scenario = args
+    return surface["surface"], simulate_surface(config, surface, scenario)
 
 
 # --------------------------------------------------------------------------- assemble
-def default_path(config: DatasetConfig) -> Path:
-    """Where :func:`build_dataset` caches ``config``'s data set."""
-    import sdf
+def _bench_key(scenario) -> str:
+    text = json.dumps(dc.asdict(scenario), sort_keys=True, default=float)
+    return hashlib.sha1(text.encode()).hexdigest()[:8]
 
-    return sdf.cache_dir() / "tactile_datasets" / f"dataset_{config.key()}.npz"
+
+def default_path(config: DatasetConfig, scenario=None) -> Path:
+    """Where :func:`build_dataset` caches ``config``'s data set on ``scenario`` (default: the
+    ``tactile_bench`` as it is now; a changed bench is a new data set)."""
+    import sdf
+    from diagrams.scenario import load_scenario
+
+    bench = _bench_key(scenario or load_scenario("tactile_bench"))
+    return sdf.cache_dir() / "tactile_datasets" / f"dataset_{config.key()}_{bench}.npz"
 
 
 def build_dataset(
@@ -376,11 +385,14 @@ def build_dataset(
     """
     from tqdm import tqdm
 
+    from diagrams.scenario import load_scenario
+
     config = config or DatasetConfig()
-    cached = default_path(config)
+    scenario = load_scenario("tactile_bench")  # once: every worker simulates the same bench
+    cached = default_path(config, scenario)
     if force or not cached.exists():
         surfaces = plan_surfaces(config)
-        tasks = [(config, s) for s in surfaces]
+        tasks = [(config, s, scenario) for s in surfaces]
         wall = time.perf_counter()
         results: dict[int, dict] = {}
         bar = tqdm(total=len(tasks), desc="tactile data set (surfaces)", disable=not progress)
@@ -396,7 +408,7 @@ def build_dataset(
                 bar.update()
         bar.close()
         wall = time.perf_counter() - wall
-        _write(cached, config, surfaces, results, wall)
+        _write(cached, config, surfaces, results, wall, scenario)
     if path is not None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -407,7 +419,7 @@ def build_dataset(
 
 
 def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dict,
-           wall: float) -> None:
+           wall: float, scenario) -> None:
     signals, s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], [], []
     for s in surfaces:
         res = results[s["surface"]]
@@ -440,6 +452,7 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
     metadata = {
         "config": config.to_dict(),
         "config_key": config.key(),
+        "bench": dc.asdict(scenario),
         "material_names": list(config.materials),
         "material_specs": {m: list(DATASET_MATERIALS[m]) for m in config.materials},
         "surfaces": surfaces,

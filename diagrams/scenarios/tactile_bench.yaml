@@ -31,6 +31,7 @@ plates:
 # {name: pin.surface, body_a: "hand::pin", body_b: "ridges_2mm::plate"} to export contact.pin.surface
 contact_pairs: []
 vibration:
+  sensing_joint: "hand::pin_joint"
   pin_body: "hand::pin"
   rate_hz: 5000.0
   window_s: 0.05
