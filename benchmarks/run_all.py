@@ -25,7 +25,7 @@ BENCHMARKS = [
     ("phase_estimation.py", []),
     ("npdp_table51.py", []),
     ("npdp_scaling.py", []),
-    ("tactile_experiments.py", []),
+    ("tactile_experiments.py", ["--repetitions", "100"]),
 ]
 
 
