@@ -30,7 +30,7 @@ from models.validation import check_rng
 __all__ = [
     "PAIRS", "PHASE_NAMES", "load_demonstrations", "save_demonstration",
     "make_synthetic_demonstrations", "demonstration_sequence", "STATE_NAMES", "CONTACT_COLUMNS",
-    "REGRESSOR_COLUMNS",
+    "REGRESSOR_COLUMNS", "contact_flag",
 ]
 
 PAIRS = ("contact.left_hand.box", "contact.right_hand.box", "contact.box.table")
@@ -96,16 +96,31 @@ def save_demonstration(path: str | Path, demo: dict[str, np.ndarray]) -> Path:
     return path
 
 
+def contact_flag(distribution: np.ndarray, on_force: float = 0.5,
+                 off_force: float = 0.05) -> np.ndarray:
+    """Causal force hysteresis on a (T, 15) contact-distribution log: touching starts above
+    ``on_force`` and ends below ``off_force`` newtons (0/1 floats, shape (T,)). Raw
+    ``active`` flags of a stiff simulated contact chatter (stick-slip, micro bounces)."""
+    force = np.where(distribution[:, 0] > 0, distribution[:, 1], 0.0)
+    out = np.zeros(len(force))
+    on = False
+    for t, f in enumerate(force):
+        on = f > off_force if on else f > on_force
+        out[t] = on
+    return out
+
+
 def demonstration_sequence(demo: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """States (T, 14) and actions (T, da) of one demonstration (names in ``STATE_NAMES``).
 
     The state holds what makes contact transitions visible: the hands' positions relative to
-    the box, each pair's active flag and normal force (in units of 10 N), the box height above
-    its start and a vibration energy (squared signal, low-passed).
+    the box, each pair's contact flag (:func:`contact_flag`, causal force hysteresis) and normal
+    force (in units of 10 N), the box height above its start and a vibration energy (squared
+    signal, low-passed).
     """
     pairs = [demo[p] for p in PAIRS]
     contact = np.column_stack(
-        [np.column_stack([c[:, 0], c[:, 1] / _FORCE_SCALE]) for c in pairs]
+        [np.column_stack([contact_flag(c), c[:, 1] / _FORCE_SCALE]) for c in pairs]
     )
     box_z = demo["box_pose"][:, 2] - demo["box_pose"][0, 2]
     vib = np.asarray(demo["vibration"], float)

@@ -13,7 +13,8 @@ filter), transition detection delay of the causal filter, held-out log-likelihoo
 (one core: ``OPENBLAS_NUM_THREADS=1``), the final phase reached by rolling the learned model
 with the demonstrated actions, and the ``PhaseEstimator`` update time.
 
-Writes ``benchmarks/results/phase_estimation.{md,json,png}``.
+Writes ``benchmarks/results/phase_estimation.{md,json,png}`` (synthetic) or
+``benchmarks/results/phase_estimation_station.{md,json,png}`` (``--data``).
 """
 
 from __future__ import annotations
@@ -270,9 +271,10 @@ def main(argv: list[str] | None = None) -> dict:
     mapping = np.array(results["STARHMM"]["mapping"])
     ghmm_map = np.array(results["GaussianHMM"]["mapping"])
     args.out.mkdir(parents=True, exist_ok=True)
+    name = "phase_estimation" if args.data is None else "phase_estimation_station"
     plot(results, s0, test_phases[0], mapping[star.predict(s0, a0)],
          mapping[np.argmax(star.filter(s0, a0), axis=1)],
-         ghmm_map[fitted["GaussianHMM"].predict(s0)], dt, args.out / "phase_estimation.png")
+         ghmm_map[fitted["GaussianHMM"].predict(s0)], dt, args.out / f"{name}.png")
     summary = {
         "command": "python benchmarks/phase_estimation.py" + (" --quick" if args.quick else "")
         + ("" if args.data is None else f" --data {args.data}"),
@@ -284,13 +286,13 @@ def main(argv: list[str] | None = None) -> dict:
         "starhmm_transition_mask": star.transition_mask_.astype(int).tolist(),
         "estimator_update": update, "estimator_in_diagram": in_diagram,
     }
-    write_markdown(summary, args.out / "phase_estimation.md")
-    (args.out / "phase_estimation.json").write_text(json.dumps(summary, indent=2))
-    print((args.out / "phase_estimation.md").read_text())
+    write_markdown(summary, args.out / f"{name}.md", f"{name}.png")
+    (args.out / f"{name}.json").write_text(json.dumps(summary, indent=2))
+    print((args.out / f"{name}.md").read_text())
     return summary
 
 
-def write_markdown(summary: dict, path: Path) -> None:
+def write_markdown(summary: dict, path: Path, figure: str) -> None:
     lines = [
         "# Phase estimation: STARHMM vs ARHMM vs GaussianHMM",
         "",
@@ -339,7 +341,7 @@ def write_markdown(summary: dict, path: Path) -> None:
         f" = offline filter on {100 * dg['agrees_with_offline_filter']:.1f} % of steps, accuracy"
         f" {100 * dg['accuracy']:.1f} %, {dg['sim_wall_s_per_sim_s']:.2f} wall s per simulated s.",
         "",
-        "![phases](phase_estimation.png)",
+        f"![phases]({figure})",
     ]
     if summary["synthetic"]:
         lines.insert(2, "**SYNTHETIC data** (kinematic stand-in, not the Drake station).")

@@ -16,6 +16,7 @@ from phase_demonstrations import (  # noqa: E402
     PAIRS,
     REGRESSOR_COLUMNS,
     STATE_NAMES,
+    contact_flag,
     demonstration_sequence,
     load_demonstrations,
     make_synthetic_demonstrations,
@@ -64,6 +65,10 @@ def test_state_builder(demos):
     states, actions = demonstration_sequence(demos[0])
     assert states.shape == (len(demos[0]["t"]), len(STATE_NAMES)) and actions.shape[1] == 6
     assert_array_equal(states[:, list(CONTACT_COLUMNS)], np.column_stack(
-        [demos[0][p][:, 0] for p in PAIRS]))
+        [demos[0][p][:, 0] for p in PAIRS]))  # synthetic forces are far from the thresholds
+    chatter = np.zeros((6, 15))
+    chatter[:, 0] = 1.0
+    chatter[:, 1] = [0.0, 0.6, 0.1, 0.04, 0.3, 0.7]
+    assert_array_equal(contact_flag(chatter), [0, 1, 1, 0, 0, 1])
     assert set(REGRESSOR_COLUMNS).isdisjoint(CONTACT_COLUMNS)
     assert np.all(np.isfinite(states))
