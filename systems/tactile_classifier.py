@@ -37,6 +37,9 @@ class TactileClassifier(LeafSystem):
         N, the length of the ``vibration.window`` input (>= one 50 ms segment at the model's fs).
     period : float
         Seconds between classifications.
+    offset : float
+        Time (s) of the first classification (e.g. one window after the pin starts sliding, so
+        the press transient is not classified); default 0.
     accumulate : bool
         Classify the histogram of the whole stroke so far (True) or of the current window only.
     min_rms : float
@@ -47,7 +50,7 @@ class TactileClassifier(LeafSystem):
 
     def __init__(self, model: MaterialClassifier | str | Path, window_size: int,
                  period: float = 0.1, accumulate: bool = True, min_rms: float = 0.0,
-                 name: str = "tactile_classifier") -> None:
+                 name: str = "tactile_classifier", offset: float = 0.0) -> None:
         super().__init__()
         if not isinstance(model, MaterialClassifier):
             model = MaterialClassifier.load(model)
@@ -59,6 +62,8 @@ class TactileClassifier(LeafSystem):
                              f"got {window_size}")
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period}")
+        if not (np.isfinite(offset) and offset >= 0):
+            raise ValueError(f"offset must be a finite time >= 0, got {offset}")
         self._model = model
         self._n_words = model.bag_.codebook_.shape[0]
         self._n_classes = len(model.classes_)
@@ -68,7 +73,7 @@ class TactileClassifier(LeafSystem):
                                np.full(self._n_classes, 1.0 / self._n_classes)])
         self._state = self.DeclareDiscreteState(init)
         self._window = self.DeclareVectorInputPort("vibration.window", int(window_size))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, float(offset), self._update)
         ticket = {self.xd_ticket()}
         self.DeclareVectorOutputPort("material.label", 1, self._calc_label,
                                      prerequisites_of_calc=ticket)

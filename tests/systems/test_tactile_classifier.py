@@ -105,3 +105,21 @@ def test_window_only_mode_and_bad_arguments(data_and_model):
     sys_.GetInputPort("vibration.window").FixValue(ctx, bad)
     with pytest.raises(ValueError, match="NaN"):
         sim.AdvanceTo(4 * WINDOW_S)
+
+
+def test_offset_delays_the_first_decision(data_and_model):
+    ds, learn, clf, _ = data_and_model
+    sys_ = TactileClassifier(clf, window_size=N, period=WINDOW_S, offset=0.3)
+    window = ds["tactile_signals"][int(np.flatnonzero(~learn)[0])][:N].astype(float)
+    sim = Simulator(sys_)
+    ctx = sim.get_mutable_context()
+    sys_.GetInputPort("vibration.window").FixValue(ctx, window)
+    sim.AdvanceTo(0.29)  # events at 0.3, 0.55, ...: none yet
+    assert sys_.GetOutputPort("material.label").Eval(ctx)[0] == -1
+    assert_allclose(sys_.GetOutputPort("material.scores").Eval(ctx), 1.0 / len(clf.classes_))
+    sim.AdvanceTo(0.31)
+    expected = clf.scores_from_histograms(clf.bag_.transform([window]))[0]
+    assert_allclose(sys_.GetOutputPort("material.scores").Eval(ctx), expected, atol=1e-12)
+    for bad in (-0.1, np.nan):
+        with pytest.raises(ValueError, match="offset"):
+            TactileClassifier(clf, window_size=N, offset=bad)
