@@ -4,9 +4,11 @@ All variants are measured side by side in one run (CPU seconds of this process, 
 machine distorts less than wall time; wall time and the load average are reported too):
 
 - the per-step cost of the ``tactile_bench`` station at the sensor rate (5 kHz) in free space (the
-  approach) and with the pin in contact (the stroke), for: the data-set setup (the Python
-  ``PinContactForce`` + ``VibrationSensor`` in the loop); no vibration sensor (no Python system at
-  5 kHz: its share); a 0.5 mm plate grid instead of 0.25 mm; the pin's hydroelastic
+  approach) and with the pin in contact (the stroke), for: the data-set setup (the pin joint's
+  generalized contact force read in C++, the Python ``VibrationSensor`` in the loop); the pin force
+  summed from the contact results by the Python ``PinContactForce`` (the plant then builds its
+  full contact results every step); no vibration sensor (no Python system at 5 kHz: its share);
+  a 0.5 mm plate grid instead of 0.25 mm; the pin's hydroelastic
   ``mesh_resolution_hint`` at 2 mm instead of 1 mm (a modified copy of ``hand_sprung_pin.sdf``);
   with the contact polygon count at the end of the stroke;
 - a whole stroke: the old way (``run_stroke``, a station built per stroke, the 1.15 s default
@@ -44,8 +46,11 @@ from diagrams.tactile_stroke import StrokeConfig, StrokeRig, run_stroke  # noqa:
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def _scenario(resolution: float = 2.5e-4, sensor: bool = True, hand_model: str | None = None):
+def _scenario(resolution: float = 2.5e-4, sensor: bool = True, hand_model: str | None = None,
+              contact_results: bool = False):
     sc = load_scenario("tactile_bench")
+    if contact_results:  # the pin force summed from the contact results in Python
+        sc.vibration = dc.replace(sc.vibration, sensing_joint="")
     sc.plates = [PlateConfig(name="surface", kind="mosaic", params={"tile_size": 5e-3}, seed=1,
                              size=[0.06, 0.04], xyz=list(sc.plates[0].xyz),
                              resolution=resolution)]
@@ -103,20 +108,43 @@ def timed_stroke(rig: StrokeRig, config: StrokeConfig, time_step: float) -> dict
     return out
 
 
+def _rig_stroke(quick: bool) -> StrokeConfig:
+    """The data set's stroke (shorter with ``quick``) from the plate's centre line."""
+    ds = DatasetConfig()
+    length = 0.012 if quick else ds.stroke_length
+    return StrokeConfig(plate="surface", start=(-0.5 * length, 0.0), length=length,
+                        speed=ds.stroke_speed, press_depth=ds.press_depth,
+                        press_time=ds.press_time, settle_time=ds.settle_time, lift_time=0.0,
+                        approach_height=ds.approach_height)
+
+
+def _old_stroke(quick: bool) -> StrokeConfig:
+    """``run_stroke``'s default stroke (shorter with ``quick``)."""
+    return StrokeConfig(plate="ridges_2mm", length=0.02 if quick else 0.05)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="shorter strokes, one repetition")
+    parser.add_argument("--update-generation", action="store_true",
+                        help="only refresh the full data set's section of the existing results")
     args = parser.parse_args()
-    ds = DatasetConfig()
-    length = 0.012 if args.quick else ds.stroke_length
+    if args.update_generation:
+        name = "tactile_dataset_cost" + ("_quick" if args.quick else "")
+        result = json.loads((RESULTS / f"{name}.json").read_text())
+        result["generation"] = generation_cost()
+        result.setdefault("reps", 1 if args.quick else 2)
+        result.setdefault("old_stroke", dc.asdict(_old_stroke(args.quick)))
+        result.setdefault("rig_stroke", dc.asdict(_rig_stroke(args.quick)))
+        write_report(result)
+        return
+    stroke = _rig_stroke(args.quick)
+    length = stroke.length
     reps = 1 if args.quick else 2
-    stroke = StrokeConfig(plate="surface", start=(-0.5 * length, 0.0), length=length,
-                          speed=ds.stroke_speed, press_depth=ds.press_depth,
-                          press_time=ds.press_time, settle_time=ds.settle_time, lift_time=0.0,
-                          approach_height=ds.approach_height)
     dt = load_scenario("tactile_bench").time_step
     variants = {
-        "data set setup (0.25 mm plate, Python sensor in the loop)": {},
+        "data set setup (0.25 mm plate; pin-joint force in C++, Python sensor)": {},
+        "pin force from the contact results (Python PinContactForce)": {"contact_results": True},
         "no vibration sensor (no Python system at 5 kHz)": {"sensor": False},
         "plate grid 0.5 mm": {"resolution": 5e-4},
         "pin resolution hint 2 mm": {"hand_model": _coarse_pin_hand(2e-3)},
@@ -135,7 +163,7 @@ def main() -> None:
         per_step[name]["build_cpu_s"] = float(np.median(builds[name]))
 
     # a whole stroke: station per stroke (the old default) vs the rig (one build per plate)
-    old = StrokeConfig(plate="ridges_2mm", length=0.02 if args.quick else 0.05)
+    old = _old_stroke(args.quick)
     c, w = time.process_time(), time.perf_counter()
     run_stroke(old)
     old_cost = {"simulated_s": old.duration, "cpu_s": time.process_time() - c,
@@ -157,25 +185,42 @@ def main() -> None:
     rig_cost["real_time_factor_wall"] = stroke.duration / rig_cost["wall_s_per_stroke"]
     old_cost["cpu_s_per_simulated_s"] = old_cost["cpu_s"] / old.duration
 
-    full = ROOT / ".cache" / "tactile" / "full.npz"
-    generation = None
-    if full.exists():
-        arrays, meta = load_tactile_dataset(full)
-        generation = dict(meta["cost"])
-        generation["path"] = str(full.relative_to(ROOT))
-        generation["n_images"] = int(arrays["images"].shape[0])
-        generation["full_stroke_simulated_s"] = (
-            ds.press_time + ds.settle_time + ds.stroke_length / ds.stroke_speed)
-
     load = os.getloadavg()
     result = {"per_step": per_step, "stroke_old": old_cost, "stroke_rig": rig_cost,
-              "generation": generation, "time_step": dt, "quick": args.quick,
-              "load_average": load, "machine": platform.platform(), "cpus": os.cpu_count()}
-    name = "tactile_dataset_cost" + ("_quick" if args.quick else "")
+              "generation": generation_cost(), "time_step": dt, "quick": args.quick,
+              "load_average": load, "machine": platform.platform(), "cpus": os.cpu_count(),
+              "reps": reps, "old_stroke": dc.asdict(old), "rig_stroke": dc.asdict(stroke)}
+    write_report(result)
+
+
+def generation_cost() -> dict | None:
+    """The full data set's generation cost from its metadata (None if it was not made)."""
+    full = ROOT / ".cache" / "tactile" / "full.npz"
+    if not full.exists():
+        return None
+    arrays, meta = load_tactile_dataset(full)
+    ds = DatasetConfig(**{k: tuple(v) if isinstance(v, list) else v
+                          for k, v in meta["config"].items()})
+    generation = dict(meta["cost"])
+    generation["path"] = str(full.relative_to(ROOT))
+    generation["n_images"] = int(arrays["images"].shape[0])
+    generation["full_stroke_simulated_s"] = (
+        ds.press_time + ds.settle_time + ds.stroke_length / ds.stroke_speed)
+    return generation
+
+
+def write_report(result: dict) -> None:
+    """Write ``benchmarks/results/tactile_dataset_cost{_quick}.{md,json}``."""
+    per_step, old_cost, rig_cost = result["per_step"], result["stroke_old"], result["stroke_rig"]
+    old, stroke = StrokeConfig(**result["old_stroke"]), StrokeConfig(**result["rig_stroke"])
+    generation, load, dt, reps = (result["generation"], result["load_average"],
+                                  result["time_step"], result["reps"])
+    length, build_cpu, quick = stroke.length, rig_cost["build_cpu_s"], result["quick"]
+    name = "tactile_dataset_cost" + ("_quick" if quick else "")
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / f"{name}.json").write_text(json.dumps(result, indent=2))
-    md = [f"# Tactile data-set cost{' (quick)' if args.quick else ''}", "",
-          f"Command: `python benchmarks/tactile_dataset_cost.py{' --quick' if args.quick else ''}`"
+    md = [f"# Tactile data-set cost{' (quick)' if quick else ''}", "",
+          f"Command: `python benchmarks/tactile_dataset_cost.py{' --quick' if quick else ''}`"
           f"; {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} during the "
           "run (the machine is shared: wall time is inflated by the load; CPU time of this "
           f"process is the comparable number). Plant at dt = {dt:g} s = the sensor's 5 kHz; "
