@@ -26,7 +26,8 @@ Data set (``--dataset PATH``): an npz with the arrays of
 is used and every output says so.
 
 Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH] [--repetitions N]``;
-writes ``benchmarks/results/tactile_experiments{_quick}.{md,json,png}``.
+writes ``benchmarks/results/tactile_experiments{_synthetic}{_quick}.{md,json,png}``
+(``_synthetic`` without ``--dataset``).
 """
 
 from __future__ import annotations
@@ -452,15 +453,18 @@ def main(argv: list[str] | None = None) -> dict:
     qs = list(range(1, args.q_max + 1))
     if args.quick:
         qs = sorted({q for q in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 45, 55) if q <= args.q_max})
-    name = args.name or ("tactile_experiments_quick" if args.quick else "tactile_experiments")
     t = time.perf_counter()
     synthetic_kw = {} if args.hum_level is None else {"hum_level": args.hum_level}
     ds = load_dataset(args.dataset, seed=args.seed, small=args.small, **synthetic_kw)
     ds_seconds = time.perf_counter() - t
     synthetic = bool(ds.get("synthetic", False))
+    # simulated results are the main report; synthetic ones go to *_synthetic
+    name = args.name or ("tactile_experiments" + ("_synthetic" if synthetic else "")
+                         + ("_quick" if args.quick else ""))
     label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation"
              + (f", hum_level={args.hum_level})" if args.hum_level is not None else ")")
-             if synthetic else f"data set {args.dataset}")
+             if synthetic else
+             f"SIMULATED data (Drake tactile_bench, diagrams.tactile_dataset): {args.dataset}")
     print(label, flush=True)
     F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress,
                          overlap=args.overlap, n_coefficients=args.n_coefficients)
