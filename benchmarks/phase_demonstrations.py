@@ -110,17 +110,22 @@ def contact_flag(distribution: np.ndarray, on_force: float = 0.5,
     return out
 
 
-def demonstration_sequence(demo: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def demonstration_sequence(
+    demo: dict[str, np.ndarray], hysteresis: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """States (T, 14) and actions (T, da) of one demonstration (names in ``STATE_NAMES``).
 
     The state holds what makes contact transitions visible: the hands' positions relative to
-    the box, each pair's contact flag (:func:`contact_flag`, causal force hysteresis) and normal
-    force (in units of 10 N), the box height above its start and a vibration energy (squared
-    signal, low-passed).
+    the box, each pair's contact flag (the raw ``active`` entry, or with ``hysteresis`` the
+    causal force hysteresis of :func:`contact_flag`; on the station demonstrations both gave
+    the same accuracy, on the synthetic ones the raw flag sampled better) and normal force (in
+    units of 10 N), the box height above its start and a vibration energy (squared signal,
+    low-passed).
     """
     pairs = [demo[p] for p in PAIRS]
     contact = np.column_stack(
-        [np.column_stack([contact_flag(c), c[:, 1] / _FORCE_SCALE]) for c in pairs]
+        [np.column_stack([contact_flag(c) if hysteresis else c[:, 0], c[:, 1] / _FORCE_SCALE])
+         for c in pairs]
     )
     box_z = demo["box_pose"][:, 2] - demo["box_pose"][0, 2]
     vib = np.asarray(demo["vibration"], float)

@@ -65,7 +65,9 @@ def test_state_builder(demos):
     states, actions = demonstration_sequence(demos[0])
     assert states.shape == (len(demos[0]["t"]), len(STATE_NAMES)) and actions.shape[1] == 6
     assert_array_equal(states[:, list(CONTACT_COLUMNS)], np.column_stack(
-        [demos[0][p][:, 0] for p in PAIRS]))  # synthetic forces are far from the thresholds
+        [demos[0][p][:, 0] for p in PAIRS]))
+    hyst, _ = demonstration_sequence(demos[0], hysteresis=True)
+    assert np.mean(hyst[:, list(CONTACT_COLUMNS)] == states[:, list(CONTACT_COLUMNS)]) > 0.99
     chatter = np.zeros((6, 15))
     chatter[:, 0] = 1.0
     chatter[:, 1] = [0.0, 0.6, 0.1, 0.04, 0.3, 0.7]
