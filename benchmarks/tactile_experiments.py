@@ -25,7 +25,8 @@ Data set (``--dataset PATH``): an npz with the arrays of
 ``--dataset`` the seeded synthetic generator ``models.synthetic_materials.make_materials_dataset``
 is used and every output says so.
 
-Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH] [--repetitions N]``;
+Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH | --simulated]
+[--repetitions N]`` (``--simulated``: the full Drake data set, built and cached on first use);
 writes ``benchmarks/results/tactile_experiments{_synthetic}{_quick}.{md,json,png}``
 (``_synthetic`` without ``--dataset``).
 """
@@ -433,6 +434,9 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--dataset", default=None, help="data-set npz (default: synthetic generator)")
+    p.add_argument("--simulated", action="store_true",
+                   help="the full simulated data set (diagrams.tactile_dataset.DatasetConfig()), "
+                        "generated with 2 processes on first use, then read from its cache")
     p.add_argument("--repetitions", type=int, default=None, help="default 500 (--quick: 5)")
     p.add_argument("--q-max", type=int, default=55)
     p.add_argument("--n-words", type=int, default=1000)
@@ -453,6 +457,12 @@ def main(argv: list[str] | None = None) -> dict:
     qs = list(range(1, args.q_max + 1))
     if args.quick:
         qs = sorted({q for q in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 45, 55) if q <= args.q_max})
+    if args.simulated:
+        if args.dataset is not None:
+            raise ValueError("give --dataset or --simulated, not both")
+        from diagrams.tactile_dataset import DatasetConfig, build_dataset
+
+        args.dataset = str(build_dataset(DatasetConfig(processes=2)))
     t = time.perf_counter()
     synthetic_kw = {} if args.hum_level is None else {"hum_level": args.hum_level}
     ds = load_dataset(args.dataset, seed=args.seed, small=args.small, **synthetic_kw)
