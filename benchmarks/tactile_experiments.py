@@ -265,7 +265,7 @@ def time_learning(F: dict, repeats: int, seed: int) -> dict:
     gy = split["gy"]
     g = len(np.unique(gx))
     out = {"x_shape": list(Xl.shape), "y_shape": list(Yl.shape), "groups": g}
-    q_hi = min(55, len(Xl), Yl.shape[1])
+    q_hi = min(55, len(Xl), Xl.shape[1], Yl.shape[1])
     q_lo = min(16, q_hi)
     fits = [(f"wmca_q{q_lo}", lambda: WeaklyPairedMCA(q_lo)),
             (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi)),
@@ -478,7 +478,7 @@ def main(argv: list[str] | None = None) -> dict:
     print(label, flush=True)
     F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress,
                          overlap=args.overlap, n_coefficients=args.n_coefficients)
-    q_cap = min(len(F["X"]) // 2, F["Y"].shape[1])
+    q_cap = min(len(F["X"]) // 2, F["X"].shape[1], F["Y"].shape[1])
     qs = [q for q in qs if q <= q_cap]
     results = {"dataset_label": label, "synthetic": synthetic, "dataset": args.dataset,
                "n_strokes": int(len(F["X"])), "n_strips": int(len(F["Y"])),
