@@ -383,6 +383,7 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
              f"per stroke. Accuracy: leave-one-out 1-NN on the test "
              "strokes (mean over repetitions, best q; +- 2 s.e.m.). Entropy: k-means with c = "
              "n_materials clusters, H(material | cluster) in bits.", "",
+             *([results["dataset_summary"], ""] if results.get("dataset_summary") else []),
              "## Experiment 1 (performance) beside the seed", "",
              "| method | accuracy % (best q) | seed % | entropy (best q) | seed | "
              "q within 1 pt of best | learning ms (median) | seed ms |",
@@ -431,6 +432,25 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
     path.write_text("\n".join(lines))
 
 
+def _dataset_summary(ds: dict) -> str:
+    """One line on a simulated data set from its JSON metadata (``diagrams.tactile_dataset``)."""
+    if "__metadata__" not in ds:
+        return ""
+    meta = json.loads(str(ds["__metadata__"]))
+    c, cost = meta.get("config", {}), meta.get("cost", {})
+    if not c:
+        return ""
+    return (f"Simulated data set: {len(meta['material_names'])} materials, "
+            f"{len(meta['surfaces'])} surfaces x {c['n_regions']} lines, strokes of "
+            f"{100 * c['stroke_length']:g} cm at {100 * c['stroke_speed']:g} cm/s "
+            f"({c['stroke_length'] / c['stroke_speed']:g} s kept per stroke), robot hum "
+            f"{c['hum_hz_range'][0]:g}-{c['hum_hz_range'][1]:g} Hz, {c['n_images']} images of "
+            f"{c['image_pixels']} px per surface, seed {c['seed']}; generated in "
+            f"{cost.get('wall_seconds', float('nan')):.0f} s wall on {cost.get('processes')} "
+            f"processes ({cost.get('cpu_seconds_per_stroke', float('nan')):.1f} CPU s per stroke, "
+            f"{cost.get('cpu_per_simulated_second', float('nan')):.1f} CPU s per simulated s).")
+
+
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--dataset", default=None, help="data-set npz (default: synthetic generator)")
@@ -452,6 +472,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--small", action="store_true", help="small synthetic set (tests)")
     p.add_argument("--name", default=None, help="output file stem")
     p.add_argument("--speed-repeats", type=int, default=21)
+    p.add_argument("--note", default="", help="a paragraph added to the markdown report")
     args = p.parse_args(argv)
     reps = args.repetitions if args.repetitions is not None else (5 if args.quick else 500)
     qs = list(range(1, args.q_max + 1))
@@ -489,6 +510,7 @@ def main(argv: list[str] | None = None) -> dict:
                "seed_numbers": SEED_NUMBERS,
                "machine": f"{platform.processor() or platform.machine()}, Python "
                           f"{platform.python_version()}, numpy {np.__version__}"}
+    results["dataset_summary"] = " ".join(x for x in (_dataset_summary(ds), args.note) if x)
     for exp in (1, 2, 3):
         results[f"experiment_{exp}"] = run_experiment(exp, F, qs, reps, args.seed)
     results["speed"] = time_learning(F, args.speed_repeats, args.seed)
