@@ -31,7 +31,7 @@ def test_demonstration_lifts_and_logs_everything(demo, tmp_path):
         ("contact.left_hand.box", (T, 15)),
         ("contact.box.table", (T, 15)),
         ("phase", (T,)),
-        ("vibration_rms", (T,)),
+        ("vibration", (T,)),
     ]:
         assert a[key].shape == shape, key
     assert np.all(np.isfinite(a["contact.left_hand.box"]))
@@ -57,14 +57,25 @@ def test_hand_positions_relative_to_box_are_in_box_frame(demo):
     assert np.all(np.abs(a["right_rel"][lifted, 1] + half_width) < 0.03)
 
 
-def test_touching_has_hysteresis():
-    force = np.array([0, 0.6, 0.3, 0.04, 0.3, 0.6, 0.0])
-    d = np.zeros((7, 15))
-    d[:, 0] = force > 0
+def _distributions(force) -> np.ndarray:
+    d = np.zeros((len(force), 15))
+    d[:, 0] = np.asarray(force) > 0
     d[:, 1] = force
-    assert_array_equal(touching(d, 0.5, 0.05), [0, 1, 1, 0, 0, 1, 0])
+    return d
+
+
+def test_touching_has_hysteresis_and_debouncing():
+    d = _distributions([0, 0.6, 0.3, 0.04, 0.3, 0.6, 0.0])
+    # hysteresis alone: on above 0.5 N, off below 0.05 N
+    assert_array_equal(touching(d, 0.5, 0.05, min_steps=1), [0, 1, 1, 0, 0, 1, 0])
     z = np.zeros((7, 15))
-    assert_array_equal(ground_truth_phase(d, d, z), [0, 4, 4, 0, 0, 4, 0])
+    assert_array_equal(ground_truth_phase(d, d, z, min_steps=1), [0, 4, 4, 0, 0, 4, 0])
+    # debouncing: a 2-sample gap inside a contact and a 2-sample blip are merged away
+    d = _distributions([0, 0, 0.6, 0.6, 0.6, 0.0, 0.0, 0.6, 0.6, 0.6, 0, 0, 0, 0.6, 0.6, 0, 0, 0])
+    assert_array_equal(
+        touching(d, 0.5, 0.05, min_steps=3),
+        [0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0],
+    )
 
 
 def _lift_ok(seed: int) -> tuple[bool, float]:
