@@ -6,7 +6,8 @@ Modules
   ``task_frame``, ``primitive_library``, ``retiming`` (toppra), ``policy_search`` (REPS):
   dynamic movement primitives, their retiming and improvement.
 - ``starhmm``, ``hmm_inference``, ``ar_dynamics``, ``transition_model``, ``phase_init``,
-  ``phase_metrics``: the state-based-transition autoregressive HMM (phase model).
+  ``phase_sampling``, ``sequence_checks``, ``online_filter``, ``phase_metrics``: the
+  state-based-transition autoregressive HMM (phase model), its online filter and scores.
 - ``npdp``, ``npdp_kernels``, ``npdp_grid``, ``npdp_policy``, ``value_baselines``:
   non-parametric dynamic programming, policy iteration and the value-function baselines.
 - ``mca``, ``kernel_mca``, ``multimodal_mca``, ``features``, ``tactile_features``,
