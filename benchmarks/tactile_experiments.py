@@ -43,6 +43,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
+import shlex  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -519,7 +520,7 @@ def main(argv: list[str] | None = None) -> dict:
     results["figure"] = str(fig.relative_to(RESULTS.parent.parent))
     plot(results, fig)
     (RESULTS / f"{name}.json").write_text(json.dumps(results, indent=1))
-    command = "python benchmarks/tactile_experiments.py " + " ".join(
+    command = "python benchmarks/tactile_experiments.py " + shlex.join(
         sys.argv[1:] if argv is None else argv)
     write_markdown(results, RESULTS / f"{name}.md", command.strip())
     print((RESULTS / f"{name}.md").read_text())
