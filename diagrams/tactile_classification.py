@@ -13,8 +13,9 @@ that was never stroked for learning (:func:`held_out_starts`). :func:`robot_nois
 robot's vibrations from the data set's distribution (hum fundamental, levels, broadband), which
 here reach the signal through the station's ``RobotNoise`` instead of being added offline.
 
-The classifier runs with ``period`` = the sensor window (consecutive windows do not overlap) and
-accumulates the stroke's word counts; its first decision is one window after the constant-speed
+The classifier runs with ``period`` = the sensor window (consecutive windows do not overlap; or
+a shorter period for overlapping windows, as the model's segments overlap) and accumulates the
+stroke's word counts; its first decision is one window after the constant-speed
 part starts (``offset``), so every window it sees is a stroke window, as in learning.
 """
 
@@ -109,7 +110,7 @@ def robot_noise(config, rng: np.random.Generator) -> dict:
 def build_classified_stroke(
     stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
     scenario: Scenario | str = "tactile_bench", offset: float | None = None,
-    accumulate: bool = True,
+    accumulate: bool = True, period: float | None = None,
 ):
     """The diagram station + stroke source + ``TactileClassifier`` + label/score loggers.
 
@@ -127,6 +128,10 @@ def build_classified_stroke(
     offset : float, optional
         Time (s) of the first classification; default one window after the constant-speed part
         starts.
+    period : float, optional
+        Seconds between classifications; default the sensor window (windows do not overlap). A
+        shorter period accumulates overlapping windows: ``window - period`` is then the segment
+        overlap the model learned with (e.g. 5 ms for a model fitted with ``overlap=0.045``).
 
     Returns
     -------
@@ -153,7 +158,8 @@ def build_classified_stroke(
     builder.Connect(source.get_output_port(),
                     station.GetInputPort(f"{sc.arms[0].hand_name}.pose_desired"))
     classifier = builder.AddSystem(TactileClassifier(
-        model, window_size=window, period=v.window_s, offset=offset, accumulate=accumulate))
+        model, window_size=window, period=period or v.window_s, offset=offset,
+        accumulate=accumulate))
     builder.Connect(station.GetOutputPort("vibration.window"),
                     classifier.GetInputPort("vibration.window"))
     # sampled half a window after each decision: the decision made at that event
@@ -169,13 +175,13 @@ def build_classified_stroke(
 def run_classified_stroke(
     stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
     scenario: Scenario | str = "tactile_bench", offset: float | None = None,
-    accumulate: bool = True,
+    accumulate: bool = True, period: float | None = None,
 ) -> ClassifiedStroke:
     """Build (:func:`build_classified_stroke`) and simulate one stroke to its end; the final
     decision is the classifier's state after the last window of the constant-speed part."""
     wall = time.perf_counter()
     diagram, classifier, labels, scores = build_classified_stroke(
-        stroke, plate, model, noise, scenario, offset, accumulate)
+        stroke, plate, model, noise, scenario, offset, accumulate, period)
     build = time.perf_counter() - wall
     simulator = Simulator(diagram)
     context = simulator.get_context()

@@ -7,10 +7,11 @@ per surface, strokes of ``STROKE_LENGTH`` = 3 cm as in the full set) is built on
 learned from all its strokes and images and saved; then each surface is stroked in a new station
 diagram on the 4 lines halfway between the learned ones, with the robot's vibrations in the loop
 drawn from the data set's distribution. The issue's acceptance: the final accumulated label is right
-for >= 90% of those strokes. Measured: 20 of 24 (83.3%; the studs' second instance and one mosaic
-stroke go wrong), below the 92% that leaving one learned line out of the data set gives offline
-(uMCA, 5-fold over lines, 3 seeds): the 90% test is a strict xfail that records the shortfall,
-and a >= 75% test guards against regressions.
+for >= 90% of those strokes. Measured: 21 of 24 (87.5%; one studs stroke named ridges, one on the
+studs' second instance named ridges, one mosaic stroke named sandpaper), below the 93% that
+leaving one learned line out of the data set gives offline (uMCA, 5-fold over lines, 3 seeds):
+the 90% test is a strict xfail that records the shortfall, and a >= 75% test guards against
+regressions.
 """
 
 import dataclasses as dc
@@ -33,7 +34,10 @@ STROKE_LENGTH = 0.03
 DATASET = dc.replace(DatasetConfig.small(seed=0, processes=2), stroke_length=STROKE_LENGTH,
                      plate_size=(0.045, 0.04), n_regions=5)
 LINES = held_out_starts(DATASET)  # the 4 lines halfway between the 5 learned ones
-CLASSIFIER = {"method": "umca", "n_components": 4, "n_words": 16, "overlap": 0.025}
+# chosen by 5-fold cross-validation over the learned lines (3 seeds): 32 words with 45 ms overlap
+# 93.3%, 16 words with 25 ms 90.0%; the diagram accumulates windows every 5 ms to match
+CLASSIFIER = {"method": "umca", "n_components": 4, "n_words": 32, "overlap": 0.045}
+PERIOD = 0.005
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +62,7 @@ def held_out_strokes(learned):
         plate = surface_plate(DATASET, surface)
         for start in LINES:
             result = run_classified_stroke(dataset_stroke(DATASET, start), plate, model_path,
-                                           robot_noise(DATASET, rng))
+                                           robot_noise(DATASET, rng), period=PERIOD)
             out.append((surface, start, result))
     return out
 
@@ -84,7 +88,7 @@ def test_classifier_names_the_material_of_held_out_strokes(learned, held_out_str
 
 
 @pytest.mark.xfail(strict=True, reason="issue 6 acceptance not met on the small simulated set: "
-                   "20/24 = 83% of held-out strokes named right (needs >= 90%)")
+                   "21/24 = 87.5% of held-out strokes named right (needs >= 90%)")
 def test_acceptance_ninety_percent_of_held_out_strokes(learned, held_out_strokes):
     truth = np.array([s["material"] for s, _, _ in held_out_strokes])
     named = np.array([r.material for _, _, r in held_out_strokes])
