@@ -22,10 +22,16 @@ BENCHMARKS = [
     ("station_speed.py", []),
     ("contact_extraction.py", []),
     ("dmp_benchmark.py", []),
-    ("phase_estimation.py", []),
+    ("phase_estimation.py", []),  # synthetic stand-in
+    ("phase_estimation.py", ["--data", ".cache/demos"]),  # station demonstrations (see README)
     ("npdp_table51.py", []),
     ("npdp_scaling.py", []),
+    ("tactile_dataset_cost.py", []),
+    # synthetic stand-in -> tactile_experiments_synthetic.*
     ("tactile_experiments.py", ["--repetitions", "100"]),
+    # simulated materials (built on first use, ~16 min on 2 processes) -> tactile_experiments.*
+    ("tactile_experiments.py",
+     ["--simulated", "--repetitions", "100", "--n-words", "100", "--overlap", "0.045"]),
 ]
 
 
@@ -36,6 +42,11 @@ def main() -> int:
     parser.add_argument("--no-slow-tests", action="store_true")
     args = parser.parse_args()
     failures = []
+    demos = ROOT / ".cache" / "demos"
+    if len(list(demos.glob("*.npz"))) < 40 and not args.quick:
+        # the station demonstrations the phase benchmark reads (~20 min on 2 processes)
+        subprocess.call([sys.executable, "-m", "diagrams.cli", "demonstrations", str(demos),
+                         "-n", "40", "--seed", "1000", "--processes", "2"], cwd=ROOT)
     for script, extra in BENCHMARKS:
         stem = Path(script).stem
         if args.only and stem not in args.only:
