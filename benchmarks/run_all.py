@@ -76,6 +76,7 @@ def main() -> int:
 def assemble() -> Path:
     """Concatenate ``benchmarks/results/*.md`` into ``BENCHMARKS.md`` at the repository root."""
     order = [Path(s).stem for s, _ in BENCHMARKS]
+    order.insert(order.index("phase_estimation") + 1, "phase_estimation_station")
     files = sorted(RESULTS.glob("*.md"), key=lambda p: (order.index(p.stem)
                                                         if p.stem in order else 99, p.stem))
     parts = [
@@ -84,10 +85,18 @@ def assemble() -> Path:
         "`make bench` (`python benchmarks/run_all.py`); each section names the command that "
         "produced it. Speed figures are ratios or medians measured side by side in one run.\n",
     ]
-    parts += [p.read_text().strip() + "\n" for p in files]
+    parts += [_as_section(p.read_text()) for p in files]
     out = ROOT / "BENCHMARKS.md"
     out.write_text("\n".join(parts))
     return out
+
+
+def _as_section(text: str) -> str:
+    """A result file as a level-2 section: headings shift down one level if it starts at level 1."""
+    text = text.strip()
+    if text.startswith("# "):
+        text = "\n".join("#" + line if line.startswith("#") else line for line in text.splitlines())
+    return text + "\n"
 
 
 if __name__ == "__main__":
