@@ -29,7 +29,7 @@ from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
 from diagrams.teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
 from models.persistence import load_model, save_model
-from systems.pose_vector import vector_to_pose
+from models.task_frame import quat_to_matrix
 
 __all__ = [
     "CONTACT_PAIRS",
@@ -170,14 +170,11 @@ def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) 
     return scenario
 
 
-def _box_corners_min_z(box_pose: np.ndarray, size: np.ndarray) -> np.ndarray:
+def _box_corners_min_z(box_pose: np.ndarray, R_WB: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Height of the box's lowest corner at each step (T,), from its poses and rotations."""
     signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     corners = 0.5 * signs * size  # (8, 3)
-    q = box_pose[:, 3:]
-    w, x, y, z = q.T
-    # third row of the rotation matrix of each quaternion
-    r2 = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
-    return box_pose[:, 2] + (r2 @ corners.T).min(axis=1)
+    return box_pose[:, 2] + (R_WB[:, 2, :] @ corners.T).min(axis=1)
 
 
 def run_demonstration(
@@ -254,7 +251,8 @@ def run_demonstration(
     arrays["left_pose"] = arrays.pop("left_hand_pose")
     arrays["right_pose"] = arrays.pop("right_hand_pose")
     box_pose = arrays["box_pose"]
-    R_BW = np.stack([vector_to_pose(p).rotation().matrix().T for p in box_pose])
+    R_WB = quat_to_matrix(box_pose[:, 3:])  # (T, 3, 3)
+    R_BW = np.transpose(R_WB, (0, 2, 1))
     for side in ("left", "right"):
         d = arrays[f"{side}_pose"][:, :3] - box_pose[:, :3]
         arrays[f"{side}_rel"] = np.einsum("tij,tj->ti", R_BW, d)
@@ -282,7 +280,7 @@ def run_demonstration(
     )
     table_z = scenario.table.top_xyz[2]
     penetration = max(
-        0.0, float(table_z - _box_corners_min_z(box_pose, np.array(box_cfg.size)).min())
+        0.0, float(table_z - _box_corners_min_z(box_pose, R_WB, np.array(box_cfg.size)).min())
     )
     meta = {
         "seed": config.seed,
