@@ -223,8 +223,7 @@ def _add_contact_sensing(
             ContactPair(p.name, tuple(p.body_a), tuple(p.body_b), frame=p.frame_body or None)
             for p in scenario.contact_pairs
         ]
-        contacts = add_contact_distributions(builder, plant, pairs)
-        contacts.set_name("contact_distributions")
+        contacts = add_contact_distributions(builder, plant, pairs, name="contact_distributions")
         for p in scenario.contact_pairs:
             builder.ExportOutput(contacts.get_pair_output_port(p.name), f"contact.{p.name}")
     if scenario.vibration is not None:
@@ -242,10 +241,13 @@ def _add_contact_sensing(
             )
         sensor = builder.AddSystem(
             VibrationSensor(
-                v.rate_hz, v.window_s, robot_noise=noise, axis=tuple(v.axis) if v.axis else None
+                v.rate_hz,
+                v.window_s,
+                robot_noise=noise,
+                axis=tuple(v.axis) if v.axis else None,
+                name="vibration_sensor",
             )
         )
-        sensor.set_name("vibration_sensor")
         builder.Connect(pin.get_output_port(), sensor.GetInputPort("pin.contact_force"))
         builder.ExportOutput(sensor.GetOutputPort("vibration.signal"), "vibration.signal")
         builder.ExportOutput(sensor.GetOutputPort("vibration.window"), "vibration.window")
