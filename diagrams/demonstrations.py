@@ -15,6 +15,7 @@ ground-truth contact ``phase`` (T,) in {0 no contact, 1 left hand, 2 right hand,
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -178,9 +179,18 @@ def _box_corners_min_z(box_pose: np.ndarray, R_WB: np.ndarray, size: np.ndarray)
 
 
 def run_demonstration(
-    config: DemonstrationConfig | None = None, meshcat=None, record: bool = False
+    config: DemonstrationConfig | None = None,
+    meshcat=None,
+    record: bool = False,
+    add_systems: Callable[..., dict[str, Any]] | None = None,
 ) -> Demonstration:
-    """Simulate one scripted grasp-and-lift and return its log."""
+    """Simulate one scripted grasp-and-lift and return its log.
+
+    ``add_systems(builder, station, plan)``, if given, adds systems of its own to the diagram
+    (e.g. a phase estimator reading the station's outputs) before it is built and returns
+    ``{name: OutputPort}``: each port is logged at the control period into ``arrays[name]``
+    (T, size), on the same sample times as the rest of the log.
+    """
     import time
 
     config = config or DemonstrationConfig()
@@ -224,6 +234,12 @@ def run_demonstration(
         f"contact.{p}" for p in CONTACT_PAIRS
     ]
     loggers = {n: LogVectorOutput(station.GetOutputPort(n), builder, period) for n in logged}
+    extra = add_systems(builder, station, plan) if add_systems is not None else {}
+    for n, port in extra.items():
+        if n in loggers or n in ("t", "action", "phase", "left_rel", "right_rel"):
+            raise ValueError(f"add_systems returned the port name {n!r}, which the log uses")
+        loggers[n] = LogVectorOutput(port, builder, period)
+        loggers[n].set_name(f"log.{n}")
     has_vibration = station.HasOutputPort("vibration.signal")
     if has_vibration:
         vib_rate = scenario.vibration.rate_hz
@@ -248,6 +264,8 @@ def run_demonstration(
     arrays: dict[str, np.ndarray] = {"t": t}
     for n in logged:
         arrays[n.replace(".pose", "_pose") if n.endswith(".pose") else n] = logs[n].data().T
+    for n in extra:
+        arrays[n] = logs[n].data().T
     arrays["left_pose"] = arrays.pop("left_hand_pose")
     arrays["right_pose"] = arrays.pop("right_hand_pose")
     box_pose = arrays["box_pose"]
