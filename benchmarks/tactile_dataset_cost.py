@@ -40,7 +40,8 @@ sys.path.insert(0, str(ROOT))
 
 import diagrams.station  # noqa: E402,F401  (pydrake import order)
 from diagrams.scenario import PlateConfig, load_scenario  # noqa: E402
-from diagrams.tactile_dataset import DatasetConfig, load_tactile_dataset  # noqa: E402
+from diagrams.tactile_dataset import load_tactile_dataset  # noqa: E402
+from diagrams.tactile_dataset_plan import DatasetConfig  # noqa: E402
 from diagrams.tactile_stroke import StrokeConfig, StrokeRig, run_stroke  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"

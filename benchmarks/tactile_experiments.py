@@ -482,7 +482,8 @@ def main(argv: list[str] | None = None) -> dict:
     if args.simulated:
         if args.dataset is not None:
             raise ValueError("give --dataset or --simulated, not both")
-        from diagrams.tactile_dataset import DatasetConfig, build_dataset
+        from diagrams.tactile_dataset import build_dataset
+        from diagrams.tactile_dataset_plan import DatasetConfig
 
         args.dataset = str(build_dataset(DatasetConfig(processes=2)))
     t = time.perf_counter()

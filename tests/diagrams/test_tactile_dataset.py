@@ -7,13 +7,8 @@ import pytest
 from numpy.testing import assert_array_equal
 from scipy.signal import welch
 
-from diagrams.tactile_dataset import (
-    DatasetConfig,
-    build_dataset,
-    load_tactile_dataset,
-    plan_surfaces,
-    simulate_surface,
-)
+from diagrams.tactile_dataset import build_dataset, load_tactile_dataset, simulate_surface
+from diagrams.tactile_dataset_plan import DatasetConfig, plan_surfaces
 from models.synthetic_materials import DATASET_LAYOUT
 
 
