@@ -13,10 +13,14 @@ that was never stroked for learning (:func:`held_out_starts`). :func:`robot_nois
 robot's vibrations from the data set's distribution (hum fundamental, levels, broadband), which
 here reach the signal through the station's ``RobotNoise`` instead of being added offline.
 
-The classifier runs with ``period`` = the sensor window (consecutive windows do not overlap; or
-a shorter period for overlapping windows, as the model's segments overlap) and accumulates the
-stroke's word counts; its first decision is one window after the constant-speed
-part starts (``offset``), so every window it sees is a stroke window, as in learning.
+The classifier sees exactly the segments the learning pipeline cuts from a data-set stroke: its
+``period`` defaults to the model's segment hop (``segment_duration - overlap``) and, with the
+sensor window one segment long (the bench's 50 ms), each decision adds the word of one segment
+to the stroke's counts; its first decision comes when the window holds the first 50 ms of the
+constant-speed part, i.e. the data set's first segment (``offset``), and its last when the window
+holds the data set's last segment. :func:`stroke_signal` cuts the logged ``vibration.signal`` as
+the data set cuts its strokes, so the accumulated counts can be checked against the model's
+``word_counts`` of that signal (they are equal).
 """
 
 from __future__ import annotations
@@ -32,16 +36,20 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.scenario import PlateConfig, Scenario, load_scenario
 from diagrams.station import make_station
+from diagrams.tactile_dataset_plan import DatasetConfig, region_starts
 from diagrams.tactile_stroke import StrokeConfig, pin_offset, stroke_poses, stroke_scenario
+from models.material_classifier import MaterialClassifier
 from systems.tactile_classifier import TactileClassifier
 
 __all__ = [
     "ClassifiedStroke",
+    "acceptance_dataset",
     "build_classified_stroke",
     "dataset_stroke",
     "held_out_starts",
     "robot_noise",
     "run_classified_stroke",
+    "stroke_signal",
     "surface_plate",
 ]
 
@@ -51,7 +59,10 @@ class ClassifiedStroke:
     """Result of one classified stroke: ``t`` (K,) decision times (s), ``labels`` (K,) the
     ``material.label`` index at each, ``scores`` (K, n_classes); ``label`` the final
     (accumulated) decision as an index into the model's ``classes_`` and ``material`` that class;
-    ``wall_time`` (s) of the simulation and ``build_time`` (s) of the diagram."""
+    ``wall_time`` (s) of the simulation and ``build_time`` (s) of the diagram; ``t_signal`` (S,)
+    and ``signal`` (S,) the station's ``vibration.signal`` logged at the sensor rate (to compare
+    the features the classifier accumulated with those of the logged stroke); ``counts``
+    (n_words,) the word counts the classifier accumulated over the stroke."""
 
     t: np.ndarray
     labels: np.ndarray
@@ -60,6 +71,17 @@ class ClassifiedStroke:
     material: int
     wall_time: float
     build_time: float
+    t_signal: np.ndarray
+    signal: np.ndarray
+    counts: np.ndarray
+
+
+def acceptance_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetConfig:
+    """The small data set of the in-diagram acceptance (issue 6): the small preset's 4 materials
+    and 6 surfaces, 5 lines per surface 7 mm apart, each stroked ``n_repeats`` times, strokes of
+    3 cm (as in the full set) on 4.5 x 4 cm plates."""
+    return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.03,
+                      plate_size=(0.045, 0.04), n_regions=5, n_repeats=n_repeats)
 
 
 def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None = None
@@ -80,7 +102,7 @@ def held_out_starts(config) -> list[tuple[float, float]]:
     """Stroke starts (plate frame, m) on lines halfway between the data set's regions: each is
     ``region_spacing / 2`` from the nearest learned line, so (for spacing >= 2 pin diameters) the
     pin never touches a learned track. ``n_regions - 1`` lines."""
-    ys = (np.arange(config.n_regions) - 0.5 * (config.n_regions - 1)) * config.region_spacing
+    ys = np.array([y for _, y in region_starts(config)])
     mids = 0.5 * (ys[:-1] + ys[1:])
     return [(-0.5 * config.stroke_length, float(y)) for y in mids]
 
@@ -126,16 +148,18 @@ def build_classified_stroke(
         ``VibrationConfig`` fields of the robot's vibrations (see :func:`robot_noise`); default:
         the bench's.
     offset : float, optional
-        Time (s) of the first classification; default one window after the constant-speed part
-        starts.
+        Time (s) of the first classification; default: when the window holds the first
+        ``window_s`` of the constant-speed part (the data set's first samples), placed half a
+        sensor sample before the sensor's update so that float rounding cannot shift it.
     period : float, optional
-        Seconds between classifications; default the sensor window (windows do not overlap). A
-        shorter period accumulates overlapping windows: ``window - period`` is then the segment
-        overlap the model learned with (e.g. 5 ms for a model fitted with ``overlap=0.045``).
+        Seconds between classifications; default the model's segment hop
+        (``segment_duration - overlap``): with a one-segment window (the bench's) the classifier
+        then accumulates exactly the learning pipeline's segments (a longer window would count
+        each segment several times).
 
     Returns
     -------
-    diagram, classifier, label_logger, scores_logger
+    diagram, classifier, label_logger, scores_logger, signal_logger
     """
     base = load_scenario(scenario) if isinstance(scenario, str) else dc.replace(scenario)
     if base.vibration is None:
@@ -148,8 +172,15 @@ def build_classified_stroke(
     sc = stroke_scenario(stroke, base)
     v = sc.vibration
     window = int(round(v.window_s * v.rate_hz))
+    if not isinstance(model, MaterialClassifier):
+        model = MaterialClassifier.load(model)
     if offset is None:
-        offset = stroke.stroke_window[0] + v.window_s
+        # the logged sample at time t is the sensor's output before its update at t, which is
+        # what a classifier event at t sees too: the window at t2 + window - 1.5 / rate ends
+        # with the sample logged at t2 + window - 1 / rate, the data set's samples start at t2
+        offset = stroke.stroke_window[0] + v.window_s - 1.5 / v.rate_hz
+    if period is None:
+        period = model.bag_.segment_duration - model.bag_.overlap
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(sc))
     t, poses = stroke_poses(stroke, plate, pin_offset(sc.arms[0].hand_model), sc.control_period)
@@ -158,18 +189,20 @@ def build_classified_stroke(
     builder.Connect(source.get_output_port(),
                     station.GetInputPort(f"{sc.arms[0].hand_name}.pose_desired"))
     classifier = builder.AddSystem(TactileClassifier(
-        model, window_size=window, period=period or v.window_s, offset=offset,
+        model, window_size=window, period=period, offset=offset,
         accumulate=accumulate))
     builder.Connect(station.GetOutputPort("vibration.window"),
                     classifier.GetInputPort("vibration.window"))
-    # sampled half a window after each decision: the decision made at that event
+    # the label and scores every window_s (for plots); the signal at the sensor rate
     labels = LogVectorOutput(classifier.GetOutputPort("material.label"), builder, v.window_s)
     scores = LogVectorOutput(classifier.GetOutputPort("material.scores"), builder, v.window_s)
+    signal = LogVectorOutput(station.GetOutputPort("vibration.signal"), builder, 1.0 / v.rate_hz)
     labels.set_name("label_logger")
     scores.set_name("scores_logger")
+    signal.set_name("signal_logger")
     diagram = builder.Build()
     diagram.set_name("tactile_classification")
-    return diagram, classifier, labels, scores
+    return diagram, classifier, labels, scores, signal
 
 
 def run_classified_stroke(
@@ -180,7 +213,7 @@ def run_classified_stroke(
     """Build (:func:`build_classified_stroke`) and simulate one stroke to its end; the final
     decision is the classifier's state after the last window of the constant-speed part."""
     wall = time.perf_counter()
-    diagram, classifier, labels, scores = build_classified_stroke(
+    diagram, classifier, labels, scores, signal = build_classified_stroke(
         stroke, plate, model, noise, scenario, offset, accumulate, period)
     build = time.perf_counter() - wall
     simulator = Simulator(diagram)
@@ -189,11 +222,25 @@ def run_classified_stroke(
     wall = time.perf_counter()
     simulator.AdvanceTo(stroke.stroke_window[1] + 1e-3)
     wall = time.perf_counter() - wall
-    llog, slog = labels.FindLog(context), scores.FindLog(context)
+    llog, slog, vlog = labels.FindLog(context), scores.FindLog(context), signal.FindLog(context)
     cctx = classifier.GetMyContextFromRoot(context)
     final = int(classifier.GetOutputPort("material.label").Eval(cctx)[0])
     return ClassifiedStroke(
         t=llog.sample_times(), labels=llog.data()[0].astype(int), scores=slog.data().T,
         label=final, material=int(classifier.classes[final]) if final >= 0 else -1,
-        wall_time=wall, build_time=build,
+        wall_time=wall, build_time=build, t_signal=vlog.sample_times(), signal=vlog.data()[0],
+        counts=classifier.word_counts(cctx),
     )
+
+
+def stroke_signal(result: ClassifiedStroke, stroke: StrokeConfig, n_samples: int) -> np.ndarray:
+    """The logged ``vibration.signal`` of a classified stroke cut as the data set cuts its strokes
+    (``diagrams.tactile_dataset.simulate_surface``): ``n_samples`` (the config's
+    ``n_stroke_samples``) from the first sample logged at or after the constant-speed part's
+    start. Shape (n_samples,)."""
+    first = int(np.searchsorted(result.t_signal, stroke.stroke_window[0] - 1e-9))
+    out = result.signal[first:first + int(n_samples)]
+    if len(out) != int(n_samples):
+        raise ValueError(f"n_samples must be <= {len(out)} (samples logged from the stroke's "
+                         f"start), got {n_samples}")
+    return out

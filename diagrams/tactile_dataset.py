@@ -63,13 +63,16 @@ __all__ = [
     "load_tactile_dataset",
     "plan_surfaces",
     "plot_dataset",
+    "robot_vibration",
     "simulate_surface",
 ]
 
 
 # --------------------------------------------------------------------------- one surface
-def _robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
-    """The robot's own vibration force (N) over ``n`` samples and its parameters."""
+def robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
+    """The robot's own vibration force (N) over ``n`` samples at ``period`` (s), drawn from
+    ``config``'s distribution with ``rng`` (hum fundamental, level, broadband, phase seed), and
+    its parameters (a dict)."""
     from systems.vibration_sensor import RobotNoise, robot_hum
 
     scale = rng.uniform(*config.noise_scale_range)
@@ -93,7 +96,8 @@ def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dic
     Returns
     -------
     dict
-        ``signals`` (n_regions, n_stroke_samples) float32, ``images`` (n_images, P, P) uint8,
+        ``signals`` (n_regions * n_repeats, n_stroke_samples) float32 (the repeats of a line
+        consecutive), ``images`` (n_images, P, P) uint8,
         ``strokes`` / ``images_meta`` (lists of dicts), ``cpu_seconds``, ``sim_seconds``
         (simulated time) and ``wall_seconds``.
     """
@@ -129,20 +133,20 @@ def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dic
     for r, stroke in enumerate(strokes):
         result = rig.run(stroke)
         sim_seconds += stroke.duration
-        force, noise_meta = _robot_vibration(config, len(result.vibration), period, rng)
-        # the station's logged signal lags its input by one sample: so does the added one
-        y = result.vibration + np.r_[0.0, simulate_sensor(force, period)[:-1]]
         a, b = stroke.stroke_window
         first = int(np.searchsorted(result.t_sensor, a - 1e-9))
-        seg = y[first:first + n_keep]
-        if len(seg) != n_keep:
-            raise RuntimeError(f"stroke {r} logged {len(seg)} samples, expected {n_keep}")
         fz = result.force[first:first + n_keep, 2]
-        signals.append(seg.astype(np.float32))
-        meta.append({"region": r, "start": list(stroke.start), **noise_meta,
-                     "mean_force_n": float(fz.mean()),
-                     "contact_fraction": float(np.mean(np.linalg.norm(
-                         result.force[first:first + n_keep], axis=1) > 1e-6))})
+        contact = float(np.mean(np.linalg.norm(result.force[first:first + n_keep], axis=1) > 1e-6))
+        for k in range(config.n_repeats):
+            force, noise_meta = robot_vibration(config, len(result.vibration), period, rng)
+            # the station's logged signal lags its input by one sample: so does the added one
+            y = result.vibration + np.r_[0.0, simulate_sensor(force, period)[:-1]]
+            seg = y[first:first + n_keep]
+            if len(seg) != n_keep:
+                raise RuntimeError(f"stroke {r} logged {len(seg)} samples, expected {n_keep}")
+            signals.append(seg.astype(np.float32))
+            meta.append({"region": r, "repeat": k, "start": list(stroke.start), **noise_meta,
+                         "mean_force_n": float(fz.mean()), "contact_fraction": contact})
     # images: the same relief (same grid), dense visual mesh, colour + albedo map
     spec = SurfaceSpec(surface["kind"], dict(surface["params"]), seed=surface["relief_seed"])
     sdf_path = write_surface_sdf(
@@ -248,11 +252,11 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
     signals, s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], [], []
     for s in surfaces:
         res = results[s["surface"]]
-        for r, sig in enumerate(res["signals"]):
+        for sig, m in zip(res["signals"], res["strokes"], strict=True):
             signals.append(sig)
             s_mat.append(s["material"])
             s_surf.append(s["surface"])
-            s_reg.append(r)
+            s_reg.append(m["region"])
         for img in res["images"]:
             images.append(img)
             i_surf.append(s["surface"])

@@ -89,6 +89,11 @@ SECOND_INSTANCES: tuple[str, ...] = (
 class DatasetConfig:
     """Everything that defines a data set (lengths in metres, times in seconds, forces in N).
 
+    ``n_repeats`` strokes are made on every line (the robot strokes each learned line that many
+    times). The simulated contact is deterministic, so the repeats of a line share one simulated
+    contact signal and differ by the robot's own vibrations (a new draw per stroke), as repeated
+    strokes of a robot on the same line differ mostly by what the robot itself adds.
+
     ``processes`` only changes how fast it is made, not what is made (not part of :meth:`key`).
     """
 
@@ -96,6 +101,7 @@ class DatasetConfig:
     second_instances: tuple[str, ...] = SECOND_INSTANCES
     n_regions: int = 5
     region_spacing: float = 7e-3
+    n_repeats: int = 1
     plate_size: tuple[float, float] = (0.06, 0.04)
     plate_resolution: float = 2.5e-4
     stroke_length: float = 0.03
@@ -123,7 +129,7 @@ class DatasetConfig:
         extra = [m for m in self.second_instances if m not in self.materials]
         if extra:
             raise ValueError(f"second_instances must be among materials, got {extra}")
-        for name in ("n_regions", "n_images", "image_pixels", "processes"):
+        for name in ("n_regions", "n_repeats", "n_images", "image_pixels", "processes"):
             if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {getattr(self, name)!r}")
         for name in ("region_spacing", "plate_resolution", "stroke_length", "stroke_speed",
@@ -164,6 +170,8 @@ class DatasetConfig:
     def to_dict(self) -> dict:
         d = dc.asdict(self)
         d.pop("processes")
+        if d["n_repeats"] == 1:  # the default: earlier data sets keep their keys
+            d.pop("n_repeats")
         return d
 
     def key(self) -> str:

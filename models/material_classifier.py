@@ -4,7 +4,9 @@ Pipeline: tactile bag of cepstrum words -> standardisation -> learned projection
 identity; PCA; uMCA or WMCA against visual strip features) -> 1-nearest-neighbour classifier, or
 k-means clustering when no labels are given. :class:`MaterialClassifier` learns and persists the
 whole pipeline (npz + JSON); the functions :func:`loo_nn_accuracy`, :func:`kmeans_labels` and
-:func:`conditional_entropy` are the evaluation core of the experiments of section 6.4.3.
+:func:`conditional_entropy` are the evaluation core of the experiments of section 6.4.3;
+:func:`fold_accuracy` cross-validates the whole pipeline over folds of strokes (e.g. one stroke
+line of every surface left out), the way its hyper-parameters are chosen.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ __all__ = [
     "conditional_entropy",
     "pca_weights",
     "MaterialClassifier",
+    "fold_accuracy",
 ]
 
 #: Projection methods of the experiments.
@@ -274,3 +277,53 @@ class MaterialClassifier:
             setattr(obj, key + "_", arrays[key])
         obj.temperature_ = float(meta["temperature"])
         return obj
+
+
+def fold_accuracy(fs: float, params: dict, signals: np.ndarray, labels: np.ndarray,
+                  folds: np.ndarray, images: np.ndarray | None = None,
+                  image_groups: np.ndarray | None = None,
+                  seeds: Sequence[int] = (0, 1, 2)) -> np.ndarray:
+    """Leave-one-fold-out accuracy of a :class:`MaterialClassifier` with ``params``.
+
+    For every fold value ``f`` the pipeline (codebook, standardisation, projection, 1-NN) is
+    learned from the strokes with ``folds != f`` (and all images: vision is not what is held out)
+    and predicts the strokes with ``folds == f``.
+
+    Parameters
+    ----------
+    fs : float
+        Sampling rate, Hz.
+    params : dict
+        ``MaterialClassifier`` keyword arguments (without ``fs`` and ``random_state``).
+    signals : array_like, shape (n_strokes, n_samples)
+    labels : array_like, shape (n_strokes,)
+    folds : array_like, shape (n_strokes,)
+        Fold of each stroke (e.g. its line on the surface); at least two distinct values.
+    images, image_groups : optional
+        As in :meth:`MaterialClassifier.fit`.
+    seeds : sequence of int
+        ``random_state`` of each repetition (codebook seeding).
+
+    Returns
+    -------
+    numpy.ndarray, shape (len(seeds),)
+        Fraction of strokes predicted right, per seed.
+    """
+    signals = check_array(signals, "signals", ndim=2, min_rows=2)
+    labels, folds = np.asarray(labels), np.asarray(folds)
+    for name, v in (("labels", labels), ("folds", folds)):
+        if v.shape != (signals.shape[0],):
+            raise ValueError(f"{name} must have shape ({signals.shape[0]},), got {v.shape}")
+    values = np.unique(folds)
+    if len(values) < 2:
+        raise ValueError(f"folds must hold at least two distinct values, got {values.tolist()}")
+    out = np.zeros(len(seeds))
+    for i, seed in enumerate(seeds):
+        right = 0
+        for f in values:
+            test = folds == f
+            clf = MaterialClassifier(fs, random_state=int(seed), **params)
+            clf.fit(signals[~test], labels[~test], images, image_groups)
+            right += int(np.sum(clf.predict(signals[test]) == labels[test]))
+        out[i] = right / len(labels)
+    return out

@@ -86,6 +86,10 @@ class TactileClassifier(LeafSystem):
         """The material labels the ``material.label`` index refers to."""
         return self._model.classes_
 
+    def word_counts(self, context: Context) -> np.ndarray:
+        """The word counts (n_words,) accumulated in ``context`` (this system's Context)."""
+        return context.get_discrete_state(self._state).get_value()[: self._n_words].copy()
+
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = self._window.Eval(context)
         state = discrete_state.get_mutable_vector(self._state)

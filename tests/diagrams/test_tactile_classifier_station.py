@@ -2,42 +2,66 @@
 the ``TactileClassifier`` (fed by the station's ``vibration.window``) names the material.
 
 A small simulated data set (``DATASET``: the small preset's 4 materials and 6 surfaces, 5 lines
-per surface, strokes of ``STROKE_LENGTH`` = 3 cm as in the full set) is built once and cached
-(``sdf.cache_dir()``, keyed by its config and the bench), a uMCA ``MaterialClassifier`` is
-learned from all its strokes and images and saved; then each surface is stroked in a new station
-diagram on the 4 lines halfway between the learned ones, with the robot's vibrations in the loop
-drawn from the data set's distribution. The issue's acceptance: the final accumulated label is right
-for >= 90% of those strokes. Measured: 21 of 24 (87.5%; one studs stroke named ridges, one on the
-studs' second instance named ridges, one mosaic stroke named sandpaper), below the 93% that
-leaving one learned line out of the data set gives offline (uMCA, 5-fold over lines, 3 seeds):
-the 90% test is a strict xfail that records the shortfall, and a >= 75% test guards against
-regressions.
-"""
+per surface, each stroked ``n_repeats`` = 3 times, strokes of ``STROKE_LENGTH`` = 3 cm as in the
+full set) is built once and cached (``sdf.cache_dir()``, keyed by its config and the bench), a
+uMCA ``MaterialClassifier`` is learned from all its strokes and images and saved; then each
+surface is stroked in a new station diagram on the 4 lines halfway between the learned ones,
+with the robot's vibrations in the loop drawn from the data set's distribution (seed 61, as
+before). The issue's acceptance: the final accumulated label is right for >= 90% of those strokes.
 
-import dataclasses as dc
+Why the diagram was below the offline estimate (21/24 = 87.5% against 93% leaving one learned
+line out), measured (``benchmarks/tactile_heldout_diagnosis.py``):
+- the pipeline was not the cause: the word counts the classifier accumulates in the loop are
+  exactly the model's ``word_counts`` of the logged stroke (tested below), except that its
+  windows were one sensor sample late (the sample logged at ``t`` is the sensor's output before
+  its update at ``t``); that shift alone changed the word of 15-28 of the 91 segments of a
+  stroke and flipped 1 of 24 decisions. Fixed: the first decision is now at
+  ``t2 + window - 1.5 / rate`` and the period defaults to the model's segment hop (5 ms).
+- the robot noise in the loop is the data set's (same distribution): the held-out lines stroked
+  through the data set's own pipeline (noise-free rig + offline noise) gave 23/24 with the same
+  model, and over 20 robot-noise draws per held-out stroke the expected accuracy of that model
+  was 94-95% (3 codebook seeds). The 87.5% was one unlucky draw on a few borderline strokes.
+- the borderline strokes are the held-out lines' relief: the lines at y = +-10.5 mm run between
+  two rows of the 3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the studs
+  (relief under the pin 11-16 um rms against 63-137 um on every learned studs line); the worst
+  of them was named right in only 35-50% of the noise draws. The mosaic line misses were noise.
+
+What changed, chosen only on the learned lines: more learned data, each learned line stroked
+3 times (the robot's vibrations differ between repeats; the simulated contact is deterministic),
+which raised the 5-fold cross-validation over learned lines (4 codebook seeds) from 93-96% to
+97-99%; and the classifier by that cross-validation (``fold_accuracy``, lines as folds) over
+uMCA/WMCA x 16/24/32/48 words x 2/4 components with the 45 ms overlap the earlier selection
+chose: the best mean was uMCA, 2 components, 32 words (98.9%; WMCA 4 components 32 words 98.1%,
+uMCA 2 components 24 words 97.8%). The slow test below re-runs that selection.
+
+Measured in the diagram with that model: 22 of 24 held-out strokes named right (91.7%; the two
+misses are the between-rows studs lines), so the 90% criterion is met (no longer an xfail).
+"""
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from diagrams.tactile_classification import (
+    acceptance_dataset,
     dataset_stroke,
     held_out_starts,
     robot_noise,
     run_classified_stroke,
+    stroke_signal,
     surface_plate,
 )
-from diagrams.tactile_dataset import DatasetConfig, build_dataset, load_tactile_dataset
-from models.material_classifier import MaterialClassifier
+from diagrams.tactile_dataset import build_dataset, load_tactile_dataset
+from models.material_classifier import MaterialClassifier, fold_accuracy
 
-STROKE_LENGTH = 0.03
-DATASET = dc.replace(DatasetConfig.small(seed=0, processes=2), stroke_length=STROKE_LENGTH,
-                     plate_size=(0.045, 0.04), n_regions=5)
+DATASET = acceptance_dataset(n_repeats=3)
+STROKE_LENGTH = DATASET.stroke_length
 LINES = held_out_starts(DATASET)  # the 4 lines halfway between the 5 learned ones
-# chosen by 5-fold cross-validation over the learned lines (3 seeds): 32 words with 45 ms overlap
-# 93.3%, 16 words with 25 ms 90.0%; the diagram accumulates windows every 5 ms to match
-CLASSIFIER = {"method": "umca", "n_components": 4, "n_words": 32, "overlap": 0.045}
-PERIOD = 0.005
+# chosen by 5-fold cross-validation over the learned lines (module docstring; slow test below)
+CLASSIFIER = {"method": "umca", "n_components": 2, "n_words": 32, "overlap": 0.045}
+# the selection's grid and rule: best mean accuracy, ties to fewer words, then fewer components
+SELECTION_GRID = [{"method": m, "n_components": q, "n_words": w, "overlap": 0.045}
+                  for m in ("umca", "wmca") for w in (16, 24, 32, 48) for q in (2, 4)]
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +86,7 @@ def held_out_strokes(learned):
         plate = surface_plate(DATASET, surface)
         for start in LINES:
             result = run_classified_stroke(dataset_stroke(DATASET, start), plate, model_path,
-                                           robot_noise(DATASET, rng), period=PERIOD)
+                                           robot_noise(DATASET, rng))
             out.append((surface, start, result))
     return out
 
@@ -76,33 +100,43 @@ def test_held_out_lines_never_touch_the_learned_tracks():
         assert np.min(np.abs(ys_learned - y)) == pytest.approx(0.5 * DATASET.region_spacing)
 
 
-def test_classifier_names_the_material_of_held_out_strokes(learned, held_out_strokes):
-    _, meta, clf, _ = learned
+def test_acceptance_ninety_percent_of_held_out_strokes(learned, held_out_strokes):
+    """Issue 6: >= 90% of the held-out strokes named right in the diagram. Measured: 22 of 24
+    (91.7%); the two misses are the studs lines at y = +-10.5 mm between two stud rows (one per
+    studs surface), both named ridges_2mm. Over 20 robot-noise draws per held-out stroke (offline,
+    the data set's noise on the noise-free held-out strokes) the same model's expected accuracy
+    is 97.3% (codebook seeds 1 and 2: 94.8%, 97.7%)."""
+    _, meta, _, _ = learned
     truth = np.array([s["material"] for s, _, _ in held_out_strokes])
     named = np.array([r.material for _, _, r in held_out_strokes])
     accuracy = float(np.mean(named == truth))
     print(f"\nheld-out strokes: {len(truth)}, accuracy {accuracy:.3f}; "
           f"truth {truth.tolist()}, named {named.tolist()}")
     assert len(truth) == len(meta["surfaces"]) * len(LINES)
-    assert accuracy >= 0.75, (truth, named)
+    assert accuracy >= 0.9, (truth, named)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6 acceptance not met on the small simulated set: "
-                   "21/24 = 87.5% of held-out strokes named right (needs >= 90%)")
-def test_acceptance_ninety_percent_of_held_out_strokes(learned, held_out_strokes):
-    truth = np.array([s["material"] for s, _, _ in held_out_strokes])
-    named = np.array([r.material for _, _, r in held_out_strokes])
-    assert np.mean(named == truth) >= 0.9
+def test_diagram_accumulates_the_learning_pipelines_features(learned, held_out_strokes):
+    """The counts the classifier accumulated in the loop are the model's word counts of the
+    logged stroke cut as the data set cuts its strokes (same segments, same words), and the final
+    label is the offline prediction of that signal."""
+    _, _, clf, _ = learned
+    for _, start, r in held_out_strokes:
+        x = stroke_signal(r, dataset_stroke(DATASET, start), DATASET.n_stroke_samples)
+        assert r.counts.sum() == len(clf.bag_.segment_features(x))
+        assert_array_equal(r.counts, clf.word_counts(x))
+        assert clf.predict([x])[0] == r.material
 
 
 def test_decisions_are_taken_on_stroke_windows_only(learned, held_out_strokes):
-    """The label stays -1 (scores uniform) until one window into the constant-speed part; then
-    one decision per window; scores are probabilities; the final label is the argmax."""
+    """The label stays -1 (scores uniform) until the window holds the first 50 ms of the
+    constant-speed part; then a decision every segment hop; scores are probabilities; the final
+    label is the argmax."""
     _, _, clf, _ = learned
     stroke = dataset_stroke(DATASET, held_out_starts(DATASET)[0])
     window = 0.05
     for _, _, r in held_out_strokes:
-        before = r.t < stroke.stroke_window[0] + window
+        before = r.t < stroke.stroke_window[0] + window - 1.5 / 5000.0
         assert_array_equal(r.labels[before], -1)
         assert_allclose(r.scores[before], 1.0 / len(clf.classes_))
         assert np.all(r.labels[~before] >= 0)
@@ -110,3 +144,20 @@ def test_decisions_are_taken_on_stroke_windows_only(learned, held_out_strokes):
         assert r.label >= 0 and r.material == clf.classes_[r.label]
         # logged every window from t = 0 to the end of the stroke
         assert len(r.t) == int(stroke.stroke_window[1] / window + 1e-9) + 1
+
+
+@pytest.mark.slow
+def test_classifier_is_the_cross_validation_choice(learned):
+    """Re-runs the selection of ``CLASSIFIER``: 5-fold cross-validation over the learned lines
+    (the 3 repeats of a line stay in one fold), 4 codebook seeds, on the learned data only."""
+    arrays, _, _, _ = learned
+    X = arrays["tactile_signals"].astype(float)
+    means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, arrays["stroke_material"],
+                           arrays["stroke_region"], arrays["images"], arrays["image_material"],
+                           seeds=range(4)).mean() for params in SELECTION_GRID]
+    print("\n".join(f"{m:.4f} {p}" for m, p in zip(means, SELECTION_GRID, strict=True)))
+    best = max(range(len(means)), key=lambda i: (round(means[i], 6),
+                                                 -SELECTION_GRID[i]["n_words"],
+                                                 -SELECTION_GRID[i]["n_components"]))
+    assert SELECTION_GRID[best] == CLASSIFIER
+    assert means[best] >= 0.95

@@ -136,3 +136,25 @@ def test_config_checks_its_arguments():
     full = DatasetConfig()
     assert len(full.materials) >= 17
     assert len(full.materials) + len(full.second_instances) == 26
+
+
+def test_repeated_strokes_of_a_line_differ_by_the_robots_vibrations_only():
+    """``n_repeats = 2`` on one line: the two strokes share the simulated contact, so their
+    difference is the difference of two robot-vibration draws (small next to the signal, and
+    with the hum's spectral peaks), and both carry the line's region index."""
+    import dataclasses as dc
+
+    config = dc.replace(DatasetConfig.small(seed=3), n_regions=1, n_repeats=2, n_images=1)
+    assert DatasetConfig.small(seed=3).key() == dc.replace(config, n_regions=3, n_repeats=1,
+                                                            n_images=2).key()
+    assert config.key() != dc.replace(config, n_repeats=1).key()
+    res = simulate_surface(config, plan_surfaces(config)[0])
+    assert res["signals"].shape == (2, config.n_stroke_samples)
+    assert [(m["region"], m["repeat"]) for m in res["strokes"]] == [(0, 0), (0, 1)]
+    assert res["strokes"][0]["hum_hz"] != res["strokes"][1]["hum_hz"]
+    x = res["signals"].astype(float)
+    diff = x[0] - x[1]
+    rms = np.sqrt(np.mean(x * x, axis=1))
+    assert 0.05 * rms.min() < np.sqrt(np.mean(diff * diff)) < 0.6 * rms.min()
+    with pytest.raises(ValueError, match="n_repeats must be an integer >= 1"):
+        DatasetConfig(n_repeats=0)

@@ -10,6 +10,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from models.material_classifier import (
     MaterialClassifier,
     conditional_entropy,
+    fold_accuracy,
     kmeans_labels,
     loo_nn_accuracy,
     pca_weights,
@@ -91,6 +92,26 @@ def test_classifier_pipeline_predicts_unseen_regions_and_round_trips(small_set, 
             ds["tactile_signals"][:10], ds["stroke_material"][:10])
     with pytest.raises(ValueError, match="method must be one of"):
         MaterialClassifier(fs=5000.0, method="lda").fit(ds["tactile_signals"][:2], [0, 1])
+
+
+def test_fold_accuracy_is_leave_one_fold_out(small_set):
+    """Each fold predicted by a pipeline learned without it, per seed; bad folds raise."""
+    ds = small_set
+    keep = ds["stroke_region"] < 3
+    X, y, f = ds["tactile_signals"][keep], ds["stroke_material"][keep], ds["stroke_region"][keep]
+    params = {"method": "pca", "n_components": 3, "n_words": 16}
+    accs = fold_accuracy(5000.0, params, X, y, f, seeds=(0, 4))
+    for acc, seed in zip(accs, (0, 4), strict=True):
+        right = 0
+        for r in range(3):
+            clf = MaterialClassifier(5000.0, random_state=seed, **params).fit(X[f != r], y[f != r])
+            right += np.sum(clf.predict(X[f == r]) == y[f == r])
+        assert acc == right / len(y)
+    assert accs.shape == (2,) and np.all((accs > 0.5) & (accs <= 1.0)), accs
+    with pytest.raises(ValueError, match="at least two distinct values"):
+        fold_accuracy(5000.0, params, X, y, np.zeros(len(y)))
+    with pytest.raises(ValueError, match="folds must have shape"):
+        fold_accuracy(5000.0, params, X, y, f[:-1])
 
 
 def test_experiment_script_runs_small(tmp_path, monkeypatch):
