@@ -10,32 +10,41 @@ with the robot's vibrations in the loop drawn from the data set's distribution (
 before). The issue's acceptance: the final accumulated label is right for >= 90% of those strokes.
 
 Why the diagram was below the offline estimate (21/24 = 87.5% against 93% leaving one learned
-line out), measured (``benchmarks/tactile_heldout_diagnosis.py``):
+line out), measured (``benchmarks/tactile_heldout_diagnosis.py``, results in
+``benchmarks/results/tactile_heldout_diagnosis.md``):
 - the pipeline was not the cause: the word counts the classifier accumulates in the loop are
   exactly the model's ``word_counts`` of the logged stroke (tested below), except that its
   windows were one sensor sample late (the sample logged at ``t`` is the sensor's output before
-  its update at ``t``); that shift alone changed the word of 15-28 of the 91 segments of a
-  stroke and flipped 1 of 24 decisions. Fixed: the first decision is now at
-  ``t2 + window - 1.5 / rate`` and the period defaults to the model's segment hop (5 ms).
+  its update at ``t``). That shift is a bug (fixed: the first decision is now at
+  ``t2 + window - 1.5 / rate`` and the period defaults to the model's segment hop, 5 ms) but
+  not the cause either: a one-sample shift changes the word of 44-75 of a stroke's 90 segments
+  (the words are that fine-grained), so it gives another sample of the same histogram
+  distribution; it flipped 1 of the 24 decisions.
 - the robot noise in the loop is the data set's (same distribution): the held-out lines stroked
   through the data set's own pipeline (noise-free rig + offline noise) gave 23/24 with the same
-  model, and over 20 robot-noise draws per held-out stroke the expected accuracy of that model
-  was 94-95% (3 codebook seeds). The 87.5% was one unlucky draw on a few borderline strokes.
-- the borderline strokes are the held-out lines' relief: the lines at y = +-10.5 mm run between
-  two rows of the 3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the studs
-  (relief under the pin 11-16 um rms against 63-137 um on every learned studs line); the worst
-  of them was named right in only 35-50% of the noise draws. The mosaic line misses were noise.
+  model, and over 20 robot-noise draws per held-out stroke its expected accuracy was 94.0-95.0%
+  (3 codebook seeds). The 87.5% was one unlucky draw on a few borderline strokes.
+- the borderline strokes come from the held-out lines' relief: the lines at y = +-10.5 mm run
+  between two rows of the 3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the
+  studs (relief under the pin 11-16 um std against 63-137 um on every learned studs line); the
+  worst of them (studs, y = +10.5 mm) is named right in half of the noise draws.
 
-What changed, chosen only on the learned lines: more learned data, each learned line stroked
-3 times (the robot's vibrations differ between repeats; the simulated contact is deterministic),
-which raised the 5-fold cross-validation over learned lines (4 codebook seeds) from 93-96% to
-97-99%; and the classifier by that cross-validation (``fold_accuracy``, lines as folds) over
-uMCA/WMCA x 16/24/32/48 words x 2/4 components with the 45 ms overlap the earlier selection
-chose: the best mean was uMCA, 2 components, 32 words (98.9%; WMCA 4 components 32 words 98.1%,
-uMCA 2 components 24 words 97.8%). The slow test below re-runs that selection.
+What changed. The diagnosis (misses depend on the noise draw) motivated more learned data:
+each learned line stroked 3 times (``n_repeats``; the robot's vibrations differ between the
+repeats, the simulated contact is deterministic). Its benefit and every hyper-parameter were
+judged only by 5-fold cross-validation over the learned lines (``fold_accuracy``, lines as
+folds so the repeats of a line stay together, 4 codebook seeds), never on the held-out strokes:
+the grid ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components, the 45 ms overlap
+of the earlier selection), rule: best mean, ties to fewer words then fewer components. Best:
+uMCA, 2 components, 32 words, 98.9% (next: WMCA 4 components 32 words 98.1%, uMCA 2/24 and
+2/48 97.8%); with one stroke per line the best was 96.1% (uMCA 2/24 and 2/32, 6 seeds). The
+slow test below re-runs the selection.
 
 Measured in the diagram with that model: 22 of 24 held-out strokes named right (91.7%; the two
-misses are the between-rows studs lines), so the 90% criterion is met (no longer an xfail).
+misses are the between-rows studs lines, one on each studs surface, both named ridges_2mm), so
+the 90% criterion is met. Over 20 noise draws the same model's expected held-out accuracy is
+97.3% (seeds 1, 2: 94.8%, 97.7%); the between-rows line at y = +10.5 mm stays a coin flip
+(the learned lines never run between stud rows).
 """
 
 import numpy as np
