@@ -9,9 +9,11 @@ The learned pipeline (codebook, standardisation, projection, 1-NN training set) 
 system. All mutable values live in the Context's discrete state
 ``[word counts (n_words), label (1), scores (n_classes)]``, updated by a periodic event: each event
 adds the codebook-word counts of the current window's segments to the counts of the stroke so far
-(``accumulate=True``; use ``period = N / fs`` so consecutive windows do not overlap) and classifies
-the accumulated histogram. A window whose RMS is at most ``min_rms`` ends the stroke: the counts
-are cleared and the label returns to -1.
+(``accumulate=True``) and classifies the accumulated histogram. With a one-segment window and
+``period`` = the model's segment hop (``segment_duration - overlap``) the accumulated counts are
+exactly those of the learning pipeline's overlapping segments (``diagrams.tactile_classification``
+does this); with ``period = N / fs`` consecutive windows do not overlap. A window whose RMS is
+at most ``min_rms`` ends the stroke: the counts are cleared and the label returns to -1.
 """
 
 from __future__ import annotations
