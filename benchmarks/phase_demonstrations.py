@@ -1,4 +1,7 @@
-"""Demonstrations for phase estimation: the npz loader, a SYNTHETIC stand-in, the state builder.
+"""Demonstrations for phase estimation: the npz loader and a SYNTHETIC stand-in.
+
+The state builder (``demonstration_sequence``, ``STATE_NAMES`` ...) lives in
+:mod:`models.phase_features` (shared with the online station diagram) and is re-exported here.
 
 The real demonstrations come from ``diagrams/demonstrations.py`` (the scripted bimanual
 grasp-and-lift in the Drake station). Each is one ``.npz`` with the arrays
@@ -25,27 +28,26 @@ from pathlib import Path
 
 import numpy as np
 
+from models.phase_features import (
+    CONTACT_COLUMNS,
+    FIRST_SAMPLE,
+    LEVEL_COLUMNS,
+    PAIRS,
+    PHASE_NAMES,
+    REGRESSOR_COLUMNS,
+    STATE_NAMES,
+    contact_flag,
+    demonstration_sequence,
+)
 from models.validation import check_rng
 
 __all__ = [
     "PAIRS", "PHASE_NAMES", "load_demonstrations", "save_demonstration",
     "make_synthetic_demonstrations", "demonstration_sequence", "STATE_NAMES", "CONTACT_COLUMNS",
-    "REGRESSOR_COLUMNS", "contact_flag",
+    "REGRESSOR_COLUMNS", "LEVEL_COLUMNS", "FIRST_SAMPLE", "contact_flag",
 ]
 
-PAIRS = ("contact.left_hand.box", "contact.right_hand.box", "contact.box.table")
-PHASE_NAMES = ("no contact", "left hand", "right hand", "both hands", "lifted")
 KEYS = ("t", "left_rel", "right_rel", "action", *PAIRS, "vibration", "box_pose", "phase")
-STATE_NAMES = (
-    "left_rel_x", "left_rel_y", "left_rel_z", "right_rel_x", "right_rel_y", "right_rel_z",
-    "left_active", "left_force", "right_active", "right_force", "table_active", "table_force",
-    "box_height", "vibration_energy",
-)
-CONTACT_COLUMNS = (6, 8, 10)
-# autoregressive inputs: everything but the step-like contact flags (see STARHMM's
-# ``regressor_columns``: a phase then predicts its flags by its offset, not by persistence)
-REGRESSOR_COLUMNS = tuple(i for i in range(len(STATE_NAMES)) if i not in CONTACT_COLUMNS)
-_FORCE_SCALE = 10.0  # N per state unit
 
 
 def load_demonstrations(path: str | Path) -> list[dict[str, np.ndarray]]:
@@ -94,48 +96,6 @@ def save_demonstration(path: str | Path, demo: dict[str, np.ndarray]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, **{k: np.asarray(v) for k, v in demo.items()})
     return path
-
-
-def contact_flag(distribution: np.ndarray, on_force: float = 0.5,
-                 off_force: float = 0.05) -> np.ndarray:
-    """Causal force hysteresis on a (T, 15) contact-distribution log: touching starts above
-    ``on_force`` and ends below ``off_force`` newtons (0/1 floats, shape (T,)). Raw
-    ``active`` flags of a stiff simulated contact chatter (stick-slip, micro bounces)."""
-    force = np.where(distribution[:, 0] > 0, distribution[:, 1], 0.0)
-    out = np.zeros(len(force))
-    on = False
-    for t, f in enumerate(force):
-        on = f > off_force if on else f > on_force
-        out[t] = on
-    return out
-
-
-def demonstration_sequence(
-    demo: dict[str, np.ndarray], hysteresis: bool = False
-) -> tuple[np.ndarray, np.ndarray]:
-    """States (T, 14) and actions (T, da) of one demonstration (names in ``STATE_NAMES``).
-
-    The state holds what makes contact transitions visible: the hands' positions relative to
-    the box, each pair's contact flag (the raw ``active`` entry, or with ``hysteresis`` the
-    causal force hysteresis of :func:`contact_flag`; on the station demonstrations both gave
-    the same accuracy, on the synthetic ones the raw flag sampled better) and normal force (in
-    units of 10 N), the box height above its start and a vibration energy (squared signal,
-    low-passed).
-    """
-    pairs = [demo[p] for p in PAIRS]
-    contact = np.column_stack(
-        [np.column_stack([contact_flag(c) if hysteresis else c[:, 0], c[:, 1] / _FORCE_SCALE])
-         for c in pairs]
-    )
-    box_z = demo["box_pose"][:, 2] - demo["box_pose"][0, 2]
-    vib = np.asarray(demo["vibration"], float)
-    energy = np.empty_like(vib)
-    acc = 0.0
-    for t, v in enumerate(vib**2):  # one-pole low-pass, time constant ~ 4 samples
-        acc = 0.75 * acc + 0.25 * v
-        energy[t] = acc
-    states = np.column_stack([demo["left_rel"], demo["right_rel"], contact, box_z, energy])
-    return states, np.asarray(demo["action"], float)
 
 
 # ---------------------------------------------------------------------- synthetic stand-in

@@ -37,6 +37,8 @@ from tqdm import tqdm  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from phase_demonstrations import (  # noqa: E402
     CONTACT_COLUMNS,
+    FIRST_SAMPLE,
+    LEVEL_COLUMNS,
     PHASE_NAMES,
     REGRESSOR_COLUMNS,
     demonstration_sequence,
@@ -44,12 +46,14 @@ from phase_demonstrations import (  # noqa: E402
     make_synthetic_demonstrations,
 )
 
+from models.phase_features import transition_features  # noqa: E402
 from models.phase_metrics import detection_delays, match_phases, matched_accuracy  # noqa: E402
 from models.starhmm import ARHMM, STARHMM  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 N_PHASES = 5
 TRANSITION_REG = 0.3
+LEVEL_VARIANCE = 0.01  # fixed noise variance of the contact flags (std 0.1)
 N_SAMPLES = 3  # model rollouts per held-out demonstration
 
 
@@ -57,13 +61,16 @@ def make_models(quick: bool, seed: int, n_train: int) -> dict[str, object]:
     """The compared models (same data, same number of phases, same hyper-parameters)."""
     restarts = 1 if quick else 3
     common = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed,
-                  regressor_columns=REGRESSOR_COLUMNS, transition_reg=TRANSITION_REG,
-                  min_transition_count=max(2, n_train // 10))
+                  regressor_columns=REGRESSOR_COLUMNS, level_columns=LEVEL_COLUMNS,
+                  level_variance=LEVEL_VARIANCE,
+                  transition_reg=TRANSITION_REG,
+                  min_transition_count=max(2, n_train // 5))
     contacts = dict(init="contacts", contact_columns=CONTACT_COLUMNS)
     return {
-        "STARHMM": STARHMM(N_PHASES, transition_actions=True, **contacts, **common),
+        "STARHMM": STARHMM(N_PHASES, transition_actions=True, feature_map=transition_features,
+                           **contacts, **common),
         "STARHMM (k-means init)": STARHMM(N_PHASES, transition_actions=True, init="kmeans",
-                                          **common),
+                                          feature_map=transition_features, **common),
         "ARHMM": ARHMM(N_PHASES, **contacts, **common),
         "ARHMM (k-means init)": ARHMM(N_PHASES, init="kmeans", **common),
         "GaussianHMM": "hmmlearn",
@@ -246,7 +253,7 @@ def main(argv: list[str] | None = None) -> dict:
     dt = float(np.median(np.diff(demos[0]["t"])))
     seqs = [demonstration_sequence(d) for d in demos]
     train, test = seqs[:n_train], seqs[n_train:]
-    test_phases = [np.asarray(d["phase"], int) for d in demos[n_train:]]
+    test_phases = [np.asarray(d["phase"], int)[FIRST_SAMPLE:] for d in demos[n_train:]]
     models, results, fitted = make_models(args.quick, args.seed, n_train), {}, {}
     for name, model in tqdm(models.items(), desc="fitting", unit="model"):
         t0, c0 = time.perf_counter(), time.process_time()

@@ -63,7 +63,8 @@ def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covarian
 
 
 def fit_weighted(
-    x: np.ndarray, y: np.ndarray, weights: np.ndarray, reg: float
+    x: np.ndarray, y: np.ndarray, weights: np.ndarray, reg: float,
+    level_rows: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weighted least squares per phase and the weighted residual covariance.
 
@@ -76,6 +77,9 @@ def fit_weighted(
     reg : float
         Ridge added to every covariance (squared state units). A tiny relative ridge
         (1e-9 of the mean Gram diagonal) keeps the normal equations solvable.
+    level_rows : ndarray of int, optional
+        Outputs predicted by a per-phase level alone: their rows of ``Theta_k`` are zero but
+        for the bias (last regressor), which is the weighted mean of those outputs.
 
     Returns
     -------
@@ -94,6 +98,11 @@ def fit_weighted(
         gram = xw.T @ x
         gram += 1e-9 * (np.trace(gram) / dim + 1.0) * np.eye(dim)
         theta[k] = np.linalg.solve(gram, xw.T @ y).T
+        if level_rows is not None and len(level_rows):
+            theta[k, level_rows] = 0.0
+            theta[k, level_rows, -1] = (
+                weights[:, k] @ y[:, level_rows] / max(totals[k], 1e-12)
+            )
         resid = y - x @ theta[k].T
         cov[k] = (resid * weights[:, k : k + 1]).T @ resid / max(totals[k], 1e-12)
     cov += (reg + 1e-12) * np.eye(ds)

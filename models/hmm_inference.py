@@ -9,7 +9,8 @@ Conventions (every function here)
 ---------------------------------
 For a batch of ``N`` sequences of (padded) length ``T`` with ``K`` hidden phases:
 
-- ``log_pi`` (K,): log initial phase distribution, p(z_0).
+- ``log_pi`` (K,) or (N, K): log initial phase distribution p(z_0), or per sequence the
+  unnormalised log p(z_0) + log p(s_0 | z_0) when the first state has an emission too.
 - ``log_trans`` (N, T-1, K, K): ``log_trans[n, t, i, j] = log p(z_{t+1}=j | z_t=i, ...)``.
 - ``log_emit`` (N, T-1, K): ``log_emit[n, t, j] = log p(s_{t+1} | s_t, a_t, z_{t+1}=j)``; the
   first state has no emission (the model conditions on it).
@@ -86,7 +87,7 @@ def forward(
 
     Parameters
     ----------
-    log_pi : ndarray, shape (K,)
+    log_pi : ndarray, shape (K,) or (N, K)
     log_trans : ndarray, shape (N, T-1, K, K)
     log_emit : ndarray, shape (N, T-1, K)
 
@@ -95,12 +96,14 @@ def forward(
     log_alpha : ndarray, shape (N, T, K)
         Normalised filtered log beliefs log p(z_t | s_0..t, a_0..t-1).
     log_lik : ndarray, shape (N,)
-        Log-likelihood of each sequence, log p(s_1..T-1 | s_0, actions).
+        Log-likelihood of each sequence, log p(s_1..T-1 | s_0, actions) (plus the first
+        state's emission, ``logsumexp(log_pi)``, if ``log_pi`` carries one).
     """
     n_seq, n_trans, n_phases = log_emit.shape
     log_alpha = np.empty((n_seq, n_trans + 1, n_phases))
-    log_alpha[:, 0] = log_pi - logsumexp(log_pi, axis=0)
-    log_lik = np.zeros(n_seq)
+    norm0 = logsumexp(log_pi, axis=-1)
+    log_alpha[:, 0] = log_pi - np.asarray(norm0)[..., None]
+    log_lik = np.broadcast_to(norm0, (n_seq,)).astype(float)
     for t in range(n_trans):
         log_alpha[:, t + 1], norm = filter_step(log_alpha[:, t], log_trans[:, t], log_emit[:, t])
         log_lik += norm

@@ -61,6 +61,17 @@ class OnlinePhaseFilter:
         with np.errstate(divide="ignore"):
             self.log_startprob = np.log(model.startprob_)
         self._one = np.ones(1)
+        self._initial_log_likelihood = model.initial_log_likelihood
+
+    def first(self, log_prior: np.ndarray, state: np.ndarray) -> np.ndarray:
+        """Normalised log belief at t = 0 from the prior (K,) and the first state (ds,): the
+        prior times the first state's emission through the model's level columns (row 0 of
+        :meth:`STARHMM.filter`)."""
+        post = log_prior + self._initial_log_likelihood(np.asarray(state, float)[None, :])[0]
+        top = post.max()
+        if not np.isfinite(top):
+            raise ValueError("the first state is impossible under every phase")
+        return post - (np.log(np.exp(post - top).sum()) + top)
 
     def log_transitions(self, phi: np.ndarray) -> np.ndarray:
         """Log transition matrix (K, K) for transition features ``phi`` (P,) (bias last)."""

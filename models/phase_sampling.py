@@ -46,8 +46,10 @@ def rollout(
     states, phases = np.empty((int(n_steps), ds)), np.empty(int(n_steps), dtype=np.int64)
     actions = np.empty((max(int(n_steps) - 1, 0), da))
     states[0] = s0
-    if phase is None:
-        start = model.startprob_
+    if phase is None:  # p(z_0 | s_0): the prior weighed by the first state's level emission
+        log_start = np.log(model.startprob_) + model.initial_log_likelihood(s0[None, :])[0]
+        start = np.exp(log_start - log_start.max())
+        start /= start.sum()
         phases[0] = np.argmax(start) if deterministic else gen.choice(k, p=start)
     elif not 0 <= int(phase) < k:
         raise ValueError(f"phase must lie in [0, {k}), got {phase}")

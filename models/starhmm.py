@@ -27,7 +27,6 @@ transitions (bias-only features), the baseline.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -36,15 +35,14 @@ import numpy as np
 from models import ar_dynamics as ar
 from models import hmm_inference as inf
 from models import phase_init as pinit
-from models.persistence import load_model, save_model
 from models.phase_sampling import rollout
 from models.sequence_checks import check_sequences
+from models.starhmm_io import load_phase_model, save_phase_model
 from models.transition_model import EntryExitTransitions, check_transition_mask
 from models.validation import check_array, check_rng
 
 __all__ = ["STARHMM", "ARHMM"]
 
-_KIND, _SCHEMA = "STARHMM", 1
 _INITS = pinit.INIT_METHODS
 
 
@@ -96,6 +94,18 @@ class STARHMM:
         signals such as contact flags makes the phase predict them by its offset ``c_k``
         (a per-phase level) instead of by persistence ``s_{t+1} = s_t``, which fits every
         phase equally and so carries no phase information.
+    level_columns : sequence of int, optional
+        State columns predicted by the phase's level ``c_k`` alone (their rows of ``A_k`` and
+        ``B_k`` are zero): discrete indicators such as contact flags. Otherwise other
+        regressors that co-vary with them (a contact force predicts its contact flag) explain
+        them in every phase alike, and EM is free to spend phases on dynamics regimes
+        instead of contact states. Default: none.
+    level_variance : float, optional
+        A fixed (not learned) noise variance of the level columns, uncorrelated with the other
+        columns. An indicator that differs from a phase's level by one unit then costs
+        ``1 / (2 level_variance)`` nats per step in every phase alike, so EM cannot merge two
+        contact patterns into one phase by widening its variance (and a chattering flag does
+        not rule a phase out either). Default None: learned like the other columns.
     random_state : int or numpy.random.Generator, optional
     callback : callable, optional
         ``callback(restart, iteration, log_likelihood)`` after every E-step.
@@ -105,6 +115,7 @@ class STARHMM:
     dynamics_ : ndarray, shape (K, ds, dr + da + 1)
         ``[A_k B_k c_k]`` per phase (dr = number of ``regressor_columns``, ds by default).
     regressor_columns_ : ndarray of int, shape (dr,)
+    level_columns_ : ndarray of int, shape (dl,)
     covariances_ : ndarray, shape (K, ds, ds)
     startprob_ : ndarray, shape (K,)
     transitions_ : EntryExitTransitions
@@ -132,6 +143,8 @@ class STARHMM:
         transition_actions: bool = False,
         min_transition_count: float = 0.0,
         regressor_columns: Sequence[int] | None = None,
+        level_columns: Sequence[int] | None = None,
+        level_variance: float | None = None,
         init: str | Sequence[np.ndarray] = "kmeans",
         contact_columns: Sequence[int] | None = None,
         random_state: int | np.random.Generator | None = None,
@@ -149,6 +162,8 @@ class STARHMM:
         self.transition_actions = transition_actions
         self.min_transition_count = min_transition_count
         self.regressor_columns = regressor_columns
+        self.level_columns = level_columns
+        self.level_variance = level_variance
         self.init = init
         self.contact_columns = contact_columns
         self.random_state = random_state
@@ -161,6 +176,8 @@ class STARHMM:
         for name in ("n_restarts", "max_iter"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.level_variance is not None and not float(self.level_variance) > 0:
+            raise ValueError(f"level_variance must be > 0 or None, got {self.level_variance!r}")
         for name in ("tol", "reg", "transition_reg"):
             if not float(getattr(self, name)) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
@@ -170,12 +187,16 @@ class STARHMM:
             raise ValueError(f"init={self.init!r} needs contact_columns (feature columns)")
 
     @staticmethod
-    def _check_columns(columns: Sequence[int] | None, ds: int) -> np.ndarray:
+    def _check_columns(columns: Sequence[int] | None, ds: int, name: str = "regressor_columns",
+                       default_all: bool = True) -> np.ndarray:
         if columns is None:
-            return np.arange(ds)
+            return np.arange(ds) if default_all else np.zeros(0, dtype=np.int64)
         cols = np.asarray(columns, dtype=np.int64).ravel()
-        if cols.size == 0 or np.any(cols < 0) or np.any(cols >= ds) or len(set(cols)) != cols.size:
-            raise ValueError(f"regressor_columns must be distinct state columns in [0, {ds})")
+        empty_ok = not default_all
+        if (cols.size == 0 and not empty_ok) or np.any(cols < 0) or np.any(cols >= ds) or len(
+            set(cols.tolist())
+        ) != cols.size:
+            raise ValueError(f"{name} must be distinct state columns in [0, {ds}), got {columns}")
         return cols
 
     def _check_sequences(self, sequences: object, fitting: bool) -> list[tuple[np.ndarray, ...]]:
@@ -222,7 +243,8 @@ class STARHMM:
             x[n, :m] = np.hstack([q[0][:-1, cols], q[1][:-1], np.ones((m, 1))])
             y[n, :m] = q[0][1:]
             phi[n, :m] = phis[n]
-        return {"x": x, "y": y, "phi": phi, "valid": valid, "lengths": lengths}
+        s0 = np.stack([q[0][0] for q in seqs])
+        return {"x": x, "y": y, "phi": phi, "valid": valid, "lengths": lengths, "s0": s0}
 
     # ------------------------------------------------------------------ model terms
     def _log_emit(self, batch: dict[str, np.ndarray]) -> np.ndarray:
@@ -235,15 +257,51 @@ class STARHMM:
         out[~batch["valid"]] = inf.pad_identity(self.n_phases)
         return out
 
-    def _log_pi(self) -> np.ndarray:
+    def _log_pi(self, batch: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        """log p(z_0) (K,), or with a batch log p(z_0) + log p(s_0 | z_0) (N, K)."""
         with np.errstate(divide="ignore"):
-            return np.log(self.startprob_)
+            log_pi = np.log(self.startprob_)
+        if batch is None or not len(self.level_columns_):
+            return log_pi
+        return log_pi + self.initial_log_likelihood(batch["s0"])
+
+    def initial_log_likelihood(self, initial_states: np.ndarray) -> np.ndarray:
+        """Log-density of first states under each phase's level model, shape (N, K).
+
+        The ``level_columns`` are predicted by the phase's level alone, ``N(c_k, Sigma_k)``
+        restricted to those columns, which needs no previous state: so the first state of a
+        sequence, otherwise only conditioned on, tells its phase through them. Zeros when
+        there are no level columns.
+
+        Parameters
+        ----------
+        initial_states : ndarray, shape (N, ds)
+        """
+        s0 = check_array(initial_states, "initial_states", ndim=2)
+        if s0.shape[1] != self.n_states_in_:
+            raise ValueError(f"initial_states must have shape (N, {self.n_states_in_}), "
+                             f"got {s0.shape}")
+        lev = self.level_columns_
+        if not len(lev):
+            return np.zeros((len(s0), self.n_phases))
+        mean = self.dynamics_[:, lev, -1]  # (K, dl): the levels c_k
+        cov = self.covariances_[:, lev][:, :, lev]  # (K, dl, dl)
+        chol_inv, log_det = ar.whitening(cov)
+        white = np.einsum("kij,nkj->nki", chol_inv, s0[:, None, lev] - mean[None])
+        return -0.5 * (np.einsum("nki,nki->nk", white, white) + log_det
+                       + len(lev) * np.log(2.0 * np.pi))
 
     # ------------------------------------------------------------------ EM
     def _m_step(self, batch: dict, gamma: np.ndarray, xi: np.ndarray) -> None:
         valid = batch["valid"]
         w = gamma[:, 1:][valid]  # (M, K): weight of z_{t+1} = k for the step t -> t+1
-        theta, cov, totals = ar.fit_weighted(batch["x"][valid], batch["y"][valid], w, self.reg)
+        theta, cov, totals = ar.fit_weighted(batch["x"][valid], batch["y"][valid], w, self.reg,
+                                             self.level_columns_)
+        lev = self.level_columns_
+        if len(lev) and self.level_variance is not None:
+            cov[:, lev, :] = 0.0
+            cov[:, :, lev] = 0.0
+            cov[:, lev, lev] = float(self.level_variance)
         alive = totals > 1e-6
         self.dynamics_[alive], self.covariances_[alive] = theta[alive], cov[alive]
         start = gamma[:, 0].mean(axis=0) + 1e-10
@@ -292,6 +350,8 @@ class STARHMM:
         self.transition_mask_ = check_transition_mask(self.transition_mask, int(self.n_phases))
         self.n_states_in_, self.n_actions_in_ = seqs[0][0].shape[1], seqs[0][1].shape[1]
         self.regressor_columns_ = self._check_columns(self.regressor_columns, self.n_states_in_)
+        self.level_columns_ = self._check_columns(self.level_columns, self.n_states_in_,
+                                                  "level_columns", default_all=False)
         self.uses_features_ = len(seqs[0]) == 3
         self.n_features_in_ = seqs[0][2].shape[1] if self.uses_features_ else self.n_states_in_
         raw = np.vstack([self._raw_features(q) for q in seqs])
@@ -320,7 +380,7 @@ class STARHMM:
         history, converged = list(history), False
         start = len(history)
         for it in range(start, start + int(self.max_iter)):
-            gamma, xi, ll = inf.posteriors(self._log_pi(), self._log_trans(batch),
+            gamma, xi, ll = inf.posteriors(self._log_pi(batch), self._log_trans(batch),
                                            self._log_emit(batch))
             history.append(float(ll.sum()))
             if self.callback is not None:
@@ -334,7 +394,8 @@ class STARHMM:
     def _prune_transitions(self, batch: dict) -> None:
         """Disallow the moves i -> j (i != j) seen fewer than ``min_transition_count`` times in
         the training Viterbi paths (the transition graph observed in the demonstrations)."""
-        paths, _ = inf.viterbi(self._log_pi(), self._log_trans(batch), self._log_emit(batch))
+        paths, _ = inf.viterbi(self._log_pi(batch), self._log_trans(batch),
+                               self._log_emit(batch))
         valid = batch["valid"]
         counts = np.zeros((self.n_phases, self.n_phases))
         np.add.at(counts, (paths[:, :-1][valid], paths[:, 1:][valid]), 1.0)
@@ -369,25 +430,25 @@ class STARHMM:
         """Causal phase beliefs p(z_t | s_0..t, a_0..t-1), shape (T, K); rows sum to 1.
         One step at a time: :class:`models.online_filter.OnlinePhaseFilter`."""
         b = self._single(states, actions, features)
-        log_alpha, _ = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        log_alpha, _ = inf.forward(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return np.exp(log_alpha[0])
 
     def predict_proba(self, states, actions, features=None) -> np.ndarray:
         """Smoothed phase posteriors p(z_t | whole sequence), shape (T, K)."""
         b = self._single(states, actions, features)
-        gamma, _, _ = inf.posteriors(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        gamma, _, _ = inf.posteriors(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return gamma[0]
 
     def predict(self, states, actions, features=None) -> np.ndarray:
         """Most likely phase sequence (Viterbi), shape (T,) of int."""
         b = self._single(states, actions, features)
-        paths, _ = inf.viterbi(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        paths, _ = inf.viterbi(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return paths[0]
 
     def score(self, states, actions, features=None) -> float:
         """Log-likelihood log p(s_1..T-1 | s_0, actions[, features]) in nats."""
         b = self._single(states, actions, features)
-        _, ll = inf.forward(self._log_pi(), self._log_trans(b), self._log_emit(b))
+        _, ll = inf.forward(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return float(ll[0])
 
     # ------------------------------------------------------------------ generation
@@ -437,55 +498,14 @@ class STARHMM:
                        features_fn=features_fn, deterministic=deterministic)
 
     # ------------------------------------------------------------------ persistence
-    _HYPER = ("n_restarts", "max_iter", "tol", "reg", "transition_reg", "state_dependent",
-              "transition_actions", "min_transition_count", "contact_columns")
-    _FITTED = ("n_states_in_", "n_actions_in_", "n_features_in_", "uses_features_",
-               "log_likelihood_", "n_iter_", "converged_")
-
     def save(self, path: str | Path) -> Path:
         """Write the fitted model to ``path`` (npz + JSON; the feature map by name)."""
-        if not hasattr(self, "dynamics_"):
-            raise ValueError("this STARHMM is not fitted yet: call fit first")
-        fmap = self.feature_map
-        t = self.transitions_
-        arrays = {"dynamics": self.dynamics_, "covariances": self.covariances_,
-                  "startprob": self.startprob_, "transition_mask": self.transition_mask_,
-                  "exit_weights": t.exit_weights, "entry_weights": t.entry_weights,
-                  "feature_mean": self.feature_mean_, "feature_scale": self.feature_scale_,
-                  "regressor_columns": self.regressor_columns_}
-        hyper = {k: getattr(self, k) for k in self._HYPER}
-        if hyper["contact_columns"] is not None:
-            hyper["contact_columns"] = [int(c) for c in hyper["contact_columns"]]
-        meta = {"class": type(self).__name__, "n_phases": int(self.n_phases),
-                "init": self.init if isinstance(self.init, str) else "kmeans", "hyper": hyper,
-                "feature_map": None if fmap is None else f"{fmap.__module__}:{fmap.__qualname__}",
-                "fitted": {k: getattr(self, k) for k in self._FITTED}}
-        return save_model(path, _KIND, _SCHEMA, arrays, json_safe(meta))
+        return save_phase_model(self, path)
 
     @classmethod
     def load(cls, path: str | Path, feature_map: Callable | None = None) -> STARHMM:
         """Read a model written by :meth:`save`; ``feature_map`` overrides the recorded one."""
-        arrays, meta = load_model(path, _KIND, _SCHEMA)
-        if feature_map is None and meta["feature_map"] is not None:
-            feature_map = _import_callable(meta["feature_map"])
-        if cls is not STARHMM and meta["class"] != cls.__name__:
-            raise ValueError(f"{path} holds a {meta['class']}, not a {cls.__name__}")
-        hyper = dict(meta["hyper"])
-        if cls is not STARHMM:
-            hyper.pop("state_dependent")
-        model = cls(meta["n_phases"], feature_map=feature_map, init=meta["init"],
-                    transition_mask=arrays["transition_mask"],
-                    regressor_columns=arrays["regressor_columns"].tolist(), **hyper)
-        model.transition_mask_ = arrays["transition_mask"].astype(bool)
-        model._set_params({"dynamics": arrays["dynamics"], "cov": arrays["covariances"],
-                           "start": arrays["startprob"], "exit": arrays["exit_weights"],
-                           "entry": arrays["entry_weights"]})
-        model.feature_mean_, model.feature_scale_ = arrays["feature_mean"], arrays["feature_scale"]
-        model.regressor_columns_ = arrays["regressor_columns"].astype(np.int64)
-        for k, v in meta["fitted"].items():
-            setattr(model, k, v)
-        model.history_ = []
-        return model
+        return load_phase_model(cls, path, feature_map)
 
     # convenience views
     @property
@@ -512,27 +532,3 @@ class ARHMM(STARHMM):
         if "state_dependent" in kwargs:
             raise ValueError("ARHMM has state-independent transitions; use STARHMM instead")
         super().__init__(n_phases, state_dependent=False, **kwargs)
-
-
-def json_safe(obj: object) -> object:
-    """numpy scalars and containers to plain JSON types."""
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj.item() if isinstance(obj, np.generic) else obj
-
-
-def _import_callable(name: str) -> Callable:
-    module, _, qual = name.partition(":")
-    try:
-        obj = importlib.import_module(module)
-        for part in qual.split("."):
-            obj = getattr(obj, part)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(
-            f"cannot re-import the feature map {name!r}: pass feature_map= to load"
-        ) from exc
-    if not callable(obj):
-        raise ValueError(f"{name!r} is not callable: pass feature_map= to load")
-    return obj

@@ -4,15 +4,17 @@ Ports (docs/ports.md): inputs ``state`` (ds), ``action`` (da) and, only if the m
 with separate features, ``features`` (df); outputs ``phase.belief`` (K) and
 ``phase.most_likely`` (1, the arg-max phase index as a float).
 
-Timing: one forward-filter step per periodic discrete update (period ``period`` s, offset 0).
+Timing: one forward-filter step per periodic discrete update (period ``period`` s, offset
+``start_time``, default 0).
 The update at ``t_k`` reads ``s_k``, ``a_k`` (and ``f_k``); with the values stored at the
 previous update it computes
 
     b_k(j) ~ N(s_k; A_j s_{k-1} + B_j a_{k-1} + c_j, Sigma_j) sum_i b_{k-1}(i) T(i, j | f_{k-1})
 
 exactly as row k of :meth:`models.starhmm.STARHMM.filter` on the sampled sequence. The
-first update after context creation or :meth:`PhaseEstimator.reset` only stores the inputs
-and keeps the initial belief (``startprob_`` or the one given), i.e. it yields row 0.
+first update after context creation or :meth:`PhaseEstimator.reset` stores the inputs and
+weighs the initial belief (``startprob_`` or the one given) by the first state's emission
+through the model's level columns (none: the belief is kept), i.e. it yields row 0.
 
 All mutable state lives in the Context (one discrete-state vector):
 ``[log_belief (K), previous state (ds), previous action (da), previous features (df), started]``.
@@ -43,6 +45,9 @@ class PhaseEstimator(LeafSystem):
         Update period in seconds (the sampling period of the sequences the model was fit on).
     initial_belief : array_like, shape (K,), optional
         Belief at the start of an episode; default ``model.startprob_``.
+    start_time : float
+        Time of the first update (the periodic event's offset, s; >= 0): e.g. one period when
+        the state's first sample is not valid (``models.phase_features.FIRST_SAMPLE``).
     name : str
         System name.
     """
@@ -53,6 +58,7 @@ class PhaseEstimator(LeafSystem):
         period: float,
         *,
         initial_belief: np.ndarray | None = None,
+        start_time: float = 0.0,
         name: str = "phase_estimator",
     ) -> None:
         super().__init__()
@@ -74,7 +80,9 @@ class PhaseEstimator(LeafSystem):
         x0 = np.zeros(k + ds + da + df + 1)
         x0[self._slices["log_belief"]] = self._initial_log_belief
         self._xd_index = self.DeclareDiscreteState(x0)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        if not float(start_time) >= 0.0:
+            raise ValueError(f"start_time must be >= 0 s, got {start_time!r}")
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, float(start_time), self._update)
         self.DeclareVectorOutputPort("phase.belief", k, self._calc_belief,
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("phase.most_likely", 1, self._calc_most_likely,
@@ -119,6 +127,8 @@ class PhaseEstimator(LeafSystem):
             new[sl["log_belief"]] = self._filter.step(
                 x[sl["log_belief"]], x[sl["state"]], x[sl["action"]], prev_f, s
             )
+        else:
+            new[sl["log_belief"]] = self._filter.first(x[sl["log_belief"]], s)
         new[sl["state"]] = s
         new[sl["action"]] = a
         if f is not None:

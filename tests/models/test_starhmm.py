@@ -39,6 +39,7 @@ def true_model() -> STARHMM:
     m.feature_mean_, m.feature_scale_ = np.zeros(2), np.ones(2)
     m.n_states_in_ = m.n_actions_in_ = m.n_features_in_ = 2
     m.regressor_columns_ = np.arange(2)
+    m.level_columns_ = np.zeros(0, dtype=np.int64)
     m.uses_features_ = False
     return m
 

@@ -12,6 +12,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 from phase_demonstrations import (  # noqa: E402
     CONTACT_COLUMNS,
+    FIRST_SAMPLE,
     KEYS,
     PAIRS,
     REGRESSOR_COLUMNS,
@@ -62,12 +63,15 @@ def test_save_load_roundtrip(tmp_path, demos):
 
 
 def test_state_builder(demos):
+    """The re-exported state builder: one row per sample from ``FIRST_SAMPLE``, hysteresis flags
+    by default (the raw ``active`` entries on request)."""
     states, actions = demonstration_sequence(demos[0])
-    assert states.shape == (len(demos[0]["t"]), len(STATE_NAMES)) and actions.shape[1] == 6
-    assert_array_equal(states[:, list(CONTACT_COLUMNS)], np.column_stack(
-        [demos[0][p][:, 0] for p in PAIRS]))
-    hyst, _ = demonstration_sequence(demos[0], hysteresis=True)
-    assert np.mean(hyst[:, list(CONTACT_COLUMNS)] == states[:, list(CONTACT_COLUMNS)]) > 0.99
+    n = len(demos[0]["t"]) - FIRST_SAMPLE
+    assert states.shape == (n, len(STATE_NAMES)) and actions.shape == (n, 6)
+    raw, _ = demonstration_sequence(demos[0], hysteresis=False)
+    assert_array_equal(raw[:, list(CONTACT_COLUMNS)], np.column_stack(
+        [demos[0][p][FIRST_SAMPLE:, 0] for p in PAIRS]))
+    assert np.mean(raw[:, list(CONTACT_COLUMNS)] == states[:, list(CONTACT_COLUMNS)]) > 0.99
     chatter = np.zeros((6, 15))
     chatter[:, 0] = 1.0
     chatter[:, 1] = [0.0, 0.6, 0.1, 0.04, 0.3, 0.7]
