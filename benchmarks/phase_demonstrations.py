@@ -15,11 +15,11 @@ grasp-and-lift in the Drake station). Each is one ``.npz`` with the arrays
 - ``phase (T,)`` in {0 no contact, 1 left hand, 2 right hand, 3 both, 4 lifted}: ground
   truth, used only to score.
 
-Until the station generator exists, :func:`make_synthetic_demonstrations` writes the same
-layout from a simple KINEMATIC SIMULATION (no physics engine; labelled ``synthetic`` in every
-result): two hands approach a box on a table in random order, the first pushes it, the second
-closes the grasp, both lift. Contact features switch on at contact, forces follow the
-commanded squeeze, vibration bursts at impacts and while sliding.
+:func:`make_synthetic_demonstrations` writes the same layout from a simple KINEMATIC
+SIMULATION (no physics engine; labelled ``synthetic`` in every result): two hands approach a
+box on a table in random order, the first pushes it, the second closes the grasp, both lift.
+Contact features switch on at contact, forces follow the commanded squeeze, vibration bursts at
+impacts and while sliding.
 """
 
 from __future__ import annotations

@@ -60,6 +60,9 @@ N_SAMPLES = 3  # model rollouts per held-out demonstration
 def make_models(quick: bool, seed: int, n_train: int) -> dict[str, object]:
     """The compared models (same data, same number of phases, same hyper-parameters)."""
     restarts = 1 if quick else 3
+    # pruning: a move is kept if the training Viterbi paths make it >= n_train / 5 times (on a
+    # 24 + 6 validation split of the station demonstrations: 3 -> 93 %, 6 -> 100 % of rollouts
+    # reach the demonstrated final phase, accuracy 99.4 % either way)
     common = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed,
                   regressor_columns=REGRESSOR_COLUMNS, level_columns=LEVEL_COLUMNS,
                   level_variance=LEVEL_VARIANCE,
