@@ -32,6 +32,7 @@ BENCHMARKS = [
     # simulated materials (built on first use, ~16 min on 2 processes) -> tactile_experiments.*
     ("tactile_experiments.py",
      ["--simulated", "--repetitions", "100", "--n-words", "100", "--overlap", "0.045"]),
+    ("tactile_heldout_diagnosis.py", []),  # the in-diagram acceptance's strokes, offline
 ]
 
 
