@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["regressors", "whitening", "log_likelihoods", "log_likelihoods_whitened", "fit_weighted"]
+__all__ = [
+    "regressors", "whitening", "log_likelihoods", "log_likelihoods_whitened", "fit_weighted",
+    "level_log_likelihoods",
+]
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
@@ -107,3 +110,30 @@ def fit_weighted(
         cov[k] = (resid * weights[:, k : k + 1]).T @ resid / max(totals[k], 1e-12)
     cov += (reg + 1e-12) * np.eye(ds)
     return theta, 0.5 * (cov + cov.transpose(0, 2, 1)), totals
+
+
+def level_log_likelihoods(
+    states: np.ndarray, dynamics: np.ndarray, covariances: np.ndarray, columns: np.ndarray
+) -> np.ndarray:
+    """Log-density of states under each phase's level model on ``columns``, shape (N, K).
+
+    Level columns are predicted by the bias alone, ``N(c_k, Sigma_k)`` restricted to them, which
+    needs no previous state (so it also scores the first state of a sequence).
+
+    Parameters
+    ----------
+    states : ndarray, shape (N, ds)
+    dynamics : ndarray, shape (K, ds, D)
+        ``Theta_k``; the last column is the bias ``c_k``.
+    covariances : ndarray, shape (K, ds, ds)
+    columns : ndarray of int, shape (dl,)
+        Zeros (N, K) when empty.
+    """
+    if not len(columns):
+        return np.zeros((len(states), dynamics.shape[0]))
+    mean = dynamics[:, columns, -1]  # (K, dl)
+    cov = covariances[:, columns][:, :, columns]  # (K, dl, dl)
+    chol_inv, log_det = whitening(cov)
+    white = np.einsum("kij,nkj->nki", chol_inv, states[:, None, columns] - mean[None])
+    return -0.5 * (np.einsum("nki,nki->nk", white, white) + log_det
+                   + len(columns) * _LOG_2PI)

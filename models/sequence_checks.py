@@ -8,7 +8,7 @@ import numpy as np
 
 from models.validation import check_array
 
-__all__ = ["check_sequence", "check_sequences"]
+__all__ = ["check_sequence", "check_sequences", "check_state_columns"]
 
 
 def check_sequence(seq: object, idx: int) -> tuple[np.ndarray, ...]:
@@ -65,3 +65,17 @@ def check_sequences(
                     f"sequences[{i}] has (ds, da[, df]) = {d}, the model was fit on {expected}"
                 )
     return seqs
+
+
+def check_state_columns(columns: Sequence[int] | None, ds: int, name: str,
+                        default_all: bool = True) -> np.ndarray:
+    """Distinct state column indices in [0, ds) as an int array; None gives all columns
+    (``default_all``) or none."""
+    if columns is None:
+        return np.arange(ds) if default_all else np.zeros(0, dtype=np.int64)
+    cols = np.asarray(columns, dtype=np.int64).ravel()
+    if (cols.size == 0 and default_all) or np.any(cols < 0) or np.any(cols >= ds) or len(
+        set(cols.tolist())
+    ) != cols.size:
+        raise ValueError(f"{name} must be distinct state columns in [0, {ds}), got {columns}")
+    return cols

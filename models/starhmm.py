@@ -36,7 +36,7 @@ from models import ar_dynamics as ar
 from models import hmm_inference as inf
 from models import phase_init as pinit
 from models.phase_sampling import rollout
-from models.sequence_checks import check_sequences
+from models.sequence_checks import check_sequences, check_state_columns
 from models.starhmm_io import load_phase_model, save_phase_model
 from models.transition_model import EntryExitTransitions, check_transition_mask
 from models.validation import check_array, check_rng
@@ -186,19 +186,6 @@ class STARHMM:
         if self.init in ("contacts", "kernel") and not self.contact_columns:
             raise ValueError(f"init={self.init!r} needs contact_columns (feature columns)")
 
-    @staticmethod
-    def _check_columns(columns: Sequence[int] | None, ds: int, name: str = "regressor_columns",
-                       default_all: bool = True) -> np.ndarray:
-        if columns is None:
-            return np.arange(ds) if default_all else np.zeros(0, dtype=np.int64)
-        cols = np.asarray(columns, dtype=np.int64).ravel()
-        empty_ok = not default_all
-        if (cols.size == 0 and not empty_ok) or np.any(cols < 0) or np.any(cols >= ds) or len(
-            set(cols.tolist())
-        ) != cols.size:
-            raise ValueError(f"{name} must be distinct state columns in [0, {ds}), got {columns}")
-        return cols
-
     def _check_sequences(self, sequences: object, fitting: bool) -> list[tuple[np.ndarray, ...]]:
         if fitting:
             return check_sequences(sequences)
@@ -281,15 +268,8 @@ class STARHMM:
         if s0.shape[1] != self.n_states_in_:
             raise ValueError(f"initial_states must have shape (N, {self.n_states_in_}), "
                              f"got {s0.shape}")
-        lev = self.level_columns_
-        if not len(lev):
-            return np.zeros((len(s0), self.n_phases))
-        mean = self.dynamics_[:, lev, -1]  # (K, dl): the levels c_k
-        cov = self.covariances_[:, lev][:, :, lev]  # (K, dl, dl)
-        chol_inv, log_det = ar.whitening(cov)
-        white = np.einsum("kij,nkj->nki", chol_inv, s0[:, None, lev] - mean[None])
-        return -0.5 * (np.einsum("nki,nki->nk", white, white) + log_det
-                       + len(lev) * np.log(2.0 * np.pi))
+        return ar.level_log_likelihoods(s0, self.dynamics_, self.covariances_,
+                                        self.level_columns_)
 
     # ------------------------------------------------------------------ EM
     def _m_step(self, batch: dict, gamma: np.ndarray, xi: np.ndarray) -> None:
@@ -349,8 +329,9 @@ class STARHMM:
         seqs = self._check_sequences(sequences, fitting=True)
         self.transition_mask_ = check_transition_mask(self.transition_mask, int(self.n_phases))
         self.n_states_in_, self.n_actions_in_ = seqs[0][0].shape[1], seqs[0][1].shape[1]
-        self.regressor_columns_ = self._check_columns(self.regressor_columns, self.n_states_in_)
-        self.level_columns_ = self._check_columns(self.level_columns, self.n_states_in_,
+        self.regressor_columns_ = check_state_columns(self.regressor_columns, self.n_states_in_,
+                                                      "regressor_columns")
+        self.level_columns_ = check_state_columns(self.level_columns, self.n_states_in_,
                                                   "level_columns", default_all=False)
         self.uses_features_ = len(seqs[0]) == 3
         self.n_features_in_ = seqs[0][2].shape[1] if self.uses_features_ else self.n_states_in_
