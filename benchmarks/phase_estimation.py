@@ -72,6 +72,9 @@ def make_models(quick: bool, seed: int, n_train: int) -> dict[str, object]:
     return {
         "STARHMM": STARHMM(N_PHASES, transition_actions=True, feature_map=transition_features,
                            **contacts, **common),
+        "STARHMM (flags not level columns)": STARHMM(
+            N_PHASES, transition_actions=True, feature_map=transition_features, **contacts,
+            **{**common, "level_columns": None, "level_variance": None}),
         "STARHMM (k-means init)": STARHMM(N_PHASES, transition_actions=True, init="kmeans",
                                           feature_map=transition_features, **common),
         "ARHMM": ARHMM(N_PHASES, **contacts, **common),
@@ -114,7 +117,15 @@ def evaluate(name, model, test, phases, dt, rng) -> dict:
         [detection_delays(z, mapping[c]) for z, c in zip(phases, causal, strict=True)]
     )
     finite = delays[np.isfinite(delays)]
+    missed = []  # (true phase, run length in steps) of every transition never detected
+    for z, c in zip(phases, causal, strict=True):
+        d = detection_delays(z, mapping[c])
+        starts = np.flatnonzero(np.diff(z)) + 1
+        ends = np.append(starts[1:], len(z))
+        missed += [(int(z[a]), int(b - a)) for a, b, x in zip(starts, ends, d, strict=True)
+                   if not np.isfinite(x)]
     out = {
+        "missed_transitions": missed,
         "accuracy_viterbi": matched_accuracy(true, np.concatenate(viterbi), mapping),
         "accuracy_filter": matched_accuracy(true, np.concatenate(causal), mapping),
         "n_transitions": int(len(delays)),
@@ -329,7 +340,16 @@ def write_markdown(summary: dict, path: Path, figure: str) -> None:
             + " |"
         )
     up, dg = summary["estimator_update"], summary["estimator_in_diagram"]
+    models = summary["models"]
+    star, ar, gauss = (models[n]["accuracy_viterbi"] for n in ("STARHMM", "ARHMM", "GaussianHMM"))
+    missed = models["STARHMM"]["missed_transitions"]
     lines += [
+        "",
+        f"- STARHMM minus GaussianHMM: {100 * (star - gauss):+.1f} points (Viterbi); minus the"
+        f" plain ARHMM: {100 * (star - ar):+.1f} points. Transitions the STARHMM's causal filter"
+        " never detected (true phase entered, steps it lasted): "
+        + (", ".join(f"{PHASE_NAMES[p]} for {n}" for p, n in missed) if missed else "none")
+        + ".",
         "",
         "- Accuracy: per-step, learned phases matched to true ones by the Hungarian assignment on"
         " the held-out Viterbi labels; the filter column is the causal forward filter's arg-max.",
