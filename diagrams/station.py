@@ -227,7 +227,8 @@ def _add_contact_sensing(
         for p in scenario.contact_pairs:
             builder.ExportOutput(contacts.get_pair_output_port(p.name), f"contact.{p.name}")
     if scenario.vibration is not None:
-        from systems.vibration_sensor import RobotNoise, VibrationSensor
+        from systems.linear_vibration_sensor import make_vibration_sensor
+        from systems.vibration_sensor import RobotNoise
 
         v = scenario.vibration
         pin = _pin_force_source(builder, plant, v)
@@ -239,8 +240,9 @@ def _add_contact_sensing(
                 broadband_std=v.robot_broadband_std,
                 seed=v.noise_seed,
             )
+        # noiseless fixed-axis sensing: C++ primitives; otherwise the Python VibrationSensor
         sensor = builder.AddSystem(
-            VibrationSensor(
+            make_vibration_sensor(
                 v.rate_hz,
                 v.window_s,
                 robot_noise=noise,
