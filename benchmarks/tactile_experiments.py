@@ -9,7 +9,12 @@ Experiments (each repeated ``--repetitions`` times with a new seed, for q = 1 ..
 2. Generalisation: learn on all data of 10 random materials (g = 10); test on the strokes of the
    other materials (leave-one-out 1-NN).
 3. Robustness: as 1, but the samples (strokes and visual strips) are allocated to g = n_materials
-   groups at random, so every group mixes materials.
+   groups at random, so every group mixes materials. The seed: "the testing set is the same as in
+   the first experiment": repetition r of experiment 3 uses the learning halves and the testing
+   strokes of repetition r of experiment 1 (same seed), and only the groups differ, so the
+   experiment-3 minus experiment-1 accuracy is a paired difference (reported with its s.e.m.).
+   All learning samples are re-allocated (the seed mixes every group, no fraction is kept), in
+   balanced groups (3-4 strokes and ~98 strips each) so that all g groups exist in both modalities.
 
 Methods: naive (standardised histograms, no projection), PCA, uMCA (q is capped at g), WMCA (ten
 annealing steps) and scikit-learn's CCA (on random strong pairings drawn inside each group) as an
@@ -133,7 +138,12 @@ def _half(rng: np.random.Generator, labels: np.ndarray) -> np.ndarray:
 
 
 def make_split(exp: int, F: dict, rng: np.random.Generator, n_learned: int = 10) -> dict:
-    """Learning/testing indices and weak-pairing groups for experiment 1, 2 or 3."""
+    """Learning/testing indices and weak-pairing groups for experiment 1, 2 or 3.
+
+    Experiments 1 and 3 draw the learning halves with the same first draws of ``rng``, so a
+    generator seeded alike gives both the same learning and testing samples; experiment 3 then
+    re-allocates every learning stroke and strip to a random balanced group.
+    """
     sm, im = F["stroke_material"], F["strip_material"]
     image_material = np.array([im[F["strip_image"] == i][0] for i in np.unique(F["strip_image"])])
     mats = np.unique(sm)
@@ -162,6 +172,11 @@ def make_split(exp: int, F: dict, rng: np.random.Generator, n_learned: int = 10)
             "gy": gy, "test_idx": np.flatnonzero(test_s)}
 
 
+def split_rng(exp: int, seed: int, repetition: int) -> np.random.Generator:
+    """Generator of one repetition's split: experiment 3 shares experiment 1's (paired halves)."""
+    return np.random.default_rng([seed, 1 if exp == 3 else exp, repetition])
+
+
 # --------------------------------------------------------------------------- methods
 def _cca_weights(X: np.ndarray, Y: np.ndarray, gx: np.ndarray, gy: np.ndarray, q: int,
                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -185,6 +200,13 @@ def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator
     Xt, lt = X[split["test_idx"]], F["stroke_material"][split["test_idx"]]
     g = len(np.unique(gx))
     out = {m: {"accuracy": [], "entropy": [], "seconds": []} for m in methods}
+    if "wmca" in methods:  # fraction of WMCA's inferred pairs joining the same material
+        out["wmca"]["pairing"] = []
+        xm = F["stroke_material"][split["x_idx"]]
+        ym = F["strip_material"][split["y_idx"]]
+        # chance: a stroke paired to a random strip of its group
+        out["wmca"]["pairing_chance"] = float(np.mean(
+            [np.mean(ym[gy == gx[k]] == xm[k]) for k in range(len(xm))]))
 
     def score(m: str, Z: np.ndarray) -> None:
         out[m]["accuracy"].append(loo_nn_accuracy(Z, lt))
@@ -219,6 +241,7 @@ def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator
             t = time.perf_counter()
             w = WeaklyPairedMCA(min(q, len(Xl), Yl.shape[1])).fit(Xl, Yl, gx, gy)
             out["wmca"]["seconds"].append(time.perf_counter() - t)
+            out["wmca"]["pairing"].append(float(np.mean(xm[w.x_pairs_] == ym[w.y_pairs_])))
             score("wmca", w.transform(Xt))
     return out
 
@@ -229,7 +252,7 @@ def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int
     n_mat = len(np.unique(F["stroke_material"]))
     runs = []
     for r in tqdm(range(repetitions), desc=f"experiment {exp}", disable=not progress):
-        rng = np.random.default_rng([seed, exp, r])
+        rng = split_rng(exp, seed, r)
         split = make_split(exp, F, rng)
         n_clusters = len(np.unique(F["stroke_material"][split["test_idx"]]))
         runs.append(evaluate_split(F, split, qs, rng, methods, clustering=(exp == 1),
@@ -237,7 +260,9 @@ def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int
     res = {"qs": qs, "n_materials": n_mat, "repetitions": repetitions, "methods": {}}
     for m in methods:
         entry = {}
-        for key in ("accuracy", "entropy"):
+        for key in ("accuracy", "entropy", "pairing"):
+            if key not in runs[0][m]:
+                continue
             vals = np.array([run[m][key] for run in runs], dtype=float)
             if vals.size == 0 or vals.shape[1] == 0:
                 continue
@@ -246,10 +271,37 @@ def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int
             entry[key] = {"mean": vals.mean(0).tolist(),
                           "sem": (vals.std(0, ddof=1) / np.sqrt(len(vals))).tolist()
                           if len(vals) > 1 else [0.0] * len(qs)}
+            if key == "accuracy":  # per repetition, for paired differences (not written out)
+                entry["_accuracy_runs"] = vals
+        if "pairing_chance" in runs[0][m]:
+            entry["pairing_chance"] = float(np.mean([run[m]["pairing_chance"] for run in runs]))
         secs = np.concatenate([run[m]["seconds"] for run in runs])
         entry["learning_ms_median"] = float(np.median(secs) * 1e3)
         res["methods"][m] = entry
     return res
+
+
+def paired_drop(results: dict) -> dict:
+    """Experiment 3 minus experiment 1 accuracy per method, paired over repetitions.
+
+    Repetition r of both experiments has the same learning and testing samples (``split_rng``), so
+    the difference per repetition is taken at each experiment's best q (the one the tables report)
+    and at experiment 1's best q; means and standard errors in accuracy (fractions).
+    """
+    e1, e3 = results["experiment_1"], results["experiment_3"]
+    qs = e1["qs"]
+    out = {}
+    for m in e1["methods"]:
+        a1, a3 = e1["methods"][m]["_accuracy_runs"], e3["methods"][m]["_accuracy_runs"]
+        i1 = int(np.argmax(a1.mean(0)))
+        i3 = int(np.argmax(a3.mean(0)))
+        n = min(len(a1), len(a3))
+        entry = {"q_exp1": int(qs[i1]), "q_exp3": int(qs[i3]), "repetitions": n}
+        for key, d in (("best_q", a3[:n, i3] - a1[:n, i1]), ("at_exp1_q", a3[:n, i1] - a1[:n, i1])):
+            entry[key] = {"mean": float(d.mean()),
+                          "sem": float(d.std(ddof=1) / np.sqrt(n)) if n > 1 else 0.0}
+        out[m] = entry
+    return out
 
 
 # --------------------------------------------------------------------------- speed
@@ -338,6 +390,13 @@ def findings(results: dict) -> list[str]:
     acc2 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e2.items()}
     acc3 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e3.items()}
     plateau = {m: _plateau(e, qs) for m, e in e1.items()}
+    tail = {m: 100 * (acc1[m] - e["accuracy"]["mean"][-1]) for m, e in e1.items()}
+    paired = results.get("paired_exp3_minus_exp1", {}).get("wmca")
+    paired_txt = (f"; paired over {paired['repetitions']} repetitions: "
+                  f"{100 * paired['best_q']['mean']:+.2f} +- {200 * paired['best_q']['sem']:.2f} "
+                  f"points at the best q, {100 * paired['at_exp1_q']['mean']:+.2f} +- "
+                  f"{200 * paired['at_exp1_q']['sem']:.2f} at exp. 1's q={paired['q_exp1']}"
+                  if paired else "")
 
     def say(ok: bool, text: str) -> str:
         return f"- {'reproduced' if ok else 'NOT reproduced'}: {text}"
@@ -355,7 +414,9 @@ def findings(results: dict) -> list[str]:
             "exp. 1, uMCA is the best method on both measures"),
         say(min(plateau["umca"], plateau["wmca"]) > plateau["pca"],
             f"plateau over q: q values within 1 point of the best: uMCA {plateau['umca']}, "
-            f"WMCA {plateau['wmca']}, PCA {plateau['pca']}"),
+            f"WMCA {plateau['wmca']}, PCA {plateau['pca']} (fall from the best to q={qs[-1]}: "
+            f"uMCA {tail['umca']:.1f}, WMCA {tail['wmca']:.1f}, PCA {tail['pca']:.1f} points; "
+            f"uMCA's q is capped at g)"),
         say(max(acc2[m] for m in ("umca", "wmca", "pca")) - min(acc2[m] for m in
                                                                 ("umca", "wmca", "pca")) < 0.03
             and min(acc2[m] for m in ("umca", "wmca", "pca")) > acc2["naive"],
@@ -364,12 +425,40 @@ def findings(results: dict) -> list[str]:
             f"{100 * acc2['naive']:.1f} %)"),
         say(acc1["wmca"] - acc3["wmca"] <= 0.03,
             f"exp. 3, WMCA stays within 3 points of exp. 1 ({100 * acc3['wmca']:.1f} vs "
-            f"{100 * acc1['wmca']:.1f} %)"),
+            f"{100 * acc1['wmca']:.1f} %{paired_txt})"),
         say(acc1["umca"] - acc3["umca"] > acc1["wmca"] - acc3["wmca"]
             and acc3["umca"] <= acc3["pca"] + 0.03,
             f"exp. 3, uMCA falls toward PCA ({100 * acc3['umca']:.1f} vs PCA "
             f"{100 * acc3['pca']:.1f} %, exp. 1 {100 * acc1['umca']:.1f} %)"),
     ]
+    w3 = results["experiment_3"]["methods"].get("wmca", {})
+    if "pairing" in w3:
+        pm = 100 * np.array(w3["pairing"]["mean"])
+        i3 = int(np.argmax(w3["accuracy"]["mean"]))
+        out.append(f"- diagnostic: in exp. 3 WMCA pairs a stroke with a strip of its own material "
+                   f"in {pm[i3]:.1f} % of its pairs at its best q={qs[i3]} ({pm.min():.1f}-"
+                   f"{pm.max():.1f} % over q; a random strip of the stroke's mixed group: "
+                   f"{100 * w3['pairing_chance']:.1f} %; exp. 1: 100 % by construction)")
+        if pm[i3] < 2 * 100 * w3["pairing_chance"]:
+            out.append(
+                "- why (exp. 3): WMCA does not find the pairings inside the mixed groups here (its "
+                "same-material rate stays near the random-strip rate), so the seed's mechanism "
+                "(good pairings recovered from mixed groups) is absent: WMCA's exp. 3 projection "
+                "is "
+                "learned from essentially random pairs and its accuracy sits near PCA's "
+                f"({100 * acc3['wmca']:.1f} vs {100 * acc3['pca']:.1f} %); whether it stays within "
+                "3 points of exp. 1 then depends on how far exp. 1 WMCA is above PCA "
+                f"({100 * (acc1['wmca'] - acc1['pca']):+.1f} points here), not on robustness")
+    if not min(plateau["umca"], plateau["wmca"]) > plateau["pca"] and tail["wmca"] > 3.0:
+        ib = int(np.argmax(e1["wmca"]["accuracy"]["mean"]))
+        out.append(
+            f"- why (plateau): WMCA peaks at q={qs[ib]} "
+            f"(g = {results['experiment_1']['n_materials']} groups) and then falls "
+            f"{tail['wmca']:.1f} points to q={qs[-1]}, as PCA falls "
+            f"{tail['pca']:.1f}: likely cause (not isolated): inside a material group every "
+            "strip is an equally right partner, so the directions WMCA adds beyond about g fit the "
+            "covariance of arbitrary within-material pairings, which shares no material "
+            "information between touch and vision; nothing in the objective keeps them out")
     return out
 
 
@@ -403,15 +492,23 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
             f"{' per q' if m == 'wmca' else ''} | {'-' if st_ is None else st_} |")
     lines += ["", "(seed WMCA accuracy: \"similar\" to uMCA's, no number given.)", "",
               "## Experiments 2 (unseen materials) and 3 (mixed groups)", "",
-              "| method | exp 1 acc % | exp 2 acc % (seed) | exp 3 acc % | exp 3 - exp 1 (pts) |",
-              "|---|---|---|---|---|"]
+              "| method | exp 1 acc % | exp 2 acc % (seed) | exp 3 acc % | exp 3 - exp 1 (pts) | "
+              "paired exp 3 - exp 1 (pts, +- 2 s.e.m.) |",
+              "|---|---|---|---|---|---|"]
+    paired = results.get("paired_exp3_minus_exp1", {})
     for m in e1["methods"]:
         a1, q1, _ = _best(e1["methods"][m], "accuracy", e1["qs"], True)
         a2, q2, _ = _best(e2["methods"][m], "accuracy", e2["qs"], True)
         a3, q3, _ = _best(e3["methods"][m], "accuracy", e3["qs"], True)
         seed2 = SEED_NUMBERS["exp2_accuracy"].get(m, "-")
+        pd_ = paired.get(m)
+        ptxt = (f"{100 * pd_['best_q']['mean']:+.2f} +- {200 * pd_['best_q']['sem']:.2f}"
+                if pd_ else "-")
         lines.append(f"| {m} | {100 * a1:.2f} (q={q1}) | {100 * a2:.2f} (q={q2}) ({seed2}) | "
-                     f"{100 * a3:.2f} (q={q3}) | {100 * (a3 - a1):+.2f} |")
+                     f"{100 * a3:.2f} (q={q3}) | {100 * (a3 - a1):+.2f} | {ptxt} |")
+    lines += ["", "Experiment 3 reuses experiment 1's learning halves and testing strokes in every "
+              "repetition (the seed: \"the testing set is the same as in the first experiment\"); "
+              "only the groups are mixed, so the last column is a paired difference."]
     lines += ["", "## The seed's findings on these data", "", *findings(results)]
     sp = results["speed"]
     lines += ["", "## Learning speed (median of repeated fits, one process)", "",
@@ -515,6 +612,10 @@ def main(argv: list[str] | None = None) -> dict:
     results["dataset_summary"] = " ".join(x for x in (_dataset_summary(ds), args.note) if x)
     for exp in (1, 2, 3):
         results[f"experiment_{exp}"] = run_experiment(exp, F, qs, reps, args.seed)
+    results["paired_exp3_minus_exp1"] = paired_drop(results)
+    for exp in (1, 2, 3):
+        for entry in results[f"experiment_{exp}"]["methods"].values():
+            entry.pop("_accuracy_runs", None)
     results["speed"] = time_learning(F, args.speed_repeats, args.seed)
     RESULTS.mkdir(parents=True, exist_ok=True)
     fig = RESULTS / f"{name}.png"
