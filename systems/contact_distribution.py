@@ -42,6 +42,7 @@ All pairs share one pass through a cache entry, so evaluating every output costs
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -59,9 +60,8 @@ from pydrake.systems.framework import (
 from models.contact_kernel import (
     CONTACT_DISTRIBUTION_SIZE,
     ContactDistribution,
-    distribution_vector,
 )
-from systems.hydroelastic_faces import parse_contact_lcm, read_surface_faces
+from systems.hydroelastic_faces import read_surface_faces, scan_contact_lcm, surface_face_moments
 
 try:  # pydrake's C++ serializer of the contact-results LCM message (one call -> bytes)
     from drake import lcmt_contact_results_for_viz
@@ -247,6 +247,7 @@ class ContactDistributions(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults())
         )
         self._serializer = None if _LCM_SERIALIZER is None else _LCM_SERIALIZER()
+        self._name_cache: dict = {}  # raw surface-header names -> decoded keys (bulk path)
         self._lcm_port = None
         if self._serializer is not None:
             self._lcm_port = self.DeclareAbstractInputPort(
@@ -342,23 +343,38 @@ class ContactDistributions(LeafSystem):
                 area[k] += total_area
 
     def _hydro_from_lcm(self, context, points, weights, force, area) -> None:
-        """Hydroelastic faces decoded in bulk from the serialised contact-results message."""
+        """Hydroelastic faces decoded in bulk from the serialised contact-results message.
+
+        One C++ serialisation, a header scan that decodes each geometry pair's names once
+        (cached), then all wanted surfaces' faces in one vectorised pass. The patch normal of a
+        surface is ``sum_f w_f n_f`` with ``w_f = max(p_f, 0) A_f``, computed as
+        ``sum_f max(p_f, 0) (2 A_f n_f)`` (the same direction, no per-face normalisation).
+        """
         buf = self._serializer.Serialize(self._lcm_port.EvalAbstract(context))
+        chunks = scan_contact_lcm(buf, self._wanted, self._name_cache)
+        if not chunks:
+            return
+        centroids, areas, pressure, area_vectors, counts = surface_face_moments(buf, chunks)
+        p_pos = np.maximum(pressure, 0.0)
+        w_all = p_pos * areas
         body_key, point_key = self._body_key, self._point_key
-
-        def wanted(key1, key2):
-            return (body_key.get(key1), body_key.get(key2)) in point_key
-
-        for sf in parse_contact_lcm(buf, wanted):
-            ks = point_key[(body_key[sf.body1], body_key[sf.body2])]
-            w = np.maximum(sf.pressure, 0.0) * sf.areas
-            fn = _bulk_normal_force(sf.force, sf.normals, w)
-            total_area = float(sf.areas.sum())
+        f0 = 0
+        for chunk, nf in zip(chunks, counts, strict=True):
+            f1 = f0 + nf
+            ks = point_key[(body_key[chunk[0]], body_key[chunk[1]])]
+            n = p_pos[f0:f1] @ area_vectors[f0:f1]
+            norm = math.sqrt(n @ n)
+            fn = float(np.frombuffer(buf, ">f8", 3, chunk[2]) @ n) / norm if norm > 0 else 0.0
+            total_area = float(areas[f0:f1].sum())
             for k in ks:
-                points[k].append(sf.centroids)
-                weights[k].append(w)
+                points[k].append(centroids[f0:f1])
+                weights[k].append(w_all[f0:f1])
                 force[k] += fn
                 area[k] += total_area
+            f0 = f1
+
+    def _wanted(self, key1, key2) -> bool:
+        return (self._body_key.get(key1), self._body_key.get(key2)) in self._point_key
 
     def _sample(self, context: Context, discrete_state) -> None:
         discrete_state.set_value(self._state_index, self._cache.Eval(context).ravel())
@@ -398,12 +414,38 @@ class ContactDistributions(LeafSystem):
             P = points[k][0] if len(points[k]) == 1 else np.concatenate(points[k])
             W = weights[k][0] if len(weights[k]) == 1 else np.concatenate(weights[k])
             body = self._frame_bodies[k]
+            X_WF = None
             if body is not None:
                 if poses is None:
                     poses = self._poses_port.Eval(context)
-                P = points_in_frame(P, poses[body])
-            out[k] = distribution_vector(P, W, force[k], area[k])
+                X_WF = poses[body]
+            _fill_distribution(out[k], P, W, force[k], area[k], X_WF)
         return out
+
+
+def _fill_distribution(out: np.ndarray, P: np.ndarray, W: np.ndarray, normal_force: float,
+                       area: float, X_WF) -> None:
+    """Write the 15-vector of world points ``P`` (F, 3) with weights ``W`` (F,) into ``out``.
+
+    The same numbers as ``distribution_vector(points_in_frame(P, X_WF), W, ...)`` (to rounding):
+    the weighted mean and covariance are computed in the world and then expressed in frame F
+    (``R' (m - p)``, ``R' S R``), which costs a few 3 x 3 products instead of a pass over the
+    points. A zero total weight weights the points equally; ``X_WF=None`` keeps the world frame.
+    """
+    total = float(W.sum())
+    w = W / total if total > 0 else np.full(len(W), 1.0 / len(W))
+    mean = w @ P
+    d = P - mean
+    cov = (d.T * w) @ d
+    if X_WF is not None:
+        R = X_WF.rotation().matrix()
+        mean = (mean - X_WF.translation()) @ R
+        cov = R.T @ cov @ R
+    out[0] = 1.0
+    out[1] = normal_force
+    out[2] = area
+    out[3:6] = mean
+    out[6:] = (0.5 * (cov + cov.T)).ravel()
 
 
 def points_in_frame(p_W: np.ndarray, X_WF) -> np.ndarray:
@@ -412,13 +454,6 @@ def points_in_frame(p_W: np.ndarray, X_WF) -> np.ndarray:
     Row-wise ``p_F = R_WF' (p_W - p_WF)``: one matrix product for all points.
     """
     return (p_W - X_WF.translation()) @ X_WF.rotation().matrix()
-
-
-def _bulk_normal_force(force: np.ndarray, normals: np.ndarray, weights: np.ndarray) -> float:
-    """``F . n`` with ``n`` the unit ``p A``-weighted mean normal of all faces."""
-    n = weights @ normals
-    norm = float(np.sqrt(n @ n))
-    return float(force @ n) / norm if norm > 0 else 0.0
 
 
 def _normal_force(f_Ac_W: np.ndarray, surface, weights: np.ndarray) -> float:

@@ -27,6 +27,9 @@ __all__ = [
     "polygon_moments",
     "polygon_starts",
     "read_surface_faces",
+    "scan_contact_lcm",
+    "sequential_polygon_moments",
+    "surface_face_moments",
 ]
 
 _FINGERPRINT = 8
@@ -134,6 +137,66 @@ def polygon_moments(
     return centroids, areas, pressure, normals
 
 
+def sequential_polygon_moments(
+    X: np.ndarray, counts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Moments of convex planar polygons that own consecutive vertices (Drake's contact surfaces).
+
+    Drake's ``PolyMeshBuilder`` gives every contact polygon its own vertices, in order: polygon
+    ``f`` is vertices ``o_f .. o_f + counts[f] - 1`` with ``o_f = sum(counts[:f])``. The fan
+    triangles ``(o_f, k, next(k))`` (``next`` cyclic within the polygon) then need no index
+    arithmetic per triangle: the first and last vertex give zero-area triangles, all others the
+    fan of :func:`polygon_moments`. Rows, not columns, hold the coordinates so that every numpy
+    operation runs on contiguous memory (a handful of ~0.5 us operations for ~200 vertices).
+
+    Parameters
+    ----------
+    X : ndarray, shape (4, V)
+        Vertex positions (rows 0-2) and a field linear on each polygon (row 3), C-contiguous.
+    counts : ndarray of int, shape (F,)
+        Vertices per polygon (>= 3), ``sum(counts) == V``.
+
+    Returns
+    -------
+    centroids : ndarray, shape (F, 3)
+        Area centroids (a transposed view).
+    areas : ndarray, shape (F,)
+    field : ndarray, shape (F,)
+        The field at the centroids.
+    area_vectors : ndarray, shape (F, 3)
+        ``sum_t (b - a) x (c - a)`` over the fan: ``2 A_f n_f`` (unit normal ``n_f``).
+    """
+    F = len(counts)
+    V = X.shape[1]
+    first = np.zeros(F, dtype=np.intp)
+    np.cumsum(counts[:-1], out=first[1:])
+    owner = np.repeat(first, counts)
+    nxt = np.arange(1, V + 1)
+    nxt[first + counts - 1] = first
+    Xo = X.take(owner, axis=1)
+    Xn = X.take(nxt, axis=1)
+    e1 = X[:3] - Xo[:3]
+    e2 = Xn[:3] - Xo[:3]
+    rows = np.empty((8, V))
+    rows[5:] = e1.take(_CYCLE_1, axis=0) * e2.take(_CYCLE_2, axis=0)
+    rows[5:] -= e1.take(_CYCLE_2, axis=0) * e2.take(_CYCLE_1, axis=0)
+    cross = rows[5:]
+    double_area = np.sqrt((cross * cross).sum(axis=0))
+    rows[0] = double_area
+    # triangle area x (sum of its 3 vertices) / 3 = area x centroid (and x mean field value)
+    Xo += X
+    Xo += Xn
+    np.multiply(Xo, double_area * (1.0 / 6.0), out=rows[1:5])
+    sums = np.add.reduceat(rows, first, axis=1)
+    areas = 0.5 * sums[0]
+    moments = sums[1:5] / np.where(areas > 0, areas, 1.0)
+    return moments[:3].T, areas, moments[3], sums[5:].T
+
+
+_CYCLE_1 = np.array([1, 2, 0])
+_CYCLE_2 = np.array([2, 0, 1])
+
+
 def _read_string(buf: bytes, offset: int) -> tuple[str, int]:
     (length,) = struct.unpack_from(">I", buf, offset)
     offset += 4
@@ -156,75 +219,173 @@ def parse_contact_lcm(buf: bytes, wanted=None) -> list[SurfaceFaces]:
     list of SurfaceFaces
         Point contacts in the message are skipped (read them from ``ContactResults``).
     """
-    off = _FINGERPRINT + 8  # fingerprint, int64 timestamp
-    (num_pp,) = struct.unpack_from(">i", buf, off)
-    off += 4
-    for _ in range(num_pp):
-        off += 8  # timestamp
-        _, off = _read_string(buf, off)
-        _, off = _read_string(buf, off)
-        off += 72  # contact point, force, normal
-    (num_hydro,) = struct.unpack_from(">i", buf, off)
-    off += 4
-    keys, forces, chunks = [], [], []
-    n_vertices = 0
-    n_ints = 0
-    for _ in range(num_hydro):
-        _, off = _read_string(buf, off)  # geometry1 name
-        body1, off = _read_string(buf, off)
-        model1, off = _read_string(buf, off)
-        off += 5  # body1_unique (int8), collision_count1 (int32)
-        _, off = _read_string(buf, off)
-        body2, off = _read_string(buf, off)
-        model2, off = _read_string(buf, off)
-        off += 5
-        force = np.frombuffer(buf, ">f8", 3, off + 24).astype(float)  # after centroid_W
-        off += 72
-        (nq,) = struct.unpack_from(">i", buf, off)
-        off += 4 + 72 * nq
-        (nv,) = struct.unpack_from(">i", buf, off)
-        off += 4
-        v_off, p_off = off, off + 24 * nv
-        off = p_off + 8 * nv
-        (npd,) = struct.unpack_from(">i", buf, off)
-        off += 4
-        pd_off = off
-        off += 4 * npd
-        key1, key2 = (model1, body1), (model2, body2)
-        if wanted is not None and not wanted(key1, key2):
-            continue
-        if nv == 0 or npd == 0:
-            continue
-        poly = np.frombuffer(buf, ">i4", npd, pd_off)
-        starts = polygon_starts(poly)
-        keys.append((key1, key2))
-        forces.append(force)
-        chunks.append((v_off, p_off, nv, poly, starts, n_vertices, n_ints))
-        n_vertices += nv
-        n_ints += npd
+    chunks = scan_contact_lcm(buf, wanted)
     if not chunks:
         return []
-    # one vectorised pass over all wanted surfaces: indices shifted by each surface's vertex offset
-    vertices = np.empty((n_vertices, 3))
-    vertex_p = np.empty(n_vertices)
-    poly_all = np.empty(n_ints, dtype=np.intp)
-    starts_all = []
-    for v_off, p_off, nv, poly, starts, v0, i0 in chunks:
-        vertices[v0 : v0 + nv] = np.frombuffer(buf, ">f8", 3 * nv, v_off).reshape(nv, 3)
-        vertex_p[v0 : v0 + nv] = np.frombuffer(buf, ">f8", nv, p_off)
-        poly_all[i0 : i0 + len(poly)] = poly
-        poly_all[i0 : i0 + len(poly)] += v0
-        poly_all[[i0 + s for s in starts]] -= v0  # counts are not indices
-        starts_all += [i0 + s for s in starts]
-    centroids, areas, pressure, normals = polygon_moments(vertices, vertex_p, poly_all, starts_all)
+    centroids, areas, pressure, area_vectors, counts = surface_face_moments(buf, chunks)
+    norm = np.sqrt(np.einsum("ij,ij->i", area_vectors, area_vectors))
+    normals = area_vectors / np.where(norm > 0, norm, 1.0)[:, None]
     out = []
     f0 = 0
-    for (key1, key2), force, chunk in zip(keys, forces, chunks, strict=True):
-        f1 = f0 + len(chunk[4])
-        out.append(SurfaceFaces(key1, key2, centroids[f0:f1], areas[f0:f1], pressure[f0:f1],
-                                normals[f0:f1], force))
+    for chunk, n in zip(chunks, counts, strict=True):
+        f1 = f0 + n
+        force = np.frombuffer(buf, ">f8", 3, chunk[2]).astype(float)
+        out.append(SurfaceFaces(chunk[0], chunk[1], centroids[f0:f1], areas[f0:f1],
+                                pressure[f0:f1], normals[f0:f1], force))
         f0 = f1
     return out
+
+
+_INT = struct.Struct(">i")
+
+
+def scan_contact_lcm(buf: bytes, wanted=None, cache: dict | None = None) -> list[tuple]:
+    """Locate the hydroelastic surfaces of a serialised ``lcmt_contact_results_for_viz``.
+
+    Only the lengths are read; a surface's six name strings are decoded once per distinct
+    geometry pair when ``cache`` (a dict kept by the caller) is given.
+
+    Parameters
+    ----------
+    buf : bytes
+        The serialised message (with its 8-byte fingerprint).
+    wanted : callable, optional
+        ``wanted(body1, body2) -> bool`` on ``(model, body)`` name pairs.
+    cache : dict, optional
+        Raw name bytes -> ``(body1, body2, accepted)``, filled on the way.
+
+    Returns
+    -------
+    list of tuple
+        ``(body1, body2, force_offset, vertex_offset, n_vertices, poly_offset, n_poly_ints)`` of
+        each accepted, non-empty surface (byte offsets into ``buf``).
+    """
+    unpack = _INT.unpack_from
+    off = _FINGERPRINT + 8  # fingerprint, int64 timestamp
+    (num_pp,) = unpack(buf, off)
+    off += 4
+    for _ in range(num_pp):
+        off += 8
+        off += 4 + unpack(buf, off)[0]
+        off += 4 + unpack(buf, off)[0]
+        off += 72
+    (num_hydro,) = unpack(buf, off)
+    off += 4
+    out = []
+    for _ in range(num_hydro):
+        start = off
+        off += 4 + unpack(buf, off)[0]
+        off += 4 + unpack(buf, off)[0]
+        off += 4 + unpack(buf, off)[0]
+        off += 5  # body1_unique (int8), collision_count1 (int32)
+        off += 4 + unpack(buf, off)[0]
+        off += 4 + unpack(buf, off)[0]
+        off += 4 + unpack(buf, off)[0]
+        off += 5
+        names = buf[start:off]
+        entry = cache.get(names) if cache is not None else None
+        if entry is None:
+            o = start
+            _, o = _read_string(buf, o)
+            body1, o = _read_string(buf, o)
+            model1, o = _read_string(buf, o)
+            _, o = _read_string(buf, o + 5)
+            body2, o = _read_string(buf, o)
+            model2, o = _read_string(buf, o)
+            key1, key2 = (model1, body1), (model2, body2)
+            entry = (key1, key2, wanted is None or bool(wanted(key1, key2)))
+            if cache is not None:
+                cache[names] = entry
+        force_off = off + 24  # after centroid_W
+        off += 72
+        off += 4 + 72 * unpack(buf, off)[0]  # quadrature points
+        (nv,) = unpack(buf, off)
+        off += 4
+        v_off = off
+        off += 32 * nv  # positions (3 doubles) then pressure (1 double) per vertex
+        (npd,) = unpack(buf, off)
+        off += 4
+        if entry[2] and nv and npd:
+            out.append((entry[0], entry[1], force_off, v_off, nv, off, npd))
+        off += 4 * npd
+    return out
+
+
+def _sequential_counts(pd: list, n_vertices: int) -> list | None:
+    """Vertex counts of Drake's polygon encoding if every polygon owns consecutive vertices.
+
+    Checks the first and last vertex index of each polygon against the running vertex count and
+    that the polygons use all ``n_vertices`` vertices (Drake's ``PolyMeshBuilder`` layout);
+    returns ``None`` otherwise (e.g. triangle surfaces sharing vertices).
+    """
+    counts = []
+    i = 0
+    v = 0
+    n = len(pd)
+    while i < n:
+        c = pd[i]
+        if c < 3 or i + c >= n or pd[i + 1] != v or pd[i + c] != v + c - 1:
+            return None
+        counts.append(c)
+        v += c
+        i += c + 1
+    return counts if v == n_vertices else None
+
+
+def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
+    """Face moments of the surfaces located by :func:`scan_contact_lcm`, in one batch.
+
+    Returns
+    -------
+    centroids : ndarray, shape (F, 3)
+        Face area centroids, world frame (m), all surfaces concatenated.
+    areas : ndarray, shape (F,)
+        Face areas (m^2).
+    pressure : ndarray, shape (F,)
+        Pressure at the centroids (Pa).
+    area_vectors : ndarray, shape (F, 3)
+        Twice the area times the unit normal of each face (m^2).
+    face_counts : list of int
+        Faces per surface (to split the arrays).
+    """
+    n_vertices = sum(c[4] for c in chunks)
+    X = np.empty((4, n_vertices))
+    polys, face_counts, all_counts = [], [], []
+    sequential = True
+    v0 = 0
+    for chunk in chunks:
+        v_off, nv, pd_off, npd = chunk[3:7]
+        X[:3, v0 : v0 + nv] = np.frombuffer(buf, ">f8", 3 * nv, v_off).reshape(nv, 3).T
+        X[3, v0 : v0 + nv] = np.frombuffer(buf, ">f8", nv, v_off + 24 * nv)
+        poly = np.frombuffer(buf, ">i4", npd, pd_off)
+        counts = _sequential_counts(poly.tolist(), nv) if sequential else None
+        if counts is None:
+            sequential = False
+            face_counts.append(len(polygon_starts(poly)))
+        else:
+            all_counts += counts
+            face_counts.append(len(counts))
+        polys.append((poly, v0))
+        v0 += nv
+    if sequential:
+        centroids, areas, pressure, area_vectors = sequential_polygon_moments(
+            X, np.array(all_counts, dtype=np.intp)
+        )
+        return centroids, areas, pressure, area_vectors, face_counts
+    # general layout: vertex indices shifted by each surface's vertex offset
+    poly_all = np.concatenate([poly.astype(np.intp) for poly, _ in polys])
+    starts_all = []
+    i0 = 0
+    for poly, v0 in polys:
+        S = np.asarray(polygon_starts(poly), dtype=np.intp) + i0
+        poly_all[i0 : i0 + len(poly)] += v0
+        poly_all[S] -= v0  # counts are not indices
+        starts_all.append(S)
+        i0 += len(poly)
+    centroids, areas, pressure, normals = polygon_moments(
+        X[:3].T, X[3], poly_all, np.concatenate(starts_all)
+    )
+    return centroids, areas, pressure, normals * (2.0 * areas)[:, None], face_counts
 
 
 def read_surface_faces(surface) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
