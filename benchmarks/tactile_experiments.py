@@ -192,8 +192,13 @@ def _cca_weights(X: np.ndarray, Y: np.ndarray, gx: np.ndarray, gy: np.ndarray, q
 
 
 def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator,
-                   methods: tuple[str, ...], clustering: bool, n_clusters: int) -> dict:
-    """Accuracy (and entropy) per method and q for one split; learning times in seconds."""
+                   methods: tuple[str, ...], clustering: bool, n_clusters: int,
+                   anneal_to_zero: bool = False) -> dict:
+    """Accuracy (and entropy) per method and q for one split; learning times in seconds.
+
+    WMCA is fitted anew for every q (Algorithm 5 takes q as input: the pairing is inferred with
+    the q-dimensional projections); ``anneal_to_zero`` is passed to ``WeaklyPairedMCA``.
+    """
     X, Y = F["X"], F["Y"]
     Xl, Yl = X[split["x_idx"]], Y[split["y_idx"]]
     gx, gy = split["gx"], split["gy"]
@@ -239,7 +244,8 @@ def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator
                 score(m, (Xt - mean) @ w[:, :min(q, w.shape[1])])
         if "wmca" in methods:
             t = time.perf_counter()
-            w = WeaklyPairedMCA(min(q, len(Xl), Yl.shape[1])).fit(Xl, Yl, gx, gy)
+            w = WeaklyPairedMCA(min(q, len(Xl), Yl.shape[1]),
+                                anneal_to_zero=anneal_to_zero).fit(Xl, Yl, gx, gy)
             out["wmca"]["seconds"].append(time.perf_counter() - t)
             out["wmca"]["pairing"].append(float(np.mean(xm[w.x_pairs_] == ym[w.y_pairs_])))
             score("wmca", w.transform(Xt))
@@ -247,7 +253,8 @@ def evaluate_split(F: dict, split: dict, qs: list[int], rng: np.random.Generator
 
 
 def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int,
-                   methods: tuple[str, ...] = METHODS, progress: bool = True) -> dict:
+                   methods: tuple[str, ...] = METHODS, progress: bool = True,
+                   anneal_to_zero: bool = False) -> dict:
     """Mean and standard error over repetitions of accuracy (and entropy for exp 1) per q."""
     n_mat = len(np.unique(F["stroke_material"]))
     runs = []
@@ -256,7 +263,7 @@ def run_experiment(exp: int, F: dict, qs: list[int], repetitions: int, seed: int
         split = make_split(exp, F, rng)
         n_clusters = len(np.unique(F["stroke_material"][split["test_idx"]]))
         runs.append(evaluate_split(F, split, qs, rng, methods, clustering=(exp == 1),
-                                   n_clusters=n_clusters))
+                                   n_clusters=n_clusters, anneal_to_zero=anneal_to_zero))
     res = {"qs": qs, "n_materials": n_mat, "repetitions": repetitions, "methods": {}}
     for m in methods:
         entry = {}
@@ -305,7 +312,7 @@ def paired_drop(results: dict) -> dict:
 
 
 # --------------------------------------------------------------------------- speed
-def time_learning(F: dict, repeats: int, seed: int) -> dict:
+def time_learning(F: dict, repeats: int, seed: int, anneal_to_zero: bool = False) -> dict:
     """Median learning time of WMCA (q = 16 and q = max) and uMCA on an experiment-1 split."""
     rng = np.random.default_rng([seed, 99])
     split = make_split(1, F, rng)
@@ -320,8 +327,8 @@ def time_learning(F: dict, repeats: int, seed: int) -> dict:
     out = {"x_shape": list(Xl.shape), "y_shape": list(Yl.shape), "groups": g}
     q_hi = min(55, len(Xl), Xl.shape[1], Yl.shape[1])
     q_lo = min(16, q_hi)
-    fits = [(f"wmca_q{q_lo}", lambda: WeaklyPairedMCA(q_lo)),
-            (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi)),
+    fits = [(f"wmca_q{q_lo}", lambda: WeaklyPairedMCA(q_lo, anneal_to_zero=anneal_to_zero)),
+            (f"wmca_q{q_hi}", lambda: WeaklyPairedMCA(q_hi, anneal_to_zero=anneal_to_zero)),
             (f"umca_q{min(16, g)}", lambda: MeanMCA(min(16, g)))]
     for name, make in dict(fits).items():
         ts = []
@@ -474,6 +481,7 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
              "strokes (mean over repetitions, best q; +- 2 s.e.m.). Entropy: k-means with c = "
              "n_materials clusters, H(material | cluster) in bits.", "",
              *([results["dataset_summary"], ""] if results.get("dataset_summary") else []),
+             *([results["wmca_schedule"] + ".", ""] if results.get("wmca_schedule") else []),
              "## Experiment 1 (performance) beside the seed", "",
              "| method | accuracy % (best q) | seed % | entropy (best q) | seed | "
              "q within 1 pt of best | learning ms (median) | seed ms |",
@@ -567,6 +575,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--hum-level", type=float, default=None,
                    help="synthetic data only: motor hum relative to the texture (default 1)")
     p.add_argument("--quick", action="store_true", help="5 repetitions, 12 values of q")
+    p.add_argument("--anneal-to-zero", action="store_true",
+                   help="WMCA levels from 1 to 0 inclusive, projections of the hard pairing (not "
+                        "the seed's Algorithm 5, which stops at eta = 0.1); file stem "
+                        "*_anneal_to_zero")
     p.add_argument("--small", action="store_true", help="small synthetic set (tests)")
     p.add_argument("--name", default=None, help="output file stem")
     p.add_argument("--speed-repeats", type=int, default=21)
@@ -590,6 +602,7 @@ def main(argv: list[str] | None = None) -> dict:
     synthetic = bool(ds.get("synthetic", False))
     # simulated results are the main report; synthetic ones go to *_synthetic
     name = args.name or ("tactile_experiments" + ("_synthetic" if synthetic else "")
+                         + ("_anneal_to_zero" if args.anneal_to_zero else "")
                          + ("_quick" if args.quick else ""))
     label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation"
              + (f", hum_level={args.hum_level})" if args.hum_level is not None else ")")
@@ -609,14 +622,20 @@ def main(argv: list[str] | None = None) -> dict:
                "seed_numbers": SEED_NUMBERS,
                "machine": f"{platform.processor() or platform.machine()}, Python "
                           f"{platform.python_version()}, numpy {np.__version__}"}
+    results["wmca_schedule"] = (
+        "WMCA annealing: eta = 1, 0.889, ..., 0 (ten levels, 0 included), projections of the hard "
+        "pairing (--anneal-to-zero; not the seed's Algorithm 5)" if args.anneal_to_zero else
+        "WMCA annealing as Algorithm 5 ('while eta > 0'): eta = 1, 0.9, ..., 0.1, projections of "
+        "the last level (0.1 Pi_bar + 0.9 Pi_a)")
     results["dataset_summary"] = " ".join(x for x in (_dataset_summary(ds), args.note) if x)
     for exp in (1, 2, 3):
-        results[f"experiment_{exp}"] = run_experiment(exp, F, qs, reps, args.seed)
+        results[f"experiment_{exp}"] = run_experiment(exp, F, qs, reps, args.seed,
+                                                      anneal_to_zero=args.anneal_to_zero)
     results["paired_exp3_minus_exp1"] = paired_drop(results)
     for exp in (1, 2, 3):
         for entry in results[f"experiment_{exp}"]["methods"].values():
             entry.pop("_accuracy_runs", None)
-    results["speed"] = time_learning(F, args.speed_repeats, args.seed)
+    results["speed"] = time_learning(F, args.speed_repeats, args.seed, args.anneal_to_zero)
     RESULTS.mkdir(parents=True, exist_ok=True)
     fig = RESULTS / f"{name}.png"
     results["figure"] = str(fig.relative_to(RESULTS.parent.parent))

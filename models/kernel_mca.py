@@ -20,6 +20,7 @@ import numpy as np
 from models.mca import (
     _check_q,
     _group_sums,
+    annealing_schedule,
     check_weakly_paired,
     mca_directions,
     weakly_paired_directions,
@@ -168,16 +169,17 @@ class KernelMeanMCA(_KernelProjection):
 class KernelWeaklyPairedMCA(_KernelProjection):
     """Kernel WMCA with deterministic annealing (eq. 6.3 solved by the alternation of Algorithm 5).
 
-    Extra parameters ``n_annealing_steps``, ``max_iter``, ``tol`` as in
+    Extra parameters ``n_annealing_steps``, ``anneal_to_zero``, ``max_iter``, ``tol`` as in
     :class:`models.mca.WeaklyPairedMCA`; extra attributes ``x_pairs_``, ``y_pairs_``,
     ``objective_``, ``objective_trace_``, ``eta_trace_``.
     """
 
     def __init__(self, n_components: int = 2, kernel: str | Callable = "rbf",
                  gamma: float | None = None, eig_tol: float = 1e-10, n_annealing_steps: int = 10,
-                 max_iter: int = 100, tol: float = 1e-10) -> None:
+                 anneal_to_zero: bool = False, max_iter: int = 100, tol: float = 1e-10) -> None:
         super().__init__(n_components, kernel, gamma, eig_tol)
         self.n_annealing_steps = n_annealing_steps
+        self.anneal_to_zero = anneal_to_zero
         self.max_iter = max_iter
         self.tol = tol
 
@@ -187,10 +189,7 @@ class KernelWeaklyPairedMCA(_KernelProjection):
         self._views(X, Y)
         zx, zy = self.x_view_.Z, self.y_view_.Z
         q = _check_q(self.n_components, min(zx.shape[1], zy.shape[1]), "rank of the kernels")
-        steps = int(self.n_annealing_steps)
-        if steps < 1:
-            raise ValueError(f"n_annealing_steps must be >= 1, got {self.n_annealing_steps}")
-        schedule = np.linspace(1.0, 0.0, steps) if steps > 1 else np.array([0.0])
+        schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         res = weakly_paired_directions(zx, zy, ix, iy, q, schedule, int(self.max_iter),
                                        float(self.tol))
         self._set_duals(res["U"], res["V"])

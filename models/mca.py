@@ -4,7 +4,11 @@
 - :class:`MeanMCA` (uMCA, Algorithm 4): MCA on the group means; ``partial_fit`` streams the means.
 - :class:`WeaklyPairedMCA` (WMCA, Algorithm 5): alternates MCA on ``X' Pi Y`` with a per-group
   linear assignment for the pairing matrix ``Pi``, under deterministic annealing
-  ``Pi <- eta Pi_bar + (1 - eta) Pi`` with ``eta`` falling from 1 to 0.
+  ``Pi <- eta Pi_bar + (1 - eta) Pi`` with ``eta`` falling from 1 towards 0. As Algorithm 5
+  ("while eta > 0: run alternating maximisation; reduce eta"), the ten-step schedule is
+  ``eta = 1, 0.9, ..., 0.1`` and the projections are those of the last level (``eta = 0.1``);
+  ``anneal_to_zero=True`` instead spaces the levels from 1 to 0 inclusive and returns the
+  projections of the hard pairing (``eta = 0``).
 
 Samples are rows (the thesis writes them as columns). Kernel versions are in
 :mod:`models.kernel_mca`, the m-modality extension (section 6.3.4) in
@@ -28,6 +32,7 @@ from models.validation import check_array
 
 __all__ = [
     "mca_directions",
+    "annealing_schedule",
     "weakly_paired_directions",
     "check_weakly_paired",
     "MCA",
@@ -113,6 +118,28 @@ def mca_directions(
     return U, V, s[:q]
 
 
+def annealing_schedule(n_steps: int, anneal_to_zero: bool = False) -> np.ndarray:
+    """The values of ``eta`` of WMCA's deterministic annealing, shape (n_steps,).
+
+    Algorithm 5 starts at ``eta = 1`` and runs the alternating maximisation *while eta > 0*,
+    reducing ``eta`` after each run; the seed's ten-step cooling schedule from one to zero is thus
+    ``1, 0.9, ..., 0.1`` (``1 - k / n_steps``), the last run at ``eta = 1 / n_steps``. With
+    ``anneal_to_zero`` the ``n_steps`` levels are evenly spaced from 1 to 0 inclusive (a final run
+    on the hard pairing); a single level is then ``eta = 0`` (no annealing).
+
+    Raises
+    ------
+    ValueError
+        ``n_steps`` is not an integer >= 1.
+    """
+    if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+        raise ValueError(f"n_annealing_steps must be an integer >= 1, got {n_steps!r}")
+    n = int(n_steps)
+    if anneal_to_zero:
+        return np.linspace(1.0, 0.0, n) if n > 1 else np.array([0.0])
+    return 1.0 - np.arange(n) / n
+
+
 def weakly_paired_directions(
     X: np.ndarray, Y: np.ndarray, x_group_index: np.ndarray, y_group_index: np.ndarray, q: int,
     schedule: Sequence[float], max_iter: int = 100, tol: float = 1e-10,
@@ -137,7 +164,8 @@ def weakly_paired_directions(
         Group of each sample, in ``0 .. g-1``; every group occurs in both.
     q : int
     schedule : sequence of float
-        Values of ``eta`` (e.g. ten from 1 to 0).
+        Values of ``eta`` (:func:`annealing_schedule`); the projections returned are those of the
+        last level's ``Pi = eta Pi_bar + (1 - eta) Pi_a``.
     max_iter : int
         Maximum alternating rounds per level.
     tol : float
@@ -145,8 +173,9 @@ def weakly_paired_directions(
 
     Returns
     -------
-    dict with ``U`` (d, q), ``V`` (d', q), ``x_pairs`` and ``y_pairs`` (the final assignment,
-    sample indices), ``objective`` (the true objective at ``eta = 0``), ``objective_trace`` and
+    dict with ``U`` (d, q), ``V`` (d', q), ``x_pairs`` and ``y_pairs`` (the final assignment
+    ``Pi_a``, sample indices), ``objective`` (``J`` of ``U, V`` at the last level; the true
+    objective when the schedule ends at ``eta = 0``), ``objective_trace`` and
     ``eta_trace`` (J after every half step, and the level it belongs to), ``n_iter`` per level.
     """
     qx, zx = _row_space(X)
@@ -195,8 +224,9 @@ def weakly_paired_directions(
                 break
             prev = j_val
         n_iter.append(it)
-    c0 = zx[rows].T @ zy[cols]
-    u, s, v = _top_svd(c0, q)  # final W for the final pairing (eta = 0)
+    eta_last = float(schedule[-1])
+    c_last = eta_last * c_bar + (1.0 - eta_last) * (zx[rows].T @ zy[cols])
+    u, s, v = _top_svd(c_last, q)  # final W: step 1 on the last level's pairing
     U = u if qx is None else qx @ u
     V = v if qy is None else qy @ v
     U, V = _sign_fix(U, V)
@@ -448,7 +478,11 @@ class WeaklyPairedMCA(_LinearProjection):
     n_components : int
         Output dimensionality q, ``q <= min(n, n', d, d')``.
     n_annealing_steps : int
-        Number of ``eta`` values, evenly spaced from 1 down to 0 inclusive (seed: ten).
+        Number of ``eta`` levels (seed: ten, ``eta = 1, 0.9, ..., 0.1``; see
+        :func:`annealing_schedule`).
+    anneal_to_zero : bool
+        Space the levels from 1 to 0 inclusive and return the projections of the hard pairing
+        (not the seed's Algorithm 5, which stops once ``eta`` reaches 0).
     max_iter : int
         Maximum alternating rounds per annealing level.
     tol : float
@@ -461,7 +495,8 @@ class WeaklyPairedMCA(_LinearProjection):
     x_pairs_, y_pairs_ : numpy.ndarray of int, shape (n_pairs,)
         Inferred strong pairings: row ``x_pairs_[k]`` of X with row ``y_pairs_[k]`` of Y.
     objective_ : float
-        ``tr(W' X' Pi Y W')`` for the final pairing (eta = 0).
+        ``tr(W' X' Pi Y W')`` at the last annealing level, ``Pi = eta Pi_bar + (1 - eta) Pi_a``
+        (the hard pairing's objective when ``anneal_to_zero``).
     objective_trace_ : numpy.ndarray
         The objective after every half step (step 1 and step 2) of the alternating maximisation.
     eta_trace_ : numpy.ndarray
@@ -473,10 +508,11 @@ class WeaklyPairedMCA(_LinearProjection):
 
     _KIND = "WeaklyPairedMCA"
 
-    def __init__(self, n_components: int = 2, n_annealing_steps: int = 10, max_iter: int = 100,
-                 tol: float = 1e-10) -> None:
+    def __init__(self, n_components: int = 2, n_annealing_steps: int = 10,
+                 anneal_to_zero: bool = False, max_iter: int = 100, tol: float = 1e-10) -> None:
         self.n_components = n_components
         self.n_annealing_steps = n_annealing_steps
+        self.anneal_to_zero = anneal_to_zero
         self.max_iter = max_iter
         self.tol = tol
 
@@ -486,10 +522,7 @@ class WeaklyPairedMCA(_LinearProjection):
         X, Y, ix, iy, _ = check_weakly_paired(X, Y, x_groups, y_groups)
         q = _check_q(self.n_components, min(X.shape[0], Y.shape[0], X.shape[1], Y.shape[1]),
                      "WMCA: q <= min(n, n', d, d')")
-        if int(self.n_annealing_steps) < 1:
-            raise ValueError(f"n_annealing_steps must be >= 1, got {self.n_annealing_steps}")
-        schedule = np.linspace(1.0, 0.0, int(self.n_annealing_steps)) \
-            if self.n_annealing_steps > 1 else np.array([0.0])
+        schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         self.x_mean_, self.y_mean_ = X.mean(axis=0), Y.mean(axis=0)
         res = weakly_paired_directions(X - self.x_mean_, Y - self.y_mean_, ix, iy, q, schedule,
                                        int(self.max_iter), float(self.tol))

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from models.mca import _check_q, _group_sums, _row_space
+from models.mca import _check_q, _group_sums, _row_space, annealing_schedule
 from models.validation import check_array
 
 __all__ = ["MultiModalMCA"]
@@ -50,7 +50,7 @@ class MultiModalMCA:
     ----------
     n_components : int
     pairing : {"mean", "full", "weak"}
-    n_annealing_steps, max_iter, tol
+    n_annealing_steps, anneal_to_zero, max_iter, tol
         Annealing of ``"weak"``, as in :class:`models.mca.WeaklyPairedMCA`.
 
     Attributes
@@ -66,10 +66,11 @@ class MultiModalMCA:
     """
 
     def __init__(self, n_components: int = 2, pairing: str = "mean", n_annealing_steps: int = 10,
-                 max_iter: int = 100, tol: float = 1e-10) -> None:
+                 anneal_to_zero: bool = False, max_iter: int = 100, tol: float = 1e-10) -> None:
         self.n_components = n_components
         self.pairing = pairing
         self.n_annealing_steps = n_annealing_steps
+        self.anneal_to_zero = anneal_to_zero
         self.max_iter = max_iter
         self.tol = tol
 
@@ -129,10 +130,7 @@ class MultiModalMCA:
 
     def _anneal(self, z: tuple[np.ndarray, ...], idx: list[np.ndarray], g: int,
                 pairs: list[tuple[int, int]], sizes: list[int], q: int):
-        steps = int(self.n_annealing_steps)
-        if steps < 1:
-            raise ValueError(f"n_annealing_steps must be >= 1, got {self.n_annealing_steps}")
-        schedule = np.linspace(1.0, 0.0, steps) if steps > 1 else np.array([0.0])
+        schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         members = [[np.flatnonzero(ix == h) for h in range(g)] for ix in idx]
         sums = [_group_sums(zi, ix, g) for zi, ix in zip(z, idx, strict=True)]
         c_bar, c_assign, assign = {}, {}, {}
@@ -172,7 +170,9 @@ class MultiModalMCA:
                 prev = val
         self.pairs_ = assign
         self.objective_trace_, self.eta_trace_ = np.array(trace), np.array(etas)
-        return _stacked_eig({p: c_assign[p] for p in pairs}, sizes, q)
+        eta_last = float(schedule[-1])  # final step 1 on the last level's pairing
+        return _stacked_eig({p: eta_last * c_bar[p] + (1 - eta_last) * c_assign[p]
+                             for p in pairs}, sizes, q)
 
     def transform(self, Xs: Sequence[np.ndarray]) -> list[np.ndarray]:
         """Project each modality: list of (n_i, q) arrays (``None`` entries are skipped)."""

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 from scipy.linalg import subspace_angles
 
 from models.kernel_mca import KernelMCA, KernelMeanMCA, KernelWeaklyPairedMCA, center_kernel
-from models.mca import MCA, MeanMCA, WeaklyPairedMCA, mca_directions
+from models.mca import MCA, MeanMCA, WeaklyPairedMCA, annealing_schedule, mca_directions
 from models.multimodal_mca import MultiModalMCA
 
 
@@ -102,17 +102,47 @@ def test_wmca_recovers_pairings_in_mixed_groups_and_objective_never_decreases():
     assert accuracy >= 0.9, accuracy
     assert len(w.x_pairs_) == n
     assert np.degrees(subspace_angles(w.x_weights_, a)).max() < 10.0
-    # Objective trace: ten annealing levels, non-decreasing within each level.
+    # Objective trace: the seed's ten annealing levels 1, 0.9, ..., 0.1 (Algorithm 5 runs while
+    # eta > 0), non-decreasing within each level.
     levels = np.unique(w.eta_trace_)
-    assert len(levels) == 10
-    assert_allclose(levels, np.linspace(0, 1, 10))
+    assert_allclose(levels, np.arange(1, 11) / 10)
     for eta in levels:
         t = w.objective_trace_[w.eta_trace_ == eta]
         assert np.all(np.diff(t) >= -1e-9 * np.abs(t).max()), (eta, t)
-    # The pairing found is at least as good as the true one for the objective (eta = 0).
+    # Annealed to eta = 0 inclusive: the pairings are as good, and the hard pairing found is at
+    # least as good as the true one for the true objective.
+    w0 = WeaklyPairedMCA(n_components=k, anneal_to_zero=True).fit(x, yp, groups, gy)
+    assert_allclose(np.unique(w0.eta_trace_), np.linspace(0, 1, 10))
+    assert np.mean(true_partner[w0.x_pairs_] == w0.y_pairs_) >= 0.9
     xc, yc = x - x.mean(0), yp - yp.mean(0)
     s_true = mca_directions(xc, yc[true_partner], k)[2].sum()
-    assert w.objective_ >= s_true * (1 - 1e-9)
+    assert w0.objective_ >= s_true * (1 - 1e-9)
+
+
+def test_wmca_returns_the_projection_of_its_last_annealing_level():
+    """Algorithm 5 stops once eta reaches 0: W, W' are MCA of X' Pi Y with the last level's
+    Pi = 0.1 Pi_bar + 0.9 Pi_a, Pi_bar holding 1 / min(n_h, n'_h) inside each group."""
+    rng = np.random.default_rng(12)
+    x, y, _, _ = two_views(rng, n=60, d=9, dp=7, k=2, nuisance_std=1.0)
+    gx = np.repeat(np.arange(6), 10)
+    y, gy = np.vstack([y, y[:30] + rng.normal(size=(30, 7))]), np.r_[gx, gx[:30]]  # n'_h = 10, 15
+    w = WeaklyPairedMCA(n_components=2).fit(x, y, gx, gy)
+    xc, yc = x - x.mean(0), y - y.mean(0)
+    c_bar = sum(np.outer(xc[gx == h].sum(0), yc[gy == h].sum(0)) / 10.0 for h in range(6))
+    c_assign = xc[w.x_pairs_].T @ yc[w.y_pairs_]
+    u, s, vt = np.linalg.svd(0.1 * c_bar + 0.9 * c_assign)
+    assert_allclose(np.abs(w.x_weights_.T @ u[:, :2]), np.eye(2), atol=1e-8)
+    assert_allclose(np.abs(w.y_weights_.T @ vt[:2].T), np.eye(2), atol=1e-8)
+    assert_allclose(w.objective_, s[:2].sum(), rtol=1e-10)
+    # one x sample per pair, pairs inside their group, every x sample paired (n_h <= n'_h)
+    assert_array_equal(np.sort(w.x_pairs_), np.arange(60))
+    assert_array_equal(gx[w.x_pairs_], gy[w.y_pairs_])
+    # the schedule itself
+    assert_allclose(annealing_schedule(10), [1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1])
+    assert_allclose(annealing_schedule(10, anneal_to_zero=True), np.linspace(1, 0, 10))
+    assert_allclose(annealing_schedule(1), [1.0])
+    with pytest.raises(ValueError, match="n_annealing_steps must be an integer >= 1"):
+        WeaklyPairedMCA(2, n_annealing_steps=0).fit(x, y, gx, gy)
 
 
 def test_wmca_with_single_samples_per_group_equals_mca():
