@@ -311,25 +311,33 @@ def scan_contact_lcm(buf: bytes, wanted=None, cache: dict | None = None) -> list
     return out
 
 
-def _sequential_counts(pd: list, n_vertices: int) -> list | None:
+def _sequential_counts(pd: list, n_vertices: int) -> tuple[list, bool] | None:
     """Vertex counts of Drake's polygon encoding if every polygon owns consecutive vertices.
 
-    Checks the first and last vertex index of each polygon against the running vertex count and
-    that the polygons use all ``n_vertices`` vertices (Drake's ``PolyMeshBuilder`` layout);
-    returns ``None`` otherwise (e.g. triangle surfaces sharing vertices).
+    Drake's ``PolyMeshBuilder`` gives polygon ``f`` the vertices ``o_f .. o_f + n_f - 1``, listed
+    in increasing order, or all in decreasing order when the surface's winding is reversed (its
+    normals flipped). Checks the first and last index of each polygon against the running vertex
+    count, one winding for the whole surface, and that all ``n_vertices`` are used. Returns
+    ``(counts, reversed)``, or ``None`` for any other layout (e.g. triangles sharing vertices).
     """
     counts = []
     i = 0
     v = 0
     n = len(pd)
+    if n < 4 or n < pd[0] + 1:
+        return None
+    backwards = pd[1] != 0
     while i < n:
         c = pd[i]
-        if c < 3 or i + c >= n or pd[i + 1] != v or pd[i + c] != v + c - 1:
+        if c < 3 or i + c >= n:
+            return None
+        lo, hi = (pd[i + c], pd[i + 1]) if backwards else (pd[i + 1], pd[i + c])
+        if lo != v or hi != v + c - 1:
             return None
         counts.append(c)
         v += c
         i += c + 1
-    return counts if v == n_vertices else None
+    return (counts, backwards) if v == n_vertices else None
 
 
 def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
@@ -350,7 +358,7 @@ def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
     """
     n_vertices = sum(c[4] for c in chunks)
     X = np.empty((4, n_vertices))
-    polys, face_counts, all_counts = [], [], []
+    polys, face_counts, all_counts, backwards = [], [], [], []
     sequential = True
     v0 = 0
     for chunk in chunks:
@@ -358,19 +366,27 @@ def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
         X[:3, v0 : v0 + nv] = np.frombuffer(buf, ">f8", 3 * nv, v_off).reshape(nv, 3).T
         X[3, v0 : v0 + nv] = np.frombuffer(buf, ">f8", nv, v_off + 24 * nv)
         poly = np.frombuffer(buf, ">i4", npd, pd_off)
-        counts = _sequential_counts(poly.tolist(), nv) if sequential else None
-        if counts is None:
+        layout = _sequential_counts(poly.tolist(), nv) if sequential else None
+        if layout is None:
             sequential = False
             face_counts.append(len(polygon_starts(poly)))
         else:
-            all_counts += counts
-            face_counts.append(len(counts))
+            all_counts += layout[0]
+            face_counts.append(len(layout[0]))
+            backwards.append(layout[1])
         polys.append((poly, v0))
         v0 += nv
     if sequential:
         centroids, areas, pressure, area_vectors = sequential_polygon_moments(
             X, np.array(all_counts, dtype=np.intp)
         )
+        if any(backwards):  # the fan ran forwards: flip the reversed surfaces' area vectors
+            area_vectors = area_vectors.copy()
+            f0 = 0
+            for nf, flip in zip(face_counts, backwards, strict=True):
+                if flip:
+                    area_vectors[f0 : f0 + nf] *= -1.0
+                f0 += nf
         return centroids, areas, pressure, area_vectors, face_counts
     # general layout: vertex indices shifted by each surface's vertex offset
     poly_all = np.concatenate([poly.astype(np.intp) for poly, _ in polys])

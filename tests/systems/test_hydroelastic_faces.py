@@ -49,8 +49,8 @@ def test_sequential_layout_fast_path_equals_the_general_fan():
     V = np.vstack(verts)
     p = rng.uniform(1e3, 1e5) + V @ rng.normal(size=3) * 1e4
     poly = np.array(polys)
-    counts = _sequential_counts(poly.tolist(), len(V))
-    assert counts is not None and len(counts) == 40
+    counts, backwards = _sequential_counts(poly.tolist(), len(V))
+    assert not backwards and len(counts) == 40
     c1, a1, p1, n1 = polygon_moments(V, p, poly)
     c2, a2, p2, av = sequential_polygon_moments(np.ascontiguousarray(np.vstack([V.T, p])),
                                                 np.array(counts))
@@ -61,3 +61,6 @@ def test_sequential_layout_fast_path_equals_the_general_fan():
     # shared vertices (e.g. triangles of a triangle mesh) are not the sequential layout
     assert _sequential_counts([3, 0, 1, 2, 3, 0, 2, 3], 4) is None
     assert _sequential_counts([3, 0, 1, 2, 3, 3, 4, 5], 7) is None  # a vertex left over
+    # the reversed winding of a whole surface (Drake lists each polygon backwards)
+    assert _sequential_counts([3, 2, 1, 0, 4, 6, 5, 4, 3], 7) == ([3, 4], True)
+    assert _sequential_counts([3, 2, 1, 0, 4, 3, 4, 5, 6], 7) is None  # mixed windings
