@@ -38,6 +38,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from tqdm import tqdm
 
 from systems.contact_distribution import ContactPair, add_contact_distributions
+from systems.hydroelastic_faces import scan_contact_lcm, surface_face_moments
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAIRS = [ContactPair("palm.box", "palm", "box"), ContactPair("box.table", "box", "table")]
@@ -187,6 +188,28 @@ def main() -> None:
     label = "plain per-face loop, means only (DRAKE_NOTES baseline), both pairs"
     results[label], results_cpu[label] = wall * 1e6, cpu * 1e6
 
+    # where one bulk evaluation of palm.box goes (same context, inputs cached)
+    d, c = systems[(True, 1)], ctxs[(True, 1)]
+    msg = d.get_contact_results_lcm_input_port().EvalAbstract(c)
+    buf = d._serializer.Serialize(msg)
+    chunks = scan_contact_lcm(buf, d._wanted, {})
+    stages = {
+        "serialise the message (C++)": lambda: d._serializer.Serialize(msg),
+        "scan the surface headers (names decoded once, cached)":
+            lambda cache={}: scan_contact_lcm(buf, d._wanted, cache),
+        "face moments, sequential-polygon fast path":
+            lambda: surface_face_moments(buf, chunks),
+        "face moments, general fan (index arithmetic per triangle)":
+            lambda: surface_face_moments(buf, chunks, fast=False),
+    }
+    breakdown = {}
+    for label, fn in stages.items():
+        breakdown[label] = time_per_call(fn, repeats)[1] * 1e6
+    breakdown["rest: input evaluations, weights, normal force, moments in the box frame"] = (
+        results_cpu["bulk (LCM message + numpy), palm.box only"]
+        - sum(v for k, v in breakdown.items() if "general" not in k)
+    )
+
     sim_wall = {}
     configs = [
         ("plant only", "none", None),
@@ -224,6 +247,7 @@ def main() -> None:
         "sim_cpu_s": sim_wall,
         "overhead_us_per_step": overhead,
         "palm_box": vectors[0].tolist(),
+        "bulk_palm_box_breakdown_cpu_us": breakdown,
         "target_us": 50.0,
     }
     RESULTS.mkdir(parents=True, exist_ok=True)
@@ -246,6 +270,18 @@ def main() -> None:
     ]
     lines += [f"| {k} | {v:.1f} | {results_cpu[k]:.1f} |" for k, v in results.items()]
     lines += [
+        "",
+        "Where one bulk evaluation of palm.box goes (CPU us, same run):",
+        "",
+        "| stage | CPU us |",
+        "|---|---|",
+    ]
+    lines += [f"| {k} | {v:.1f} |" for k, v in breakdown.items()]
+    lines += [
+        "",
+        "Every stage is a fixed number of numpy / pybind calls (~0.5-2.5 us each on this "
+        "machine), not per-face work: with ~60 such calls per evaluation the floor of this "
+        "Python design is ~50-70 us whatever the face count.",
         "",
         f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
         "",

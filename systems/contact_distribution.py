@@ -434,9 +434,10 @@ def _fill_distribution(out: np.ndarray, P: np.ndarray, W: np.ndarray, normal_for
     """
     total = float(W.sum())
     w = W / total if total > 0 else np.full(len(W), 1.0 / len(W))
-    mean = w @ P
-    d = P - mean
-    cov = (d.T * w) @ d
+    C = P.T  # (3, F): contiguous for the bulk path's centroids (a transposed view)
+    mean = C @ w
+    d = C - mean[:, None]
+    cov = (d * w) @ d.T
     if X_WF is not None:
         R = X_WF.rotation().matrix()
         mean = (mean - X_WF.translation()) @ R

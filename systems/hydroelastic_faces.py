@@ -340,8 +340,12 @@ def _sequential_counts(pd: list, n_vertices: int) -> tuple[list, bool] | None:
     return (counts, backwards) if v == n_vertices else None
 
 
-def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
+def surface_face_moments(buf: bytes, chunks: list[tuple], fast: bool = True) -> tuple:
     """Face moments of the surfaces located by :func:`scan_contact_lcm`, in one batch.
+
+    ``fast`` (default) uses :func:`sequential_polygon_moments` when every surface has Drake's
+    one-block-per-polygon vertex layout; ``False`` forces the general fan of
+    :func:`polygon_moments` (same numbers to rounding; for benchmarks and tests).
 
     Returns
     -------
@@ -359,7 +363,7 @@ def surface_face_moments(buf: bytes, chunks: list[tuple]) -> tuple:
     n_vertices = sum(c[4] for c in chunks)
     X = np.empty((4, n_vertices))
     polys, face_counts, all_counts, backwards = [], [], [], []
-    sequential = True
+    sequential = fast
     v0 = 0
     for chunk in chunks:
         v_off, nv, pd_off, npd = chunk[3:7]
