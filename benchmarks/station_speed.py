@@ -44,6 +44,33 @@ from diagrams.station import make_station
 from diagrams.teacher import PHASE_NAMES
 
 RESULTS = Path(__file__).resolve().parent / "results"
+
+#: What the profile of the old station showed (measured once, 2026-12-14, pydrake 1.51.1, this
+#: machine; ``perf record -e cpu-clock --call-graph dwarf`` of one demonstration, and ablations of
+#: the demonstration diagram by process CPU time, min of 3); the numbers above are re-measured.
+PROFILE_NOTES = """### Where a step went before (profile of the old station, measured once)
+
+- Old demonstration: ~1000 us CPU per 1 ms step (0.9-1.05x); no-contact phase ~670 us, both
+  hands ~1220 us. Inside `AdvanceTo`: the plant's unrestricted update (the SAP step) ~75 %,
+  discrete updates of the other systems ~15 %, publish events (loggers) ~5 %.
+- The SAP step: contact problem assembly (`SapDriver::CalcContactProblemCache`, one constraint
+  with its Jacobian per contact face) ~55 % of it, the SAP solve ~45 %; the hydroelastic
+  geometry (`ComputeContactSurfacesWithFallback`) 60-75 us with the box on the table (40 faces)
+  and 110-140 us with both fingers on the box (26 + 26 compliant-compliant faces,
+  `IntersectCompliantVolumes`); the bare plant 320 us/step resting, 530-660 us in contact.
+- Python systems: `VibrationSensor` at 1 kHz ~110 us/step in the station (its body 15 us
+  alone; the rest is the per-step Python event dispatch and input evaluation);
+  `ContactDistributions` evaluated by the 100 Hz loggers ~300-500 us per evaluation
+  (30-50 us/step); `FramePoses`, `HandCommandHold` (100 Hz) a few us/step.
+- C++ controllers: `DifferentialInverseKinematicsIntegrator` 74 us per update at 100 Hz per arm
+  (15 us/step for two), gravity compensation 7.6 us per arm per step; an empty 1 kHz discrete
+  event costs ~25-40 us/step in this diagram (C++ or Python).
+- Changes (all physics-preserving, see `sdf/hand.sdf` and `systems/linear_vibration_sensor.py`):
+  rigid hydroelastic pad and fingers (compliant-rigid instead of compliant-compliant hand-box
+  surfaces; the 1e6 Pa box keeps ~97 % of the grasp compliance; squeeze forces within 2 % on 8
+  seeds), the noiseless sensor as a C++ `LinearSystem` shift register (same numbers to 1e-12;
+  the bimanual sensing axis made explicit, the finger force never pulls), and a cheaper bulk
+  contact decoder (`benchmarks/contact_extraction.py`)."""
 _COMPLIANT = {"pad_collision": 0.01, "finger_left_collision": 0.005,
               "finger_right_collision": 0.005}
 
@@ -249,7 +276,8 @@ def main() -> None:
     ]
     lines += [f"| `{k}` | {n} | {c:.3f} |"
               for k, (n, c) in profile["python_self_time_s"].items()]
-    lines += ["", "The tactile_bench stroke cost: `benchmarks/tactile_dataset_cost.py`."]
+    lines += ["", PROFILE_NOTES, "",
+              "The tactile_bench stroke cost: `benchmarks/tactile_dataset_cost.py`."]
     (RESULTS / "station_speed.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -21,11 +21,9 @@ from typing import Any
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.playback import play_through_station
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
 from diagrams.teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
@@ -191,16 +189,13 @@ def run_demonstration(
     ``{name: OutputPort}``: each port is logged at the control period into ``arrays[name]``
     (T, size), on the same sample times as the rest of the log.
     """
-    import time
-
     config = config or DemonstrationConfig()
     rng = np.random.default_rng(config.seed)
     scenario = _randomised_scenario(config, rng)
     box_cfg = scenario.boxes[0]
     X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, np.radians(box_cfg.yaw_deg)), box_cfg.xyz)
 
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario, meshcat=meshcat))
+    station = make_station(scenario, meshcat=meshcat)
     start = {}
     context = station.CreateDefaultContext()
     for hand in ("left_hand", "right_hand"):
@@ -214,58 +209,44 @@ def run_demonstration(
         config.teacher,
         dt=scenario.control_period,
     )
-    values = np.vstack([plan.left.T, plan.right.T, plan.grip[None], plan.grip[None]])
-    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, values)))
-    source.set_name("teacher")
-    demux = builder.AddSystem(Demultiplexer([7, 7, 1, 1]))
-    demux.set_name("teacher.split")
-    builder.Connect(source.get_output_port(), demux.get_input_port())
-    for i, name in enumerate(
-        (
-            "left_hand.pose_desired",
-            "right_hand.pose_desired",
-            "left_hand.grip_desired",
-            "right_hand.grip_desired",
-        )
-    ):
-        builder.Connect(demux.get_output_port(i), station.GetInputPort(name))
+    commands = {
+        "left_hand.pose_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.left.T),
+        "right_hand.pose_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.right.T),
+        "left_hand.grip_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.grip[None]),
+        "right_hand.grip_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.grip[None]),
+    }
     period = scenario.control_period
     logged = ["left_hand.pose", "right_hand.pose", "box.pose"] + [
         f"contact.{p}" for p in CONTACT_PAIRS
     ]
-    loggers = {n: LogVectorOutput(station.GetOutputPort(n), builder, period) for n in logged}
-    extra = add_systems(builder, station, plan) if add_systems is not None else {}
-    for n, port in extra.items():
-        if n in loggers or n in ("t", "action", "phase", "left_rel", "right_rel"):
-            raise ValueError(f"add_systems returned the port name {n!r}, which the log uses")
-        loggers[n] = LogVectorOutput(port, builder, period)
-        loggers[n].set_name(f"log.{n}")
+    periods = {n: period for n in logged}
     has_vibration = station.HasOutputPort("vibration.signal")
     if has_vibration:
         vib_rate = scenario.vibration.rate_hz
-        loggers["vibration"] = LogVectorOutput(
-            station.GetOutputPort("vibration.signal"), builder, 1.0 / vib_rate
-        )
-    diagram = builder.Build()
-    diagram.set_name("demonstration")
-    simulator = Simulator(diagram)
-    if meshcat is not None and record:
-        meshcat.StartRecording()
-    wall, cpu = time.perf_counter(), time.process_time()
-    simulator.AdvanceTo(plan.t[-1])
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    if meshcat is not None and record:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
+        periods["vibration.signal"] = 1.0 / vib_rate
+    extra: list[str] = []
 
-    ctx = simulator.get_context()
-    logs = {n: lg.FindLog(ctx) for n, lg in loggers.items()}
-    t = logs["box.pose"].sample_times()
+    def add(builder, station):
+        ports = add_systems(builder, station, plan)
+        for n in ports:
+            if n in logged or n in ("t", "action", "phase", "left_rel", "right_rel"):
+                raise ValueError(f"add_systems returned the port name {n!r}, which the log uses")
+        extra.extend(ports)
+        return ports
+
+    run = play_through_station(
+        station, commands, periods, plan.t[-1], meshcat, record,
+        add_systems=add if add_systems is not None else None, added_period=period,
+        name="demonstration",
+    )
+    wall, cpu = run.wall_s, run.cpu_s
+
+    t = run.times["box.pose"]
     arrays: dict[str, np.ndarray] = {"t": t}
     for n in logged:
-        arrays[n.replace(".pose", "_pose") if n.endswith(".pose") else n] = logs[n].data().T
+        arrays[n.replace(".pose", "_pose") if n.endswith(".pose") else n] = run.data[n]
     for n in extra:
-        arrays[n] = logs[n].data().T
+        arrays[n] = run.data[n]
     arrays["left_pose"] = arrays.pop("left_hand_pose")
     arrays["right_pose"] = arrays.pop("right_hand_pose")
     box_pose = arrays["box_pose"]
@@ -282,7 +263,7 @@ def run_demonstration(
         ]
     )
     if has_vibration:
-        v = logs["vibration"].data()[0]
+        v = run.data["vibration.signal"][:, 0]
         arrays["vibration_signal"] = v
         n_per = max(1, round(period * vib_rate))
         padded = np.concatenate([np.zeros(n_per), v])

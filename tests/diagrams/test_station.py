@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.playback import play_through_station
 from diagrams.scenario import load_scenario, scenario_names
 from diagrams.station import make_station
 
@@ -67,21 +66,17 @@ def test_holds_posture_with_nothing_connected(bimanual):
     assert abs(box1[2] - box0[2]) < 1e-3
 
 
-def _with_commands(scenario, left_poses, times=None, left_grip=0.0):
-    """The station with the left hand following pose way-points (linear interpolation)."""
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station(scenario))
+def _play(scenario, left_poses, duration, times=None, left_grip=0.0):
+    """Run the station with the left hand following pose way-points (linear interpolation);
+    returns the station and its context at the end."""
+    station = make_station(scenario)
     poses = np.atleast_2d(left_poses)
-    if times is None:
-        src = builder.AddSystem(ConstantVectorSource(poses[0]))
-    else:
-        src = builder.AddSystem(
-            TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, poses.T))
-        )
-    builder.Connect(src.get_output_port(), station.GetInputPort("left_hand.pose_desired"))
-    grip = builder.AddSystem(ConstantVectorSource([left_grip]))
-    builder.Connect(grip.get_output_port(), station.GetInputPort("left_hand.grip_desired"))
-    return builder.Build(), station
+    command = poses[0] if times is None else PiecewisePolynomial.FirstOrderHold(times, poses.T)
+    run = play_through_station(
+        station, {"left_hand.pose_desired": command, "left_hand.grip_desired": [left_grip]}, {},
+        duration,
+    )
+    return station, station.GetMyContextFromRoot(run.context)
 
 
 def test_tracks_a_hand_pose_within_joint_limits():
@@ -92,10 +87,7 @@ def test_tracks_a_hand_pose_within_joint_limits():
     probe = make_station(scenario)
     target = probe.GetOutputPort("left_hand.pose").Eval(probe.CreateDefaultContext()).copy()
     target[:3] += [0.05, -0.03, -0.04]
-    diagram, station = _with_commands(scenario, target)
-    simulator = Simulator(diagram)
-    simulator.AdvanceTo(2.0)
-    sc = station.GetMyContextFromRoot(simulator.get_context())
+    station, sc = _play(scenario, target, 2.0)
     reached = station.GetOutputPort("left_hand.pose").Eval(sc)
     assert np.linalg.norm(reached[:3] - target[:3]) < 3e-3
     plant = station.GetSubsystemByName("plant")
@@ -130,12 +122,8 @@ def test_pressing_a_box_builds_a_bounded_force():
         start = start.Eval(start.get_system().CreateDefaultContext())
         outside = pose.copy()
         outside[1] += 0.06
-        diagram, station = _with_commands(
-            scenario, [start, outside, pose, pose], times=[0.0, 1.0, 2.0, 3.0]
-        )
-        simulator = Simulator(diagram)
-        simulator.AdvanceTo(3.0)
-        sc = station.GetMyContextFromRoot(simulator.get_context())
+        station, sc = _play(scenario, [start, outside, pose, pose], 3.0,
+                            times=[0.0, 1.0, 2.0, 3.0])
         forces.append(station.GetOutputPort("contact.left_hand.box").Eval(sc)[1])
     assert 0.5 < forces[0] < forces[1] < 300.0
 

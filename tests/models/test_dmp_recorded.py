@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.playback import play_through_station
 from diagrams.station import make_station
 from models.dmp import DMP, minimum_jerk
 
@@ -22,22 +20,15 @@ T_MOVE, T_SETTLE = 1.5, 1.0
 
 @pytest.fixture(scope="module")
 def recording() -> tuple[np.ndarray, np.ndarray]:
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station("bimanual_box"))
+    station = make_station("bimanual_box")
     p0 = station.GetOutputPort("right_hand.pose").Eval(station.CreateDefaultContext()).copy()
     t = np.linspace(0.0, T_MOVE + T_SETTLE, 126)
     P = minimum_jerk(t, p0[:3], p0[:3] + MOVE, T_MOVE)
     poses = np.column_stack([P, np.tile(p0[3:], (len(t), 1))])
     command = PiecewisePolynomial.CubicShapePreserving(t, poses.T, zero_end_point_derivatives=True)
-    source = builder.AddSystem(TrajectorySource(command))
-    source.set_name("reach_command")
-    builder.Connect(source.get_output_port(), station.GetInputPort("right_hand.pose_desired"))
-    log = LogVectorOutput(station.GetOutputPort("right_hand.pose"), builder, publish_period=0.01)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    simulator.AdvanceTo(T_MOVE + T_SETTLE)
-    data = log.FindLog(simulator.get_context())
-    return data.sample_times(), data.data().T[:, :3]
+    run = play_through_station(station, {"right_hand.pose_desired": command},
+                               {"right_hand.pose": 0.01}, T_MOVE + T_SETTLE)
+    return run.times["right_hand.pose"], run.data["right_hand.pose"][:, :3]
 
 
 def test_recorded_station_reach_is_reproduced_within_one_percent(recording) -> None:

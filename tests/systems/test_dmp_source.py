@@ -306,13 +306,12 @@ TARGET_B = np.array([0.0, -0.20, 0.082])  # right palm before the grasp, in the 
 
 def _record_station_reach(move_time: float = 1.5, settle: float = 0.8) -> Demonstration:
     """Command a reach to TARGET_B in the bimanual_box station and log the measured palm."""
-    from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
+    from diagrams.playback import play_through_station
     from diagrams.station import make_station
 
-    builder = DiagramBuilder()
-    station = builder.AddSystem(make_station("bimanual_box"))
+    station = make_station("bimanual_box")
     ctx0 = station.CreateDefaultContext()
     p0 = station.GetOutputPort("right_hand.pose").Eval(ctx0).copy()
     box = station.GetOutputPort("box.pose").Eval(ctx0).copy()
@@ -325,16 +324,11 @@ def _record_station_reach(move_time: float = 1.5, settle: float = 0.8) -> Demons
         minimum_jerk(late, [s0[2]], [TARGET_B[2]], 1.0)[:, 0],
     ])  # fmt: skip
     poses = np.column_stack([_to_world(p_B, box), np.tile(p0[3:], (len(t), 1))])
-    command = builder.AddSystem(TrajectorySource(
-        PiecewisePolynomial.CubicShapePreserving(t, poses.T, zero_end_point_derivatives=True)))
-    command.set_name("teacher")
-    builder.Connect(command.get_output_port(), station.GetInputPort("right_hand.pose_desired"))
-    log = LogVectorOutput(station.GetOutputPort("right_hand.pose"), builder, publish_period=0.01)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    simulator.AdvanceTo(move_time + settle)
-    data = log.FindLog(simulator.get_context())
-    return Demonstration(data.sample_times(), {"right_hand": data.data().T}, box)
+    command = PiecewisePolynomial.CubicShapePreserving(t, poses.T, zero_end_point_derivatives=True)
+    run = play_through_station(station, {"right_hand.pose_desired": command},
+                               {"right_hand.pose": 0.01}, move_time + settle)
+    return Demonstration(run.times["right_hand.pose"], {"right_hand": run.data["right_hand.pose"]},
+                         box)
 
 
 def test_station_plays_a_learned_reach_to_a_moved_box_within_joint_limits() -> None:
