@@ -36,7 +36,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 from tqdm import tqdm
 
-import diagrams.demonstrations as demonstrations
+import diagrams.playback as playback
 import sdf
 from diagrams.demonstrations import DemonstrationConfig, run_demonstration
 from diagrams.scenario import Scenario, load_scenario
@@ -131,15 +131,15 @@ class _MonitoredSimulator(Simulator):
 def profile_demonstration(seed: int = 0) -> dict:
     """Per-phase CPU cost per step and the Python callbacks of one demonstration."""
     _MonitoredSimulator.records = []
-    original = demonstrations.Simulator
-    demonstrations.Simulator = _MonitoredSimulator
+    original = playback.Simulator
+    playback.Simulator = _MonitoredSimulator
     profiler = cProfile.Profile()
     try:
         profiler.enable()
         demo = run_demonstration(DemonstrationConfig(seed=seed))
         profiler.disable()
     finally:
-        demonstrations.Simulator = original
+        playback.Simulator = original
     r = np.array(_MonitoredSimulator.records)
     cost, t = np.diff(r[:, 1]), r[1:, 0]
     idx = np.clip(np.searchsorted(demo["t"], t), 0, len(demo["t"]) - 1)
