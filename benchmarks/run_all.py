@@ -17,6 +17,16 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results"
 
+SIMULATED_NOTE = (
+    "Feature settings: the seed's 1000 words and 12.5 ms overlap leave this set's 0.5 s strokes"
+    " (13 segments) with sparse histograms; 100 words and a 45 ms overlap (5 ms hop, 91"
+    " segments) were chosen by a quick sweep on this data set (--quick: 5 repetitions, 12 q; 12"
+    " settings of n-words 50-300, overlap 12.5-47.5 ms, with and without --log-compress /"
+    " --n-coefficients 50; best uMCA exp-1 accuracy 20-48%, PCA 21-44%), so the absolute numbers"
+    " carry a small selection bias; in that sweep uMCA was ahead of PCA in 8 of the 12 settings,"
+    " not in all."
+)
+
 # (script, extra arguments for a full run)
 BENCHMARKS = [
     ("station_speed.py", []),
@@ -29,9 +39,11 @@ BENCHMARKS = [
     ("tactile_dataset_cost.py", []),
     # synthetic stand-in -> tactile_experiments_synthetic.*
     ("tactile_experiments.py", ["--repetitions", "100"]),
-    # simulated materials (built on first use, ~16 min on 2 processes) -> tactile_experiments.*
+    # simulated materials (built on first use, ~16 min on 2 processes; 500 repetitions as the
+    # issue asks, ~40 min) -> tactile_experiments.*
     ("tactile_experiments.py",
-     ["--simulated", "--repetitions", "100", "--n-words", "100", "--overlap", "0.045"]),
+     ["--simulated", "--repetitions", "500", "--n-words", "100", "--overlap", "0.045",
+      "--note", SIMULATED_NOTE]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram acceptance's strokes, offline
 ]
 
