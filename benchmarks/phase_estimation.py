@@ -315,7 +315,8 @@ def main(argv: list[str] | None = None) -> dict:
 
 def write_markdown(summary: dict, path: Path, figure: str) -> None:
     lines = [
-        "# Phase estimation: STARHMM vs ARHMM vs GaussianHMM",
+        "# Phase estimation: STARHMM vs ARHMM vs GaussianHMM ("
+        + ("SYNTHETIC stand-in)" if summary["synthetic"] else "station demonstrations)"),
         "",
         f"Command: `{summary['command']}` (one core, `OPENBLAS_NUM_THREADS=1`).",
         f"Data: {summary['data']}; dt = {summary['dt_s'] * 1e3:.1f} ms;"
