@@ -36,24 +36,19 @@ from tqdm import tqdm  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from phase_demonstrations import (  # noqa: E402
-    CONTACT_COLUMNS,
     FIRST_SAMPLE,
-    LEVEL_COLUMNS,
     PHASE_NAMES,
-    REGRESSOR_COLUMNS,
     demonstration_sequence,
     load_demonstrations,
     make_synthetic_demonstrations,
 )
 
-from models.phase_features import transition_features  # noqa: E402
+from models.phase_features import phase_model_params  # noqa: E402
 from models.phase_metrics import detection_delays, match_phases, matched_accuracy  # noqa: E402
 from models.starhmm import ARHMM, STARHMM  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 N_PHASES = 5
-TRANSITION_REG = 0.3
-LEVEL_VARIANCE = 0.01  # fixed noise variance of the contact flags (std 0.1)
 N_SAMPLES = 3  # model rollouts per held-out demonstration
 
 
@@ -63,22 +58,22 @@ def make_models(quick: bool, seed: int, n_train: int) -> dict[str, object]:
     # pruning: a move is kept if the training Viterbi paths make it >= n_train / 5 times (on a
     # 24 + 6 validation split of the station demonstrations: 3 -> 93 %, 6 -> 100 % of rollouts
     # reach the demonstrated final phase, accuracy 99.4 % either way)
-    common = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed,
-                  regressor_columns=REGRESSOR_COLUMNS, level_columns=LEVEL_COLUMNS,
-                  level_variance=LEVEL_VARIANCE,
-                  transition_reg=TRANSITION_REG,
-                  min_transition_count=max(2, n_train // 5))
-    contacts = dict(init="contacts", contact_columns=CONTACT_COLUMNS)
+    run = dict(n_restarts=restarts, max_iter=60, tol=1e-6, reg=1e-6, random_state=seed,
+               min_transition_count=max(2, n_train // 5))
+    star = phase_model_params()
+    # the plain ARHMM: the same emission model, state-independent transitions
+    plain = {k: v for k, v in star.items() if k not in ("transition_actions", "feature_map")}
+
+    def kmeans(params: dict) -> dict:
+        return {**{k: v for k, v in params.items() if k != "contact_columns"}, "init": "kmeans"}
+
     return {
-        "STARHMM": STARHMM(N_PHASES, transition_actions=True, feature_map=transition_features,
-                           **contacts, **common),
+        "STARHMM": STARHMM(N_PHASES, **star, **run),
         "STARHMM (flags not level columns)": STARHMM(
-            N_PHASES, transition_actions=True, feature_map=transition_features, **contacts,
-            **{**common, "level_columns": None, "level_variance": None}),
-        "STARHMM (k-means init)": STARHMM(N_PHASES, transition_actions=True, init="kmeans",
-                                          feature_map=transition_features, **common),
-        "ARHMM": ARHMM(N_PHASES, **contacts, **common),
-        "ARHMM (k-means init)": ARHMM(N_PHASES, init="kmeans", **common),
+            N_PHASES, **{**star, "level_columns": None, "level_variance": None}, **run),
+        "STARHMM (k-means init)": STARHMM(N_PHASES, **kmeans(star), **run),
+        "ARHMM": ARHMM(N_PHASES, **plain, **run),
+        "ARHMM (k-means init)": ARHMM(N_PHASES, **kmeans(plain), **run),
         "GaussianHMM": "hmmlearn",
     }
 
@@ -113,13 +108,11 @@ def evaluate(name, model, test, phases, dt, rng) -> dict:
         causal = [np.argmax(model.filter(s, a), axis=1) for s, a in test]
         log_lik = [model.score(s, a) for s, a in test]
     mapping = match_phases(true, np.concatenate(viterbi), N_PHASES, N_PHASES)
-    delays = np.concatenate(
-        [detection_delays(z, mapping[c]) for z, c in zip(phases, causal, strict=True)]
-    )
+    per_demo = [detection_delays(z, mapping[c]) for z, c in zip(phases, causal, strict=True)]
+    delays = np.concatenate(per_demo)
     finite = delays[np.isfinite(delays)]
     missed = []  # (true phase, run length in steps) of every transition never detected
-    for z, c in zip(phases, causal, strict=True):
-        d = detection_delays(z, mapping[c])
+    for z, d in zip(phases, per_demo, strict=True):
         starts = np.flatnonzero(np.diff(z)) + 1
         ends = np.append(starts[1:], len(z))
         missed += [(int(z[a]), int(b - a)) for a, b, x in zip(starts, ends, d, strict=True)

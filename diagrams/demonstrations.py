@@ -28,6 +28,7 @@ from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
 from diagrams.teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
 from models.persistence import load_model, save_model
+from models.phase_features import OFF_FORCE, ON_FORCE, contact_flag, relative_positions
 from models.task_frame import quat_to_matrix
 
 __all__ = [
@@ -58,8 +59,8 @@ class DemonstrationConfig:
     box_size_z: tuple[float, float] = (0.12, 0.16)
     box_mass: tuple[float, float] = (0.5, 1.5)
     teacher: TeacherConfig = dc.field(default_factory=TeacherConfig)
-    contact_on_force: float = 0.5  # N: a pair starts touching above it ...
-    contact_off_force: float = 0.05  # N: ... and stops below it (hysteresis against stick-slip)
+    contact_on_force: float = ON_FORCE  # N: a pair starts touching above it ...
+    contact_off_force: float = OFF_FORCE  # N: ... and stops below it (hysteresis, stick-slip)
 
 
 @dc.dataclass
@@ -119,12 +120,7 @@ def touching(
     falls below ``off_force`` (N). Debouncing: a run of fewer than ``min_steps`` samples (micro
     bounces of a stiff contact, stick-slip) is merged into the state before it.
     """
-    force = np.where(distribution[:, 0] > 0, distribution[:, 1], 0.0)
-    state = np.zeros(len(force), dtype=bool)
-    on = False
-    for i, f in enumerate(force):
-        on = f > off_force if on else f > on_force
-        state[i] = on
+    state = contact_flag(distribution, on_force, off_force).astype(bool)
     if min_steps > 1 and len(state):
         edges = np.flatnonzero(np.diff(state.astype(np.int8))) + 1
         starts = np.concatenate([[0], edges])
@@ -139,8 +135,8 @@ def ground_truth_phase(
     left: np.ndarray,
     right: np.ndarray,
     table: np.ndarray,
-    on_force: float = 0.5,
-    off_force: float = 0.05,
+    on_force: float = ON_FORCE,
+    off_force: float = OFF_FORCE,
     min_steps: int = 5,
 ) -> np.ndarray:
     """Contact phase per step from the pairs' 15-vectors (T, 15) each.
@@ -250,11 +246,8 @@ def run_demonstration(
     arrays["left_pose"] = arrays.pop("left_hand_pose")
     arrays["right_pose"] = arrays.pop("right_hand_pose")
     box_pose = arrays["box_pose"]
-    R_WB = quat_to_matrix(box_pose[:, 3:])  # (T, 3, 3)
-    R_BW = np.transpose(R_WB, (0, 2, 1))
     for side in ("left", "right"):
-        d = arrays[f"{side}_pose"][:, :3] - box_pose[:, :3]
-        arrays[f"{side}_rel"] = np.einsum("tij,tj->ti", R_BW, d)
+        arrays[f"{side}_rel"] = relative_positions(arrays[f"{side}_pose"], box_pose)
     t_plan = np.clip(t, plan.t[0], plan.t[-1])
     arrays["action"] = np.hstack(
         [
@@ -278,9 +271,8 @@ def run_demonstration(
         config.contact_off_force,
     )
     table_z = scenario.table.top_xyz[2]
-    penetration = max(
-        0.0, float(table_z - _box_corners_min_z(box_pose, R_WB, np.array(box_cfg.size)).min())
-    )
+    lowest = _box_corners_min_z(box_pose, quat_to_matrix(box_pose[:, 3:]), np.array(box_cfg.size))
+    penetration = max(0.0, float(table_z - lowest.min()))
     meta = {
         "seed": config.seed,
         "first_hand": plan.first_hand,

@@ -22,15 +22,12 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.demonstrations import Demonstration, DemonstrationConfig, run_demonstration
-from models.phase_features import FIRST_SAMPLE, PAIRS
+from models.phase_features import FIRST_SAMPLE
 from models.starhmm import STARHMM
 from systems.phase_estimator import PhaseEstimator
 from systems.phase_state import PhaseStateFeatures
 
 __all__ = ["add_phase_estimation", "run_tracked_demonstration"]
-
-_POSES = ("left_hand.pose", "right_hand.pose", "box.pose")
-
 
 def add_phase_estimation(
     builder: DiagramBuilder, station: Diagram, model: STARHMM, period: float,
@@ -63,8 +60,9 @@ def add_phase_estimation(
     features = builder.AddSystem(
         PhaseStateFeatures(period, window, rms_samples, name=f"{prefix}.state")
     )
-    for name in (*_POSES, *PAIRS, "vibration.window"):
-        builder.Connect(station.GetOutputPort(name), features.GetInputPort(name))
+    for i in range(features.num_input_ports()):  # each input is the station output of its name
+        port = features.get_input_port(i)
+        builder.Connect(station.GetOutputPort(port.get_name()), port)
     estimator = builder.AddSystem(
         PhaseEstimator(model, period, start_time=FIRST_SAMPLE * period,
                        name=f"{prefix}.estimator")

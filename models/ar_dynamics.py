@@ -68,6 +68,7 @@ def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covarian
 def fit_weighted(
     x: np.ndarray, y: np.ndarray, weights: np.ndarray, reg: float,
     level_rows: np.ndarray | None = None,
+    level_variance: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weighted least squares per phase and the weighted residual covariance.
 
@@ -83,6 +84,9 @@ def fit_weighted(
     level_rows : ndarray of int, optional
         Outputs predicted by a per-phase level alone: their rows of ``Theta_k`` are zero but
         for the bias (last regressor), which is the weighted mean of those outputs.
+    level_variance : float, optional
+        A fixed noise variance of the ``level_rows`` outputs, uncorrelated with the others
+        (their covariance rows and columns are replaced); None: estimated like the others.
 
     Returns
     -------
@@ -109,7 +113,12 @@ def fit_weighted(
         resid = y - x @ theta[k].T
         cov[k] = (resid * weights[:, k : k + 1]).T @ resid / max(totals[k], 1e-12)
     cov += (reg + 1e-12) * np.eye(ds)
-    return theta, 0.5 * (cov + cov.transpose(0, 2, 1)), totals
+    cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+    if level_rows is not None and len(level_rows) and level_variance is not None:
+        cov[:, level_rows, :] = 0.0
+        cov[:, :, level_rows] = 0.0
+        cov[:, level_rows, level_rows] = float(level_variance)
+    return theta, cov, totals
 
 
 def level_log_likelihoods(

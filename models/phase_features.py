@@ -33,8 +33,10 @@ from models.validation import check_array
 __all__ = [
     "PAIRS", "PHASE_NAMES", "STATE_NAMES", "CONTACT_COLUMNS", "REGRESSOR_COLUMNS",
     "LEVEL_COLUMNS", "FIRST_SAMPLE", "FORCE_SCALE", "ON_FORCE", "OFF_FORCE", "ENERGY_POLE",
-    "LIFT_SCALE", "contact_flag", "relative_positions", "vibration_energy", "phase_states",
-    "demonstration_sequence", "transition_features", "TRANSITION_COLUMNS",
+    "LIFT_SCALE", "contact_flag", "hysteresis_step", "relative_positions", "vibration_energy",
+    "phase_states",
+    "demonstration_sequence", "transition_features", "TRANSITION_COLUMNS", "LEVEL_VARIANCE",
+    "phase_model_params",
 ]
 
 PAIRS = ("contact.left_hand.box", "contact.right_hand.box", "contact.box.table")
@@ -66,9 +68,15 @@ def contact_flag(distribution: np.ndarray, on_force: float = ON_FORCE,
     out = np.zeros(len(force))
     on = False
     for t, f in enumerate(force):
-        on = f > off_force if on else f > on_force
+        on = bool(hysteresis_step(on, f, on_force, off_force))
         out[t] = on
     return out
+
+
+def hysteresis_step(previous, force, on_force: float = ON_FORCE, off_force: float = OFF_FORCE):
+    """One step of :func:`contact_flag`'s hysteresis, elementwise: touching after this sample's
+    normal ``force`` (N; 0 for an inactive pair) given whether it touched before (bool)."""
+    return np.where(previous, force > off_force, force > on_force)
 
 
 def relative_positions(hand_poses: np.ndarray, box_poses: np.ndarray) -> np.ndarray:
@@ -162,3 +170,22 @@ def transition_features(states: np.ndarray) -> np.ndarray:
     if s.shape[1] != len(STATE_NAMES):
         raise ValueError(f"states must have shape (T, {len(STATE_NAMES)}), got {s.shape}")
     return np.hstack([s[:, TRANSITION_COLUMNS], np.tanh(s[:, 12:13] / LIFT_SCALE)])
+
+
+LEVEL_VARIANCE = 0.01  # fixed noise variance of the contact flags (std 0.1)
+
+
+def phase_model_params() -> dict:
+    """Hyper-parameters of the bimanual grasp-and-lift STARHMM on these states (a new dict).
+
+    Contact-pattern initialisation, the flags as level columns with a fixed variance (regressed
+    on nothing, see ``LEVEL_COLUMNS``), the other columns auto-regressed, transitions on
+    :func:`transition_features` and the commanded action with L2 penalty 0.3. Chosen on a
+    24 + 6 validation split of the station demonstrations; the benchmark, the in-the-loop test
+    and the notebook fit with these. The run settings (restarts, iterations, pruning count,
+    seed) are left to the caller: ``STARHMM(5, **phase_model_params(), n_restarts=3, ...)``.
+    """
+    return dict(init="contacts", contact_columns=CONTACT_COLUMNS,
+                regressor_columns=REGRESSOR_COLUMNS, level_columns=LEVEL_COLUMNS,
+                level_variance=LEVEL_VARIANCE, transition_actions=True,
+                feature_map=transition_features, transition_reg=0.3)

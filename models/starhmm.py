@@ -276,12 +276,7 @@ class STARHMM:
         valid = batch["valid"]
         w = gamma[:, 1:][valid]  # (M, K): weight of z_{t+1} = k for the step t -> t+1
         theta, cov, totals = ar.fit_weighted(batch["x"][valid], batch["y"][valid], w, self.reg,
-                                             self.level_columns_)
-        lev = self.level_columns_
-        if len(lev) and self.level_variance is not None:
-            cov[:, lev, :] = 0.0
-            cov[:, :, lev] = 0.0
-            cov[:, lev, lev] = float(self.level_variance)
+                                             self.level_columns_, self.level_variance)
         alive = totals > 1e-6
         self.dynamics_[alive], self.covariances_[alive] = theta[alive], cov[alive]
         start = gamma[:, 0].mean(axis=0) + 1e-10

@@ -27,10 +27,9 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 from models.phase_features import (
     ENERGY_POLE,
     FORCE_SCALE,
-    OFF_FORCE,
-    ON_FORCE,
     PAIRS,
     STATE_NAMES,
+    hysteresis_step,
     relative_positions,
 )
 from models.validation import check_positive
@@ -82,8 +81,7 @@ class PhaseStateFeatures(LeafSystem):
         normal forces (N) of the three pairs."""
         forces = np.array([c[1] if c[0] > 0 else 0.0
                            for c in (p.Eval(context) for p in self._contacts)])
-        flags = np.where(previous > 0.5, forces > OFF_FORCE, forces > ON_FORCE)
-        return flags.astype(float), forces
+        return hysteresis_step(previous > 0.5, forces).astype(float), forces
 
     def _initialize(self, context: Context, discrete_state: DiscreteValues) -> None:
         """Simulator initialisation: latch the box height; the filters start from zero."""

@@ -18,14 +18,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from diagrams.demonstrations import Demonstration, DemonstrationConfig, generate_demonstrations
 from diagrams.phase_tracking import run_tracked_demonstration
-from models.phase_features import (
-    CONTACT_COLUMNS,
-    FIRST_SAMPLE,
-    LEVEL_COLUMNS,
-    REGRESSOR_COLUMNS,
-    demonstration_sequence,
-    transition_features,
-)
+from models.phase_features import FIRST_SAMPLE, demonstration_sequence, phase_model_params
 from models.phase_metrics import match_phases
 from models.starhmm import STARHMM
 
@@ -44,10 +37,7 @@ def learned(tmp_path_factory):
     first = [d.meta["first_hand"] for d in demos]
     assert min(first.count("left"), first.count("right")) >= 5, first
     seqs = [demonstration_sequence(d.arrays) for d in demos]
-    model = STARHMM(5, init="contacts", contact_columns=CONTACT_COLUMNS,
-                    regressor_columns=REGRESSOR_COLUMNS, level_columns=LEVEL_COLUMNS,
-                    level_variance=0.01, transition_actions=True, transition_reg=0.3,
-                    feature_map=transition_features, min_transition_count=2, n_restarts=1,
+    model = STARHMM(5, **phase_model_params(), min_transition_count=2, n_restarts=1,
                     max_iter=60, random_state=0)
     model.fit(seqs)
     truth = np.concatenate([d["phase"][FIRST_SAMPLE:] for d in demos])
