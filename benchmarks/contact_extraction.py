@@ -6,11 +6,14 @@ joint rests on a compliant box (0.2 x 0.3 x 0.15 m, 5e6 Pa, resolution min(size)
 ``sdf/objects.py``), which rests on a rigid table. Pairs: ``palm.box`` (the "typical hand-box
 contact") and ``box.table``. Measured side by side in one run:
 
-- ``ContactDistributions.compute`` (all pairs, no cache) on its two paths: bulk (Drake's
-  ``ContactResultsToLcmSystem`` message decoded with numpy, the default of
-  ``add_contact_distributions``) and face by face (pybind calls on ``ContactResults``);
+- ``ContactDistributions.compute`` (all pairs, no cache) on its two paths, called in a loop on one
+  context: bulk (Drake's ``ContactResultsToLcmSystem`` message decoded by one compiled pass, the
+  default of ``add_contact_distributions``) and face by face (pybind calls on ``ContactResults``);
 - the means alone with a plain per-face Python loop (the DRAKE_NOTES baseline);
-- a whole simulated second with and without the system, evaluated every 1 ms step by a logger.
+- ``compute`` timed inside a running simulation, where a logger reads every output each 1 ms step:
+  each call then also builds Drake's message (its input is not cached) and runs with caches cooled
+  by the plant's step;
+- the whole simulation with and without the system, in interleaved chunks.
 
 Usage: ``python benchmarks/contact_extraction.py [--quick]``; writes
 ``benchmarks/results/contact_extraction.{md,json}``.
@@ -38,7 +41,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from tqdm import tqdm
 
 from systems.contact_distribution import ContactPair, add_contact_distributions
-from systems.hydroelastic_faces import scan_contact_lcm, surface_face_moments
+from systems.contact_message import message_surface_rows
+from systems.contact_moments import pool_surface_rows
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAIRS = [ContactPair("palm.box", "palm", "box"), ContactPair("box.table", "box", "table")]
@@ -141,6 +145,65 @@ def time_per_call(fn, repeats: int) -> tuple[float, float]:
     return float(np.median(wall)), float(np.median(cpu))
 
 
+CHUNK_SECONDS = 0.2
+SIM_CONFIGS = [
+    ("plant only", "none", None),
+    ("plant + distributions (bulk), every 1 ms step", "bulk", None),
+    ("plant + distributions (face by face), every 1 ms step", "faces", None),
+    ("plant + distributions (bulk) sampled every 10 ms (the station's control period)", "bulk",
+     0.01),
+]
+
+
+def in_simulation_cost(sim_seconds: float) -> dict[str, float]:
+    """Process CPU time of each ``compute`` call while a simulation runs (us, median and mean).
+
+    The bulk system of ``build("bulk")`` is timed at every evaluation by its output logger: the
+    LCM input is then recomputed by Drake (the message of the new step), and caches hold the
+    plant step's data, not this system's.
+    """
+    diagram, _, _ = build("bulk")
+    dist = diagram.GetSubsystemByName("contact_distributions")
+    compute = dist.compute
+    times: list[float] = []
+
+    def timed(context):
+        c0 = time.process_time()
+        out = compute(context)
+        times.append(time.process_time() - c0)
+        return out
+
+    dist.compute = timed  # instrument this instance only (_calc_all calls self.compute)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(0.3)  # settle; compile
+    times.clear()
+    sim.AdvanceTo(0.3 + sim_seconds)
+    us = np.array(times) * 1e6
+    return {"calls": len(us), "median_us": float(np.median(us)), "mean_us": float(us.mean())}
+
+
+def interleaved_simulation(sim_seconds: float) -> dict[str, float]:
+    """Median process CPU seconds per ``CHUNK_SECONDS`` chunk for each of ``SIM_CONFIGS``.
+
+    The configurations advance in turn, chunk by chunk, so that a change of machine load affects
+    them alike.
+    """
+    sims = {}
+    for label, mode, period in SIM_CONFIGS:
+        d, _, _ = build(mode, period)
+        sims[label] = Simulator(d)
+        sims[label].AdvanceTo(0.3)
+    chunks: dict[str, list[float]] = {label: [] for label in sims}
+    n_chunks = max(3, int(round(5 * sim_seconds / CHUNK_SECONDS)))
+    for _ in tqdm(range(n_chunks), desc="simulation chunks"):
+        for label, sim in sims.items():
+            t = sim.get_context().get_time()
+            c0 = time.process_time()
+            sim.AdvanceTo(t + CHUNK_SECONDS)
+            chunks[label].append(time.process_time() - c0)
+    return {label: float(np.median(v)) for label, v in chunks.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
@@ -174,8 +237,8 @@ def main() -> None:
     agree = float(np.max(np.abs(vectors - systems[(False, 2)].compute(ctxs[(False, 2)]))[:, 3:]))
 
     cases = [
-        ("bulk (LCM message + numpy), palm.box only", (True, 1)),
-        ("bulk (LCM message + numpy), both pairs", (True, 2)),
+        ("bulk (LCM message + compiled decoder), palm.box only", (True, 1)),
+        ("bulk (LCM message + compiled decoder), both pairs", (True, 2)),
         ("face by face (pybind), palm.box only", (False, 1)),
         ("face by face (pybind), both pairs", (False, 2)),
     ]
@@ -192,45 +255,30 @@ def main() -> None:
     d, c = systems[(True, 1)], ctxs[(True, 1)]
     msg = d.get_contact_results_lcm_input_port().EvalAbstract(c)
     buf = d._serializer.Serialize(msg)
-    chunks = scan_contact_lcm(buf, d._wanted, {})
+    b = np.frombuffer(buf, np.uint8)
+    rows, masks, active, _ = message_surface_rows(b, *d._decode_tables)
+    X_WF = d._frames(c, active)
     stages = {
         "serialise the message (C++)": lambda: d._serializer.Serialize(msg),
-        "scan the surface headers (names decoded once, cached)":
-            lambda cache={}: scan_contact_lcm(buf, d._wanted, cache),
-        "face moments, sequential-polygon fast path":
-            lambda: surface_face_moments(buf, chunks),
-        "face moments, general fan (index arithmetic per triangle)":
-            lambda: surface_face_moments(buf, chunks, fast=False),
+        "decode and reduce the wanted surfaces (compiled, one call)":
+            lambda: message_surface_rows(np.frombuffer(buf, np.uint8), *d._decode_tables),
+        "pose of the box frame (SceneGraph query)": lambda: d._frames(c, active),
+        "pool per pair, box frame (compiled, one call)":
+            lambda: pool_surface_rows(rows, masks, X_WF),
     }
     breakdown = {}
     for label, fn in stages.items():
         breakdown[label] = time_per_call(fn, repeats)[1] * 1e6
-    breakdown["rest: input evaluations, weights, normal force, moments in the box frame"] = (
-        results_cpu["bulk (LCM message + numpy), palm.box only"]
-        - sum(v for k, v in breakdown.items() if "general" not in k)
+    palm_key = "bulk (LCM message + compiled decoder), palm.box only"
+    breakdown["rest: input evaluations, Python glue"] = (
+        results_cpu[palm_key] - sum(breakdown.values())
     )
 
-    sim_wall = {}
-    configs = [
-        ("plant only", "none", None),
-        ("plant + distributions (bulk)", "bulk", None),
-        ("plant + distributions (face by face)", "faces", None),
-        ("plant + distributions (bulk) sampled every 5 ms", "bulk", 0.005),
-    ]
-    for label, mode, period in tqdm(configs, desc="simulation"):
-        runs = []
-        for _ in range(3):
-            d, _, _ = build(mode, period)
-            s = Simulator(d)
-            s.Initialize()
-            t0 = time.process_time()
-            s.AdvanceTo(sim_seconds)
-            runs.append(time.process_time() - t0)
-        sim_wall[label] = float(np.median(runs))
-    steps = sim_seconds / 1e-3
-    overhead = {k: (v - sim_wall["plant only"]) / steps * 1e6 for k, v in sim_wall.items()
+    in_sim = in_simulation_cost(sim_seconds)
+    sim_cpu = interleaved_simulation(sim_seconds)
+    steps_per_chunk = CHUNK_SECONDS / 1e-3
+    overhead = {k: (v - sim_cpu["plant only"]) / steps_per_chunk * 1e6 for k, v in sim_cpu.items()
                 if k != "plant only"}
-    palm_key = "bulk (LCM message + numpy), palm.box only"
 
     data = {
         "command": "python benchmarks/contact_extraction.py" + (" --quick" if args.quick else ""),
@@ -243,8 +291,9 @@ def main() -> None:
         "extraction_us": results,
         "extraction_cpu_us": results_cpu,
         "bulk_vs_faces_max_abs_diff_mean_cov": agree,
-        "sim_seconds": sim_seconds,
-        "sim_cpu_s": sim_wall,
+        "in_simulation_compute": in_sim,
+        "chunk_seconds": CHUNK_SECONDS,
+        "sim_cpu_s_per_chunk": sim_cpu,
         "overhead_us_per_step": overhead,
         "palm_box": vectors[0].tolist(),
         "bulk_palm_box_breakdown_cpu_us": breakdown,
@@ -279,26 +328,30 @@ def main() -> None:
     lines += [f"| {k} | {v:.1f} |" for k, v in breakdown.items()]
     lines += [
         "",
-        "Every stage is a fixed number of numpy / pybind calls (~0.5-2.5 us each on this "
-        "machine), not per-face work: with ~60 such calls per evaluation the floor of this "
-        "Python design is ~50-70 us whatever the face count.",
-        "",
         f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
         "",
-        f"Whole simulation of {sim_seconds} s at 1 ms, a logger reading every output each step "
-        "(process CPU time, median of 3; overhead over the plant alone, per step; includes the "
-        "plant building ContactResults, which nothing requests in the plant-only run):",
+        f"Inside a running simulation ({in_sim['calls']} evaluations, one per 1 ms step, both "
+        "pairs): each `compute` then also makes Drake build the contact-results message of the new "
+        "step and reads the box pose of the new state, with caches that hold the plant's step: "
+        f"median {in_sim['median_us']:.1f} us CPU, mean {in_sim['mean_us']:.1f} us per "
+        "evaluation.",
         "",
-        "| configuration | CPU s | overhead us per step |",
+        f"Whole simulation, interleaved chunks of {CHUNK_SECONDS} s at 1 ms (process CPU time, "
+        "median over chunks; overhead over the plant alone, per 1 ms step; includes the plant "
+        "building ContactResults, which nothing requests in the plant-only run, and the logger):",
+        "",
+        "| configuration | CPU s per chunk | overhead us per step |",
         "|---|---|---|",
-        f"| plant only | {sim_wall['plant only']:.3f} | - |",
+        f"| plant only | {sim_cpu['plant only']:.3f} | - |",
     ]
-    lines += [f"| {k} | {sim_wall[k]:.3f} | {v:.0f} |" for k, v in overhead.items()]
+    lines += [f"| {k} | {sim_cpu[k]:.3f} | {v:.0f} |" for k, v in overhead.items()]
     lines += [
         "",
         f"Target: <= 50 us per step for a typical hand-box contact ({faces['palm.box']} faces): "
-        f"bulk extraction {results_cpu[palm_key]:.1f} us CPU ({'met' if met else 'NOT met'} "
-        "on this machine at this load); `update_period=0.005` divides the per-step cost by 5.",
+        f"one bulk extraction costs {results_cpu[palm_key]:.1f} us CPU "
+        f"({'met' if met else 'NOT met'} on this machine at this load); inside a simulation "
+        f"that evaluates it every 1 ms step {in_sim['median_us']:.1f} us (median); the station "
+        "evaluates it at its 10 ms control period.",
         "",
         f"palm.box distribution: force {vectors[0][1]:.2f} N (palm weight 9.81 N), area "
         f"{vectors[0][2] * 1e4:.1f} cm^2, mean (box frame) "

@@ -21,8 +21,9 @@ For each configured :class:`ContactPair` the :class:`ContactDistributions` syste
 - No contact: all 15 numbers are 0 (never NaN).
 
 Mean and covariance are expressed in the pair's frame: the frame of ``body_b`` by default, the world
-with ``frame="world"``, or any named body's frame. Poses come from the ``body_poses`` input (connect
-the plant's body poses output); it may stay unconnected if every pair uses ``frame="world"``.
+with ``frame="world"``, or any named body's frame. Poses come from the ``query_object`` input
+(connect the ``SceneGraph``'s query output: one pose per frame of an active pair, instead of the
+plant's whole list of body poses); it may stay unconnected if every pair uses ``frame="world"``.
 
 :class:`systems.pin_contact_force.PinContactForce` is the light sibling: the net contact force (3)
 on one body (the tactile pin), one ``F_Ac_W`` per surface, for the vibration sensor.
@@ -31,23 +32,25 @@ Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them o
 ``ContactResults`` takes three pybind calls per face (``centroid``, ``area``, pressure
 ``EvaluateCartesian``), ~1.2-1.5 us per face. :func:`add_contact_distributions` therefore also adds
 Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the optional
-``contact_results_lcm`` input: one C++ serialisation, then the faces of all wanted surfaces are
-decoded and reduced with numpy in one pass (:mod:`systems.hydroelastic_faces`). Without that input
-the face-by-face path is used. The two paths give the same means, covariances and areas to 1e-9;
-normal forces agree to ~1e-3, because the face-by-face path takes the patch normal from its
-``_NORMAL_FACES`` most loaded faces (to save pybind calls) and the bulk path from all faces.
+``contact_results_lcm`` input: one C++ serialisation, then one compiled pass over the message bytes
+(:func:`systems.contact_message.message_surface_rows`) reduces every wanted surface to its moments,
+and one compiled call pools them per pair (:func:`systems.contact_moments.pool_surface_rows`).
+Without that input the face-by-face path reads the faces and pools them with the same functions.
+The two paths give the same means, covariances and areas to 1e-9; normal forces agree to ~1e-3,
+because the face-by-face path takes the patch normal from its ``_NORMAL_FACES`` most loaded faces
+(to save pybind calls) and the bulk path from all faces.
 All pairs share one pass through a cache entry, so evaluating every output costs one extraction;
 ``update_period`` samples it less often.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject, SceneGraph
 from pydrake.multibody.plant import ContactResults, ContactResultsToLcmSystem, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import (
@@ -61,7 +64,9 @@ from models.contact_kernel import (
     CONTACT_DISTRIBUTION_SIZE,
     ContactDistribution,
 )
-from systems.hydroelastic_faces import read_surface_faces, scan_contact_lcm, surface_face_moments
+from systems.contact_message import body_name_table, message_surface_rows
+from systems.contact_moments import MAX_PAIRS, ROW_SIZE, pool_surface_rows, weighted_row
+from systems.hydroelastic_faces import read_surface_faces
 
 try:  # pydrake's C++ serializer of the contact-results LCM message (one call -> bytes)
     from drake import lcmt_contact_results_for_viz
@@ -168,18 +173,23 @@ class ContactDistributions(LeafSystem):
         ``update_period`` (outputs lag by up to one period).
     name : str
         System name (unique within a diagram: give a second instance another name).
+    bulk : bool
+        Declare the ``contact_results_lcm`` input (which must then be connected) and decode the
+        hydroelastic faces from it in one compiled pass; ``False`` reads them face by face from
+        ``contact_results``. :func:`add_contact_distributions` wires either.
 
     Ports
     -----
-    Inputs ``contact_results`` (abstract ``ContactResults``) and ``body_poses`` (abstract, the
-    plant's ``get_body_poses_output_port()``). One output ``contact.<pair name>`` (15) per pair.
+    Inputs ``contact_results`` (abstract ``ContactResults``), ``query_object`` (abstract, the
+    ``SceneGraph``'s query output; for the pair frames) and, with ``bulk``, ``contact_results_lcm``
+    (the ``ContactResultsToLcmSystem`` message). One output ``contact.<pair name>`` (15) per pair.
 
     Raises
     ------
     ValueError
         For an unknown or ambiguous body name (named in the message), a duplicate pair name, a
-        pair whose bodies are equal, a pair body without collision geometry, or a non-positive
-        ``update_period``.
+        pair whose bodies are equal, a pair body without collision geometry, more than 62 pairs,
+        or a non-positive ``update_period``.
     """
 
     def __init__(
@@ -188,6 +198,7 @@ class ContactDistributions(LeafSystem):
         pairs: Sequence[ContactPair],
         update_period: float | None = None,
         name: str = "contact_distributions",
+        bulk: bool = False,
     ):
         super().__init__()
         if update_period is not None and not (
@@ -202,11 +213,14 @@ class ContactDistributions(LeafSystem):
         names = [p.name for p in pairs]
         if len(set(names)) != len(names):
             raise ValueError(f"pair names must be unique, got {names}")
+        if len(pairs) > MAX_PAIRS:
+            raise ValueError(f"pairs: at most {MAX_PAIRS} pairs per system, got {len(pairs)}")
         self._pairs = pairs
-        # geometry-id pair (either order) -> indices of the pairs it belongs to; same for bodies
-        self._hydro_key: dict[tuple[int, int], list[int]] = {}
-        self._point_key: dict[tuple[int, int], list[int]] = {}
-        frame_bodies: list[int | None] = []
+        # bit k of a mask: the contact belongs to pair k; by geometry-id pair (face-by-face path)
+        # and by body-index pair (bulk path and point contacts), both orders
+        self._geometry_masks: dict[tuple[int, int], int] = {}
+        self._pair_masks = np.zeros((plant.num_bodies(), plant.num_bodies()), dtype=np.int64)
+        frame_ids = []
         for k, pair in enumerate(pairs):
             side_a = _resolve_side(plant, pair.body_a, f"pair {pair.name!r} body_a")
             side_b = _resolve_side(plant, pair.body_b, f"pair {pair.name!r} body_b")
@@ -222,39 +236,48 @@ class ContactDistributions(LeafSystem):
                     raise ValueError(
                         f"pair {pair.name!r}: body {body.name()!r} has no collision geometry"
                     )
+            bit = 1 << k
             for a in side_a:
                 for b in side_b:
                     ia, ib = int(a.index()), int(b.index())
                     for i in geoms[ia]:
                         for j in geoms[ib]:
-                            _add_key(self._hydro_key, i, j, k)
-                    _add_key(self._point_key, ia, ib, k)
-            if pair.frame is None:
-                frame_bodies.append(int(side_b[0].index()))
-            elif pair.frame == WORLD_FRAME:
-                frame_bodies.append(None)
+                            for key in ((i, j), (j, i)):
+                                self._geometry_masks[key] = self._geometry_masks.get(key, 0) | bit
+                    self._pair_masks[ia, ib] |= bit
+                    self._pair_masks[ib, ia] |= bit
+            if pair.frame == WORLD_FRAME:
+                frame_ids.append(None)
             else:
-                frame_bodies.append(
-                    int(resolve_body(plant, pair.frame, f"pair {pair.name!r} frame").index())
+                body = side_b[0] if pair.frame is None else resolve_body(
+                    plant, pair.frame, f"pair {pair.name!r} frame"
                 )
-        self._frame_bodies = frame_bodies
-
-        self._body_key = {
-            (plant.GetModelInstanceName(body.model_instance()), body.name()): int(body.index())
-            for body in (plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies()))
-        }
+                frame_ids.append(plant.GetBodyFrameIdOrThrow(body.index()))
+        # pairs whose frame is a body: (pair index, geometry frame id); identity poses otherwise
+        self._framed = [(k, f) for k, f in enumerate(frame_ids) if f is not None]
+        self._framed_mask = sum(1 << k for k, _ in self._framed)
+        self._world_frames = np.tile(np.eye(4), (len(pairs), 1, 1))
+        names = body_name_table(
+            [
+                (plant.GetModelInstanceName(body.model_instance()), body.name())
+                for body in (plant.get_body(BodyIndex(i)) for i in range(plant.num_bodies()))
+            ]
+        )
+        self._decode_tables = (*names, self._pair_masks)
         self._contact_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self._serializer = None if _LCM_SERIALIZER is None else _LCM_SERIALIZER()
-        self._name_cache: dict = {}  # raw surface-header names -> decoded keys (bulk path)
+        self._serializer = None
         self._lcm_port = None
-        if self._serializer is not None:
+        if bulk:
+            if _LCM_SERIALIZER is None:  # pragma: no cover - other pydrake builds
+                raise ValueError("bulk=True needs pydrake's contact-results LCM serializer")
+            self._serializer = _LCM_SERIALIZER()
             self._lcm_port = self.DeclareAbstractInputPort(
                 "contact_results_lcm", self._serializer.CreateDefaultValue()
             )
-        self._poses_port = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate()
+        self._query_port = self.DeclareAbstractInputPort(
+            "query_object", AbstractValue.Make(QueryObject())
         )
         n = len(pairs)
         self._cache = self.DeclareCacheEntry(
@@ -265,7 +288,7 @@ class ContactDistributions(LeafSystem):
             ),
             prerequisites_of_calc={
                 self.input_port_ticket(port.get_index())
-                for port in (self._contact_port, self._poses_port, self._lcm_port)
+                for port in (self._contact_port, self._query_port, self._lcm_port)
                 if port is not None
             },
         )
@@ -305,11 +328,11 @@ class ContactDistributions(LeafSystem):
     def get_contact_results_input_port(self):
         return self._contact_port
 
-    def get_body_poses_input_port(self):
-        return self._poses_port
+    def get_query_object_input_port(self):
+        return self._query_port
 
     def get_contact_results_lcm_input_port(self):
-        """Optional bulk input (``ContactResultsToLcmSystem``'s message), or ``None``."""
+        """The bulk input (``ContactResultsToLcmSystem``'s message); ``None`` without ``bulk``."""
         return self._lcm_port
 
     def get_pair_output_port(self, name: str):
@@ -321,60 +344,55 @@ class ContactDistributions(LeafSystem):
         return self.GetOutputPort(port_name)
 
     # ------------------------------------------------------------------ extraction
-    def _hydro_from_surfaces(self, results, points, weights, force, area) -> None:
-        """Hydroelastic faces read face by face from ``ContactResults`` (3 pybind calls/face)."""
-        hydro_key = self._hydro_key
+    def _rows_from_surfaces(self, results) -> tuple[np.ndarray, np.ndarray]:
+        """Surface rows read face by face from ``ContactResults`` (3 pybind calls per face)."""
+        rows, masks = [], []
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            ks = hydro_key.get((surface.id_M().get_value(), surface.id_N().get_value()))
-            if ks is None:
-                continue
-            if surface.num_faces() == 0:
+            ids = (surface.id_M().get_value(), surface.id_N().get_value())
+            mask = self._geometry_masks.get(ids)
+            if not mask or surface.num_faces() == 0:
                 continue
             P, areas, pressure = read_surface_faces(surface)
             w = np.maximum(pressure, 0.0) * areas
-            fn = _normal_force(info.F_Ac_W().translational(), surface, w)
-            total_area = areas.sum()
-            for k in ks:
-                points[k].append(P)
-                weights[k].append(w)
-                force[k] += fn
-                area[k] += total_area
+            row = np.empty(ROW_SIZE)
+            weighted_row(P, w, float(areas.sum()), _normal_force(info.F_Ac_W().translational(),
+                                                                 surface, w), row)
+            rows.append(row)
+            masks.append(mask)
+        return np.array(rows).reshape(len(rows), ROW_SIZE), np.array(masks, dtype=np.int64)
 
-    def _hydro_from_lcm(self, context, points, weights, force, area) -> None:
-        """Hydroelastic faces decoded in bulk from the serialised contact-results message.
+    def _point_rows(self, results) -> tuple[np.ndarray, np.ndarray]:
+        """Rows of the point contacts (``hydroelastic_with_fallback`` pairs): one point each."""
+        rows, masks = [], []
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            mask = self._pair_masks[int(info.bodyA_index()), int(info.bodyB_index())]
+            if not mask:
+                continue
+            fn = abs(float(info.contact_force() @ info.point_pair().nhat_BA_W))
+            row = np.zeros(ROW_SIZE)
+            row[[0, 2, 3]] = 1.0, fn, fn
+            row[4:7] = info.contact_point()
+            rows.append(row)
+            masks.append(mask)
+        return np.array(rows).reshape(len(rows), ROW_SIZE), np.array(masks, dtype=np.int64)
 
-        One C++ serialisation, a header scan that decodes each geometry pair's names once
-        (cached), then all wanted surfaces' faces in one vectorised pass. The patch normal of a
-        surface is ``sum_f w_f n_f`` with ``w_f = max(p_f, 0) A_f``, computed as
-        ``sum_f max(p_f, 0) (2 A_f n_f)`` (the same direction, no per-face normalisation).
-        """
-        buf = self._serializer.Serialize(self._lcm_port.EvalAbstract(context))
-        chunks = scan_contact_lcm(buf, self._wanted, self._name_cache)
-        if not chunks:
-            return
-        centroids, areas, pressure, area_vectors, counts = surface_face_moments(buf, chunks)
-        p_pos = np.maximum(pressure, 0.0)
-        w_all = p_pos * areas
-        body_key, point_key = self._body_key, self._point_key
-        f0 = 0
-        for chunk, nf in zip(chunks, counts, strict=True):
-            f1 = f0 + nf
-            ks = point_key[(body_key[chunk[0]], body_key[chunk[1]])]
-            n = p_pos[f0:f1] @ area_vectors[f0:f1]
-            norm = math.sqrt(n @ n)
-            fn = float(np.frombuffer(buf, ">f8", 3, chunk[2]) @ n) / norm if norm > 0 else 0.0
-            total_area = float(areas[f0:f1].sum())
-            for k in ks:
-                points[k].append(centroids[f0:f1])
-                weights[k].append(w_all[f0:f1])
-                force[k] += fn
-                area[k] += total_area
-            f0 = f1
-
-    def _wanted(self, key1, key2) -> bool:
-        return (self._body_key.get(key1), self._body_key.get(key2)) in self._point_key
+    def _frames(self, context: Context, active: int) -> np.ndarray:
+        """Pair frame poses ``X_WF`` (K, 4, 4); only those of pairs in ``active`` are read."""
+        if not active & self._framed_mask:
+            return self._world_frames  # read only
+        X_WF = self._world_frames.copy()
+        query = self._query_port.Eval(context)
+        read: dict = {}
+        for k, frame_id in self._framed:
+            if (active >> k) & 1:
+                X = read.get(frame_id)
+                if X is None:
+                    X = read[frame_id] = query.GetPoseInWorld(frame_id).GetAsMatrix4()
+                X_WF[k] = X
+        return X_WF
 
     def _sample(self, context: Context, discrete_state) -> None:
         discrete_state.set_value(self._state_index, self._cache.Eval(context).ravel())
@@ -384,69 +402,24 @@ class ContactDistributions(LeafSystem):
 
     def compute(self, context: Context) -> np.ndarray:
         """All pairs' 15-vectors, shape (n_pairs, 15), from this system's context."""
-        results: ContactResults = self._contact_port.Eval(context)
-        n = len(self._pairs)
-        points: list[list[np.ndarray]] = [[] for _ in range(n)]
-        weights: list[list[np.ndarray]] = [[] for _ in range(n)]
-        force = np.zeros(n)
-        area = np.zeros(n)
-        if self._lcm_port is not None and self._lcm_port.HasValue(context):
-            self._hydro_from_lcm(context, points, weights, force, area)
+        results = None
+        if self._serializer is not None:
+            buf = self._serializer.Serialize(self._lcm_port.EvalAbstract(context))
+            rows, masks, active, n_point = message_surface_rows(
+                np.frombuffer(buf, np.uint8), *self._decode_tables
+            )
+            if n_point:
+                results = self._contact_port.Eval(context)
         else:
-            self._hydro_from_surfaces(results, points, weights, force, area)
-        point_key = self._point_key
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            ks = point_key.get((int(info.bodyA_index()), int(info.bodyB_index())))
-            if ks is None:
-                continue
-            fn = abs(float(info.contact_force() @ info.point_pair().nhat_BA_W))
-            for k in ks:
-                points[k].append(info.contact_point().reshape(1, 3))
-                weights[k].append(np.array([fn]))
-                force[k] += fn
-
-        out = np.zeros((n, CONTACT_DISTRIBUTION_SIZE))
-        poses = None
-        for k in range(n):
-            if not points[k]:
-                continue
-            P = points[k][0] if len(points[k]) == 1 else np.concatenate(points[k])
-            W = weights[k][0] if len(weights[k]) == 1 else np.concatenate(weights[k])
-            body = self._frame_bodies[k]
-            X_WF = None
-            if body is not None:
-                if poses is None:
-                    poses = self._poses_port.Eval(context)
-                X_WF = poses[body]
-            _fill_distribution(out[k], P, W, force[k], area[k], X_WF)
-        return out
-
-
-def _fill_distribution(out: np.ndarray, P: np.ndarray, W: np.ndarray, normal_force: float,
-                       area: float, X_WF) -> None:
-    """Write the 15-vector of world points ``P`` (F, 3) with weights ``W`` (F,) into ``out``.
-
-    The same numbers as ``distribution_vector(points_in_frame(P, X_WF), W, ...)`` (to rounding):
-    the weighted mean and covariance are computed in the world and then expressed in frame F
-    (``R' (m - p)``, ``R' S R``), which costs a few 3 x 3 products instead of a pass over the
-    points. A zero total weight weights the points equally; ``X_WF=None`` keeps the world frame.
-    """
-    total = float(W.sum())
-    w = W / total if total > 0 else np.full(len(W), 1.0 / len(W))
-    C = P.T  # (3, F): contiguous for the bulk path's centroids (a transposed view)
-    mean = C @ w
-    d = C - mean[:, None]
-    cov = (d * w) @ d.T
-    if X_WF is not None:
-        R = X_WF.rotation().matrix()
-        mean = (mean - X_WF.translation()) @ R
-        cov = R.T @ cov @ R
-    out[0] = 1.0
-    out[1] = normal_force
-    out[2] = area
-    out[3:6] = mean
-    out[6:] = (0.5 * (cov + cov.T)).ravel()
+            results = self._contact_port.Eval(context)
+            rows, masks = self._rows_from_surfaces(results)
+            active = int(np.bitwise_or.reduce(masks)) if len(masks) else 0
+        if results is not None and results.num_point_pair_contacts():
+            point_rows, point_masks = self._point_rows(results)
+            rows = np.concatenate([rows, point_rows])
+            masks = np.concatenate([masks, point_masks])
+            active |= int(np.bitwise_or.reduce(point_masks)) if len(point_masks) else 0
+        return pool_surface_rows(rows, masks, self._frames(context, active))
 
 
 def points_in_frame(p_W: np.ndarray, X_WF) -> np.ndarray:
@@ -480,13 +453,6 @@ def _normal_force(f_Ac_W: np.ndarray, surface, weights: np.ndarray) -> float:
     return float(f_Ac_W @ n) / norm
 
 
-def _add_key(table: dict[tuple[int, int], list[int]], i: int, j: int, k: int) -> None:
-    for key in {(i, j), (j, i)}:
-        entry = table.setdefault(key, [])
-        if k not in entry:
-            entry.append(k)
-
-
 def add_contact_distributions(
     builder: DiagramBuilder,
     plant: MultibodyPlant,
@@ -494,19 +460,34 @@ def add_contact_distributions(
     update_period: float | None = None,
     bulk: bool = True,
     name: str = "contact_distributions",
+    scene_graph: SceneGraph | None = None,
 ) -> ContactDistributions:
     """Add a :class:`ContactDistributions` to ``builder`` and connect it to ``plant``'s outputs.
 
     With ``bulk`` (default) a ``ContactResultsToLcmSystem`` is added too and feeds the
-    ``contact_results_lcm`` input, so hydroelastic faces are decoded in bulk (numpy) instead of
-    face by face. ``name`` is the system's name (unique within the diagram).
+    ``contact_results_lcm`` input, so hydroelastic faces are decoded in one compiled pass instead
+    of face by face. ``name`` is the system's name (unique within the diagram). ``scene_graph``
+    (whose query output feeds the pair frames) defaults to the builder's only ``SceneGraph``.
+
+    Raises
+    ------
+    ValueError
+        When ``scene_graph`` is not given and the builder holds no ``SceneGraph`` or several.
     """
-    system = builder.AddSystem(ContactDistributions(plant, pairs, update_period, name))
+    if scene_graph is None:
+        graphs = [s for s in builder.GetSystems() if isinstance(s, SceneGraph)]
+        if len(graphs) != 1:
+            raise ValueError(
+                f"scene_graph: the builder holds {len(graphs)} SceneGraphs; pass the plant's"
+            )
+        scene_graph = graphs[0]
+    bulk = bulk and _LCM_SERIALIZER is not None
+    system = builder.AddSystem(ContactDistributions(plant, pairs, update_period, name, bulk))
     builder.Connect(
         plant.get_contact_results_output_port(), system.get_contact_results_input_port()
     )
-    builder.Connect(plant.get_body_poses_output_port(), system.get_body_poses_input_port())
-    if bulk and system.get_contact_results_lcm_input_port() is not None:
+    builder.Connect(scene_graph.get_query_output_port(), system.get_query_object_input_port())
+    if bulk:
         name = f"{plant.get_name()}.contact_results_to_lcm"
         existing = [sys for sys in builder.GetSystems() if sys.get_name() == name]
         if existing:  # one conversion per plant, shared by every ContactDistributions

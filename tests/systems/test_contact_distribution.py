@@ -253,6 +253,10 @@ def test_bad_configuration_errors():
         ContactDistributions(plant, [ContactPair("a", "ball", "world")])
     with pytest.raises(ValueError, match="update_period"):
         ContactDistributions(plant, [ContactPair("a", "ball", "box")], update_period=0.0)
+    with pytest.raises(ValueError, match="at most 62 pairs"):
+        ContactDistributions(plant, [ContactPair(f"p{i}", "ball", "box") for i in range(63)])
+    with pytest.raises(ValueError, match="scene_graph: the builder holds 0 SceneGraphs"):
+        add_contact_distributions(DiagramBuilder(), plant, [ContactPair("a", "ball", "box")])
     dist = ContactDistributions(plant, [ContactPair("a", "ball", "box")])
     with pytest.raises(ValueError, match="'b'"):
         dist.get_pair_output_port("b")
@@ -296,7 +300,9 @@ def test_group_of_bodies_pools_their_contacts(settled):
     pctx = plant.GetMyContextFromRoot(root)
     group.get_contact_results_input_port().FixValue(
         ctx, plant.get_contact_results_output_port().Eval(pctx))
-    group.get_body_poses_input_port().FixValue(ctx, plant.get_body_poses_output_port().Eval(pctx))
+    scene_graph = diagram.GetSubsystemByName("scene_graph")
+    group.get_query_object_input_port().FixValue(
+        ctx, scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(root)))
     out = group.compute(ctx)
     box_table = read(settled[2], root, "box.table").to_vector()
     assert_allclose(out[0], box_table, rtol=1e-9, atol=1e-12)

@@ -29,38 +29,3 @@ def test_degenerate_polygon_gives_zero_area_and_no_nan():
     c, a, pc, n = polygon_moments(V, np.ones(3), np.array([3, 0, 1, 2]))
     assert a[0] == 0.0
     assert np.all(np.isfinite(c)) and np.all(np.isfinite(pc)) and np.all(np.isfinite(n))
-
-
-def test_sequential_layout_fast_path_equals_the_general_fan():
-    """Polygons owning consecutive vertices (Drake's PolyMeshBuilder layout): same moments."""
-    from systems.hydroelastic_faces import _sequential_counts, sequential_polygon_moments
-
-    rng = np.random.default_rng(7)
-    polys, verts = [], []
-    v = 0
-    for n in rng.integers(3, 9, size=40):
-        # a convex n-gon in a random plane: points on an ellipse, in angular order
-        ang = np.sort(rng.uniform(0, 2 * np.pi, n))
-        u, w = np.linalg.qr(rng.normal(size=(3, 3)))[0][:, :2].T
-        c = rng.normal(size=3)
-        verts.append(c + np.outer(np.cos(ang), u) * 0.01 + np.outer(np.sin(ang), w) * 0.004)
-        polys += [n] + list(range(v, v + n))
-        v += n
-    V = np.vstack(verts)
-    p = rng.uniform(1e3, 1e5) + V @ rng.normal(size=3) * 1e4
-    poly = np.array(polys)
-    counts, backwards = _sequential_counts(poly.tolist(), len(V))
-    assert not backwards and len(counts) == 40
-    c1, a1, p1, n1 = polygon_moments(V, p, poly)
-    c2, a2, p2, av = sequential_polygon_moments(np.ascontiguousarray(np.vstack([V.T, p])),
-                                                np.array(counts))
-    assert_allclose(c2, c1, rtol=0, atol=1e-15)
-    assert_allclose(a2, a1, rtol=1e-12)
-    assert_allclose(p2, p1, rtol=1e-12)
-    assert_allclose(av, n1 * 2 * a1[:, None], rtol=1e-10, atol=1e-20)
-    # shared vertices (e.g. triangles of a triangle mesh) are not the sequential layout
-    assert _sequential_counts([3, 0, 1, 2, 3, 0, 2, 3], 4) is None
-    assert _sequential_counts([3, 0, 1, 2, 3, 3, 4, 5], 7) is None  # a vertex left over
-    # the reversed winding of a whole surface (Drake lists each polygon backwards)
-    assert _sequential_counts([3, 2, 1, 0, 4, 6, 5, 4, 3], 7) == ([3, 4], True)
-    assert _sequential_counts([3, 2, 1, 0, 4, 3, 4, 5, 6], 7) is None  # mixed windings
