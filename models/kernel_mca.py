@@ -17,11 +17,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from models.mca import (
-    _check_q,
-    _group_sums,
+from models.mca_core import (
     annealing_schedule,
+    check_n_components,
     check_weakly_paired,
+    group_sums,
     mca_directions,
     weakly_paired_directions,
 )
@@ -139,7 +139,9 @@ class KernelMCA(_KernelProjection):
             raise ValueError(f"KernelMCA needs paired rows: X has {X.shape[0]}, Y {Y.shape[0]}")
         self._views(X, Y)
         zx, zy = self.x_view_.Z, self.y_view_.Z
-        q = _check_q(self.n_components, min(zx.shape[1], zy.shape[1]), "rank of the kernels")
+        q = check_n_components(
+            self.n_components, min(zx.shape[1], zy.shape[1]), "rank of the kernels"
+        )
         B, Bp, self.singular_values_ = mca_directions(zx, zy, q)
         self._set_duals(B, Bp)
         return self
@@ -157,10 +159,10 @@ class KernelMeanMCA(_KernelProjection):
         self._views(X, Y)
         g = len(labels)
         zx, zy = self.x_view_.Z, self.y_view_.Z
-        q = _check_q(self.n_components, min(g, zx.shape[1], zy.shape[1]),
-                     "kernel uMCA: q <= g and the kernels' ranks")
-        mx = _group_sums(zx, ix, g) / np.bincount(ix, minlength=g)[:, None]
-        my = _group_sums(zy, iy, g) / np.bincount(iy, minlength=g)[:, None]
+        q = check_n_components(self.n_components, min(g, zx.shape[1], zy.shape[1]),
+                               "kernel uMCA: q <= g and the kernels' ranks")
+        mx = group_sums(zx, ix, g) / np.bincount(ix, minlength=g)[:, None]
+        my = group_sums(zy, iy, g) / np.bincount(iy, minlength=g)[:, None]
         B, Bp, self.singular_values_ = mca_directions(mx, my, q)
         self._set_duals(B, Bp)
         return self
@@ -188,7 +190,9 @@ class KernelWeaklyPairedMCA(_KernelProjection):
         X, Y, ix, iy, _ = check_weakly_paired(X, Y, x_groups, y_groups)
         self._views(X, Y)
         zx, zy = self.x_view_.Z, self.y_view_.Z
-        q = _check_q(self.n_components, min(zx.shape[1], zy.shape[1]), "rank of the kernels")
+        q = check_n_components(
+            self.n_components, min(zx.shape[1], zy.shape[1]), "rank of the kernels"
+        )
         schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         res = weakly_paired_directions(zx, zy, ix, iy, q, schedule, int(self.max_iter),
                                        float(self.tol))

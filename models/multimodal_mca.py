@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from models.mca import _check_q, _group_sums, _row_space, annealing_schedule
+from models.mca_core import annealing_schedule, check_n_components, group_sums, row_space_basis
 from models.validation import check_array
 
 __all__ = ["MultiModalMCA"]
@@ -110,13 +110,13 @@ class MultiModalMCA:
         else:
             labels, idx = self._group_index(Xs, groups)
             if self.pairing == "mean":
-                rows = [_group_sums(x, ix, len(labels)) / np.bincount(ix, minlength=len(labels))
+                rows = [group_sums(x, ix, len(labels)) / np.bincount(ix, minlength=len(labels))
                         [:, None] for x, ix in zip(cent, idx, strict=True)]
                 k = len(labels)
             else:
                 rows, k = cent, min(x.shape[0] for x in Xs)
-        q = _check_q(self.n_components, min(k, *dims), "q <= min(number of pairs, d_i)")
-        bases, coords = zip(*[_row_space(r) for r in rows], strict=True)
+        q = check_n_components(self.n_components, min(k, *dims), "q <= min(number of pairs, d_i)")
+        bases, coords = zip(*[row_space_basis(r) for r in rows], strict=True)
         sizes = [c.shape[1] for c in coords]
         pairs = [(i, j) for i in range(m) for j in range(i + 1, m)]
         if self.pairing == "weak":
@@ -132,7 +132,7 @@ class MultiModalMCA:
                 pairs: list[tuple[int, int]], sizes: list[int], q: int):
         schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         members = [[np.flatnonzero(ix == h) for h in range(g)] for ix in idx]
-        sums = [_group_sums(zi, ix, g) for zi, ix in zip(z, idx, strict=True)]
+        sums = [group_sums(zi, ix, g) for zi, ix in zip(z, idx, strict=True)]
         c_bar, c_assign, assign = {}, {}, {}
         for i, j in pairs:
             w = 1.0 / np.array([min(len(a), len(b))
