@@ -381,9 +381,9 @@ class ContactDistributions(LeafSystem):
 
     def _frames(self, context: Context, active: int) -> np.ndarray:
         """Pair frame poses ``X_WF`` (K, 4, 4); only those of pairs in ``active`` are read."""
-        if not active & self._framed_mask:
-            return self._world_frames  # read only
         X_WF = self._world_frames.copy()
+        if not active & self._framed_mask:
+            return X_WF
         query = self._query_port.Eval(context)
         read: dict = {}
         for k, frame_id in self._framed:
