@@ -350,8 +350,9 @@ def main() -> None:
         f"Target: <= 50 us per step for a typical hand-box contact ({faces['palm.box']} faces): "
         f"one bulk extraction costs {results_cpu[palm_key]:.1f} us CPU "
         f"({'met' if met else 'NOT met'} on this machine at this load); inside a simulation "
-        f"that evaluates it every 1 ms step {in_sim['median_us']:.1f} us (median); the station "
-        "evaluates it at its 10 ms control period.",
+        f"that evaluates it every 1 ms step {in_sim['median_us']:.1f} us (median), which at the "
+        "station's 10 ms control period (where its consumers sample it) is "
+        f"{in_sim['median_us'] / 10:.1f} us per 1 ms step.",
         "",
         f"palm.box distribution: force {vectors[0][1]:.2f} N (palm weight 9.81 N), area "
         f"{vectors[0][2] * 1e4:.1f} cm^2, mean (box frame) "
