@@ -279,6 +279,7 @@ class ContactDistributions(LeafSystem):
         self._query_port = self.DeclareAbstractInputPort(
             "query_object", AbstractValue.Make(QueryObject())
         )
+        self._compile_kernels()
         n = len(pairs)
         self._cache = self.DeclareCacheEntry(
             "contact distributions of all pairs",
@@ -344,6 +345,19 @@ class ContactDistributions(LeafSystem):
         return self.GetOutputPort(port_name)
 
     # ------------------------------------------------------------------ extraction
+    def _compile_kernels(self) -> None:
+        """Compile the numba kernels (or load them from numba's cache) now, with the argument
+        types of a simulation, so that the first simulated step does not pay for it (~0.5 s from
+        the cache, ~10 s on a fresh clone)."""
+        rows, masks = np.zeros((0, ROW_SIZE)), np.zeros(0, dtype=np.int64)
+        if self._serializer is not None:  # an empty message: fingerprint, time, no contacts
+            rows, masks, _, _ = message_surface_rows(
+                np.frombuffer(bytes(24), np.uint8), *self._decode_tables
+            )
+        else:
+            weighted_row(np.zeros((1, 3)), np.ones(1), 0.0, 0.0, np.empty(ROW_SIZE))
+        pool_surface_rows(rows, masks, self._world_frames.copy())
+
     def _rows_from_surfaces(self, results) -> tuple[np.ndarray, np.ndarray]:
         """Surface rows read face by face from ``ContactResults`` (3 pybind calls per face)."""
         rows, masks = [], []
