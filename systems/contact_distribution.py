@@ -31,11 +31,12 @@ on one body (the tactile pin), one ``F_Ac_W`` per surface, for the vibration sen
 Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them one by one from
 ``ContactResults`` takes three pybind calls per face (``centroid``, ``area``, pressure
 ``EvaluateCartesian``), ~1.2-1.5 us per face. :func:`add_contact_distributions` therefore also adds
-Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the optional
-``contact_results_lcm`` input: one C++ serialisation, then one compiled pass over the message bytes
-(:func:`systems.contact_message.message_surface_rows`) reduces every wanted surface to its moments,
-and one compiled call pools them per pair (:func:`systems.contact_moments.pool_surface_rows`).
-Without that input the face-by-face path reads the faces and pools them with the same functions.
+Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the ``contact_results_lcm``
+input that ``bulk=True`` declares: one C++ serialisation, then one compiled pass over the message
+bytes (:func:`systems.contact_message.message_surface_rows`) reduces every wanted surface to its
+moments, and one compiled call pools them per pair
+(:func:`systems.contact_moments.pool_surface_rows`).
+With ``bulk=False`` the face-by-face path reads the faces and pools them with the same functions.
 The two paths give the same means, covariances and areas to 1e-9; normal forces agree to ~1e-3,
 because the face-by-face path takes the patch normal from its ``_NORMAL_FACES`` most loaded faces
 (to save pybind calls) and the bulk path from all faces.
