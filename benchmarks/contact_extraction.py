@@ -1,4 +1,4 @@
-"""Cost of extracting contact distributions per simulation step (``systems.contact_distribution``).
+"""Cost of extracting contact distributions per simulation step (``systems.contact``).
 
 Scene (built here, independent of the station): a 1 kg palm with a compliant rubber pad
 (0.09 x 0.09 x 0.01 m, modulus 2e6 Pa, resolution 1 cm, as ``sdf/hand.sdf``) on a vertical prismatic
@@ -40,9 +40,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 from tqdm import tqdm
 
-from systems.contact_distribution import ContactPair, add_contact_distributions
-from systems.contact_message import message_surface_rows
-from systems.contact_moments import pool_surface_rows
+from systems.contact import (
+    ContactPair,
+    add_contact_distributions,
+    message_surface_rows,
+    pool_surface_rows,
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PAIRS = [ContactPair("palm.box", "palm", "box"), ContactPair("box.table", "box", "table")]

@@ -12,7 +12,7 @@ smooth excursion per dimension):
   over the same goals; medians of repeated runs;
 - the per-update cost of ``DmpTrajectorySource`` inside a Drake simulation;
 - episodic REPS on the via-point task of tests/models/test_policy_search.py (known optimum);
-- retiming: toppra through ``models.retiming`` against Drake's ``Toppra`` on the same C2 path.
+- retiming: toppra through ``models.dmp`` against Drake's ``Toppra`` on the same C2 path.
 
 Usage: ``python benchmarks/dmp_benchmark.py [--quick]`` (``--quick``: 100 open_loop calls,
 extrapolated to 1000, and fewer repetitions). Writes ``benchmarks/results/dmp_benchmark.*``
@@ -36,9 +36,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from models.dmp import DMP, minimum_jerk  # noqa: E402
-from models.policy_search import EpisodicREPS  # noqa: E402
-from models.retiming import retime_joint_path  # noqa: E402
+from models.dmp import (  # noqa: E402
+    DMP,
+    EpisodicREPS,  # noqa: E402
+    minimum_jerk,
+    retime_joint_path,  # noqa: E402
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 N_DIMS, N_WEIGHTS, DT, DURATION = 7, 30, 1e-3, 1.0
@@ -113,7 +116,8 @@ def generalisation(ours: DMP, goals: np.ndarray) -> dict:
 def source_update_cost(n_updates: int) -> dict:
     from pydrake.systems.analysis import Simulator
 
-    from systems.dmp_source import Demonstration, DmpTrajectorySource, Primitive
+    from models.dmp import Demonstration, Primitive
+    from systems.sequencing import DmpTrajectorySource
 
     t = np.linspace(0, 1, 401)
     box = np.array([0.6, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0])
@@ -172,7 +176,7 @@ def retiming(grid_points: int) -> dict:
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.trajectories import PiecewisePolynomial
 
-    from models.retiming import joint_limits_from_plant
+    from models.dmp import joint_limits_from_plant
     from sdf import model_path
 
     plant = MultibodyPlant(0.0)

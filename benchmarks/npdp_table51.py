@@ -100,8 +100,7 @@ def monte_carlo_value(n_traj: int = 50_000, seed: int = MC_SEED, tol: float = 1e
 
 # --- methods and tuning grids (24 configurations each) ---------------------------------------
 def _grids():
-    from models.npdp import NPDP
-    from models.value_baselines import DSDP, KTD, LSTD
+    from models.npdp import DSDP, KTD, LSTD, NPDP
 
     npdp = [dict(bandwidth=h, next_state_bandwidth=f * h) for h, f in
             itertools.product(np.geomspace(0.004, 0.04, 8), (1.0, 2.0, 4.0))]
@@ -274,7 +273,7 @@ def _fmt(ms: tuple[float, float]) -> str:
 
 def _conditioning_notes(res: dict) -> list[str]:
     """Condition numbers of the LSTD / KTD linear systems in their worst and median trials."""
-    from models.value_baselines import KTD, LSTD, rbf_features
+    from models.npdp import KTD, LSTD, rbf_features
 
     seeds = np.random.SeedSequence(EVAL_SEED).spawn(res["n_eval"])
     out = []

@@ -5,9 +5,9 @@ Usage::
     python benchmarks/phase_estimation.py [--quick] [--data DIR] [--seed N]
 
 Without ``--data`` it runs on SYNTHETIC stand-in demonstrations (kinematic simulation of
-``benchmarks/phase_demonstrations.py``); with ``--data DIR`` it loads the station's
+``models/phase/_demonstration_data.py``); with ``--data DIR`` it loads the station's
 ``*.npz`` demonstrations. Every model gets the same states (14 numbers per step, see
-``phase_demonstrations.STATE_NAMES``) and the same number of phases (5). Ground-truth phases
+``models.phase.STATE_NAMES``) and the same number of phases (5). Ground-truth phases
 are used only to score: per-step accuracy after Hungarian matching (Viterbi and causal
 filter), transition detection delay of the causal filter, held-out log-likelihood, fit time
 (one core: ``OPENBLAS_NUM_THREADS=1``), the final phase reached by rolling the learned model
@@ -27,25 +27,25 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from phase_demonstrations import (  # noqa: E402
+from models.phase import (  # noqa: E402
+    ARHMM,
     FIRST_SAMPLE,
     PHASE_NAMES,
+    STARHMM,
     demonstration_sequence,
+    detection_delays,
     load_demonstrations,
     make_synthetic_demonstrations,
+    match_phases,
+    matched_accuracy,
+    phase_model_params,
 )
-
-from models.phase_features import phase_model_params  # noqa: E402
-from models.phase_metrics import detection_delays, match_phases, matched_accuracy  # noqa: E402
-from models.starhmm import ARHMM, STARHMM  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 N_PHASES = 5
@@ -155,7 +155,7 @@ def _runs(labels: np.ndarray) -> np.ndarray:
 
 def time_estimator_update(model, test, period: float, n: int = 2000) -> dict:
     """Median wall time of one PhaseEstimator discrete update (inputs refreshed each call)."""
-    from systems.phase_estimator import PhaseEstimator
+    from systems.phase import PhaseEstimator
 
     est = PhaseEstimator(model, period)
     ctx = est.CreateDefaultContext()
@@ -179,7 +179,7 @@ def diagram_accuracy(model, test, phases, period: float) -> dict:
     from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
-    from systems.phase_estimator import PhaseEstimator
+    from systems.phase import PhaseEstimator
 
     s, a = test[0]
     times = period * np.arange(len(s))

@@ -38,10 +38,9 @@ from tqdm import tqdm
 
 import diagrams.playback as playback
 import sdf
-from diagrams.demonstrations import DemonstrationConfig, run_demonstration
+from diagrams.bimanual import PHASE_NAMES, DemonstrationConfig, run_demonstration
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
-from diagrams.teacher import PHASE_NAMES
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -65,7 +64,8 @@ PROFILE_NOTES = """### Where a step went before (profile of the old station, mea
 - C++ controllers: `DifferentialInverseKinematicsIntegrator` 74 us per update at 100 Hz per arm
   (15 us/step for two), gravity compensation 7.6 us per arm per step; an empty 1 kHz discrete
   event costs ~25-40 us/step in this diagram (C++ or Python).
-- Changes (all physics-preserving, see `sdf/hand.sdf` and `systems/linear_vibration_sensor.py`):
+- Changes (all physics-preserving, see `sdf/hand.sdf` and
+  `systems/tactile/_linear_vibration_sensor.py`):
   rigid hydroelastic pad and fingers (compliant-rigid instead of compliant-compliant hand-box
   surfaces; the 1e6 Pa box keeps ~97 % of the grasp compliance; squeeze forces within 2 % on 8
   seeds), the noiseless sensor as a C++ `LinearSystem` shift register (same numbers to 1e-12;

@@ -15,7 +15,7 @@ machine distorts less than wall time; wall time and the load average are reporte
   stroke) against the data set's way (``StrokeRig``: one build per plate, 0.56 s strokes from a
   fresh Context);
 - the data set's generation cost, read from the full data set's metadata when it exists
-  (``.cache/tactile/full.npz``, made by ``python -m diagrams.tactile_dataset --out ...``).
+  (``.cache/tactile/full.npz``, made by ``python -m diagrams.tactile --out ...``).
 
 Usage: ``python benchmarks/tactile_dataset_cost.py [--quick]``; writes
 ``benchmarks/results/tactile_dataset_cost{_quick}.{md,json}``.
@@ -40,9 +40,13 @@ sys.path.insert(0, str(ROOT))
 
 import diagrams.station  # noqa: E402,F401  (pydrake import order)
 from diagrams.scenario import PlateConfig, load_scenario  # noqa: E402
-from diagrams.tactile_dataset import load_tactile_dataset  # noqa: E402
-from diagrams.tactile_dataset_plan import DatasetConfig  # noqa: E402
-from diagrams.tactile_stroke import StrokeConfig, StrokeRig, run_stroke  # noqa: E402
+from diagrams.tactile import (  # noqa: E402
+    DatasetConfig,  # noqa: E402
+    StrokeConfig,
+    StrokeRig,
+    load_tactile_dataset,  # noqa: E402
+    run_stroke,
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

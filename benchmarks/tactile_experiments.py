@@ -23,11 +23,11 @@ without labels from the segments of all strokes, and every feature dimension is 
 all samples, as the seed describes.
 
 Data set (``--dataset PATH``): an npz with the arrays of
-``models.synthetic_materials.DATASET_LAYOUT``:
+``models.tactile.DATASET_LAYOUT``:
 ``tactile_signals`` (n_strokes, n_samples) float, ``tactile_fs`` () float, ``stroke_material``,
 ``stroke_surface``, ``stroke_region`` (n_strokes,) int, ``images`` (n_images, H, W) uint8,
 ``image_surface``, ``image_material`` (n_images,) int; optional ``synthetic`` () bool. Without
-``--dataset`` the seeded synthetic generator ``models.synthetic_materials.make_materials_dataset``
+``--dataset`` the seeded synthetic generator ``models.tactile.make_materials_dataset``
 is used and every output says so.
 
 Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH | --simulated]
@@ -57,20 +57,18 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from models.features import (  # noqa: E402
+from models.mca import MeanMCA, WeaklyPairedMCA  # noqa: E402
+from models.tactile import (  # noqa: E402  # noqa: E402
     FeatureStandardizer,
     StripLBPFeatures,
     TactileBagOfFeatures,
-)
-from models.material_classifier import (  # noqa: E402
     conditional_entropy,
     kmeans_labels,
     loo_nn_accuracy,
+    make_materials_dataset,  # noqa: E402
     pca_weights,
+    segment_signal,  # noqa: E402
 )
-from models.mca import MeanMCA, WeaklyPairedMCA  # noqa: E402
-from models.synthetic_materials import make_materials_dataset  # noqa: E402
-from models.tactile_features import segment_signal  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 METHODS = ("naive", "pca", "umca", "wmca", "cca")
@@ -539,7 +537,7 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
 
 
 def _dataset_summary(ds: dict) -> str:
-    """One line on a simulated data set from its JSON metadata (``diagrams.tactile_dataset``)."""
+    """One line on a simulated data set from its JSON metadata (``diagrams.tactile``)."""
     if "__metadata__" not in ds:
         return ""
     meta = json.loads(str(ds["__metadata__"]))
@@ -561,7 +559,7 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--dataset", default=None, help="data-set npz (default: synthetic generator)")
     p.add_argument("--simulated", action="store_true",
-                   help="the full simulated data set (diagrams.tactile_dataset.DatasetConfig()), "
+                   help="the full simulated data set (diagrams.tactile.DatasetConfig()), "
                         "generated with 2 processes on first use, then read from its cache")
     p.add_argument("--repetitions", type=int, default=None, help="default 500 (--quick: 5)")
     p.add_argument("--q-max", type=int, default=55)
@@ -591,8 +589,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.simulated:
         if args.dataset is not None:
             raise ValueError("give --dataset or --simulated, not both")
-        from diagrams.tactile_dataset import build_dataset
-        from diagrams.tactile_dataset_plan import DatasetConfig
+        from diagrams.tactile import DatasetConfig, build_dataset
 
         args.dataset = str(build_dataset(DatasetConfig(processes=2)))
     t = time.perf_counter()
@@ -604,10 +601,10 @@ def main(argv: list[str] | None = None) -> dict:
     name = args.name or ("tactile_experiments" + ("_synthetic" if synthetic else "")
                          + ("_anneal_to_zero" if args.anneal_to_zero else "")
                          + ("_quick" if args.quick else ""))
-    label = ("SYNTHETIC data (models.synthetic_materials, not the Drake simulation"
+    label = ("SYNTHETIC data (models.tactile, not the Drake simulation"
              + (f", hum_level={args.hum_level})" if args.hum_level is not None else ")")
              if synthetic else
-             f"SIMULATED data (Drake tactile_bench, diagrams.tactile_dataset): {args.dataset}")
+             f"SIMULATED data (Drake tactile_bench, diagrams.tactile): {args.dataset}")
     print(label, flush=True)
     F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress,
                          overlap=args.overlap, n_coefficients=args.n_coefficients)

@@ -1,7 +1,7 @@
 """Why the in-diagram tactile acceptance sat below the offline estimate, and what more learned
 data changed (issue 6, ``tests/diagrams/test_tactile_classifier_station.py``).
 
-Everything on the acceptance's small data set (``diagrams.tactile_classification.
+Everything on the acceptance's small data set (``diagrams.tactile.
 acceptance_dataset``: 4 materials, 6 surfaces, 5 learned lines per surface, 4 held-out lines
 halfway between them), measured side by side in one run:
 
@@ -43,22 +43,21 @@ sys.path.insert(0, str(ROOT))
 
 import diagrams.station  # noqa: E402,F401  (pydrake import order)
 from diagrams.scenario import load_scenario  # noqa: E402
-from diagrams.tactile_classification import (  # noqa: E402
+from diagrams.tactile import (  # noqa: E402  # noqa: E402  # noqa: E402
+    StrokeRig,  # noqa: E402
     acceptance_dataset,
+    build_dataset,
     dataset_stroke,
     held_out_starts,
+    load_tactile_dataset,
+    plan_surfaces,
+    region_starts,
+    robot_vibration,
     surface_plate,
 )
-from diagrams.tactile_dataset import (  # noqa: E402
-    build_dataset,
-    load_tactile_dataset,
-    robot_vibration,
-)
-from diagrams.tactile_dataset_plan import plan_surfaces, region_starts  # noqa: E402
-from diagrams.tactile_stroke import StrokeRig  # noqa: E402
-from models.material_classifier import MaterialClassifier, fold_accuracy  # noqa: E402
+from models.tactile import MaterialClassifier, fold_accuracy  # noqa: E402
 from sdf.surfaces import SurfaceSpec, height_field, surface_grid  # noqa: E402
-from systems.vibration_sensor import simulate_sensor  # noqa: E402
+from systems.tactile import simulate_sensor  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 PIN_RADIUS = 1e-3

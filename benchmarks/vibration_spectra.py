@@ -1,4 +1,4 @@
-"""Vibration-sensor spectra of a compliant pin stroking textured plates (systems.vibration_sensor).
+"""Vibration-sensor spectra of a compliant pin stroking textured plates (systems.tactile).
 
 A 1 mm-radius compliant hydroelastic pin (1e7 Pa, 50 g load) on an xyz gantry is dragged at constant
 speed over rigid trimesh plates (ridges of 2 mm and 4 mm period, 30 um amplitude, and a two-scale
@@ -31,7 +31,6 @@ from tqdm import tqdm  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from systems.vibration_sensor import RobotNoise  # noqa: E402
 from tests.systems.test_vibration_sensor import (  # noqa: E402
     ridges,
     spectral_correlation,
@@ -39,6 +38,8 @@ from tests.systems.test_vibration_sensor import (  # noqa: E402
     spectrum,
     stroke,
 )
+
+from systems.tactile import RobotNoise  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 TEXTURES = {

@@ -17,7 +17,7 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from diagrams.demonstrations import DemonstrationConfig, run_demonstration
+    from diagrams.bimanual import DemonstrationConfig, run_demonstration
 
     meshcat = None
     if args.record:
@@ -69,7 +69,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demonstrations(args: argparse.Namespace) -> int:
-    from diagrams.demonstrations import generate_demonstrations
+    from diagrams.bimanual import generate_demonstrations
 
     paths = generate_demonstrations(args.out, n=args.n, seed=args.seed, processes=args.processes)
     print(f"{len(paths)} demonstrations in {args.out}")

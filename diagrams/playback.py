@@ -1,6 +1,6 @@
 """Play commands (hand-pose way-points, grips) through a station and log its outputs.
 
-The one helper behind the scripted demonstrations (:mod:`diagrams.demonstrations`) and the
+The one helper behind the scripted demonstrations (:mod:`diagrams.bimanual`) and the
 station-recording tests: each commanded input port of the station gets a ``TrajectorySource`` (a
 ``PiecewisePolynomial``) or a ``ConstantVectorSource`` (a vector), each logged output port a C++
 ``VectorLogSink``, and one ``Simulator`` runs the whole diagram.

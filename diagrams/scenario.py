@@ -110,7 +110,7 @@ class ContactPairConfig:
 
 @dc.dataclass
 class VibrationConfig:
-    """The tactile pin's vibration sensor (seed 6.4.1; model in ``systems.vibration_sensor``).
+    """The tactile pin's vibration sensor (seed 6.4.1; model in ``systems.tactile``).
 
     ``axis`` is the world-frame sensing axis of the contact force (empty: its magnitude). The
     robot's own vibrations (motor hum at ``robot_hum_hz`` with harmonics of the given amplitudes,

@@ -217,7 +217,7 @@ def _add_contact_sensing(
 ) -> None:
     """Contact distributions for the configured pairs and the tactile pin's vibration sensor."""
     if scenario.contact_pairs:
-        from systems.contact_distribution import ContactPair, add_contact_distributions
+        from systems.contact import ContactPair, add_contact_distributions
 
         pairs = [
             ContactPair(p.name, tuple(p.body_a), tuple(p.body_b), frame=p.frame_body or None)
@@ -227,8 +227,7 @@ def _add_contact_sensing(
         for p in scenario.contact_pairs:
             builder.ExportOutput(contacts.get_pair_output_port(p.name), f"contact.{p.name}")
     if scenario.vibration is not None:
-        from systems.linear_vibration_sensor import make_vibration_sensor
-        from systems.vibration_sensor import RobotNoise
+        from systems.tactile import RobotNoise, make_vibration_sensor
 
         v = scenario.vibration
         pin = _pin_force_source(builder, plant, v)
@@ -265,7 +264,7 @@ def _pin_force_source(builder: DiagramBuilder, plant: MultibodyPlant, v) -> obje
     which makes the plant compute its full contact results at the sensor rate.
     """
     if not v.sensing_joint:
-        from systems.pin_contact_force import PinContactForce
+        from systems.contact import PinContactForce
 
         pin = builder.AddSystem(PinContactForce(plant, v.pin_body, name="pin_contact_force"))
         builder.Connect(plant.get_contact_results_output_port(), pin.get_input_port())

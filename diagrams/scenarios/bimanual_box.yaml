@@ -49,7 +49,7 @@ vibration:
   pin_body: "left_hand::finger_right"
   # the finger joint's contact force, pressing positive, is the z entry of the sensed vector;
   # sensing that axis (not |F|) keeps the sensor linear, so it runs as C++ primitives
-  # (systems/linear_vibration_sensor.py); the force never pulls, so both read the same
+  # (systems/tactile/_linear_vibration_sensor.py); the force never pulls, so both read the same
   axis: [0.0, 0.0, 1.0]
   rate_hz: 1000.0
   window_s: 0.05

@@ -107,7 +107,7 @@ def test_pressing_a_box_builds_a_bounded_force():
     and stays bounded (joint impedance, not a position-controlled crush)."""
     from pydrake.math import RigidTransform
 
-    from diagrams.teacher import palm_rotation
+    from diagrams.bimanual import palm_rotation
     from systems.pose_vector import pose_to_vector
 
     forces = []

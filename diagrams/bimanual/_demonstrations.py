@@ -1,0 +1,314 @@
+"""Scripted demonstrations of the bimanual grasp-and-lift (seed 5.5.2), logged as arrays.
+
+A demonstration plays a :mod:`diagrams.bimanual` plan through the ``bimanual_box`` station with a
+randomised box (pose, size, mass), timing and way-point noise, and logs at the control period:
+
+``t`` (T,), palm poses ``left_pose`` / ``right_pose`` (T, 7), palm positions relative to the box in
+the box frame ``left_rel`` / ``right_rel`` (T, 3), the commanded palm velocities ``action`` (T, 6),
+``box_pose`` (T, 7), the contact distributions ``contact.<pair>`` (T, 15), the vibration signal's
+RMS over each log period ``vibration`` (T,) and the signal itself ``vibration_signal`` (Tv,) at
+``meta["vibration_rate"]``, and the
+ground-truth contact ``phase`` (T,) in {0 no contact, 1 left hand, 2 right hand, 3 both hands,
+4 lifted}, derived from which body pairs touch. The phase is for evaluation only.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.trajectories import PiecewisePolynomial
+
+from diagrams.bimanual._teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
+from diagrams.playback import play_through_station
+from diagrams.scenario import Scenario, load_scenario
+from diagrams.station import make_station
+from models.dmp import quat_to_matrix
+from models.persistence import load_model, save_model
+from models.phase import OFF_FORCE, ON_FORCE, contact_flag, relative_positions
+
+__all__ = [
+    "CONTACT_PAIRS",
+    "Demonstration",
+    "DemonstrationConfig",
+    "generate_demonstrations",
+    "ground_truth_phase",
+    "run_demonstration",
+    "touching",
+]
+
+CONTACT_PAIRS = ("left_hand.box", "right_hand.box", "box.table")
+_SCHEMA = 1
+
+
+@dc.dataclass
+class DemonstrationConfig:
+    """Randomisation of one demonstration (metres, kilograms, degrees)."""
+
+    seed: int = 0
+    scenario: str = "bimanual_box"
+    box_x: tuple[float, float] = (0.57, 0.63)
+    box_y: tuple[float, float] = (-0.06, 0.06)
+    box_yaw_deg: tuple[float, float] = (-8.0, 8.0)
+    box_size_x: tuple[float, float] = (0.16, 0.22)
+    box_size_y: tuple[float, float] = (0.26, 0.32)
+    box_size_z: tuple[float, float] = (0.12, 0.16)
+    box_mass: tuple[float, float] = (0.5, 1.5)
+    teacher: TeacherConfig = dc.field(default_factory=TeacherConfig)
+    contact_on_force: float = ON_FORCE  # N: a pair starts touching above it ...
+    contact_off_force: float = OFF_FORCE  # N: ... and stops below it (hysteresis, stick-slip)
+
+
+@dc.dataclass
+class Demonstration:
+    """Logged arrays (see the module docstring) and metadata of one demonstration."""
+
+    arrays: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.arrays[key]
+
+    def lift_height(self) -> np.ndarray:
+        """Box height above its initial height over time (T,), metres."""
+        z = self.arrays["box_pose"][:, 2]
+        return z - z[0]
+
+    def succeeded(self, min_lift: float = 0.08, hold: float = 1.0) -> bool:
+        """Whether the box stayed >= ``min_lift`` above its start for the last ``hold`` s."""
+        t = self.arrays["t"]
+        last = t >= t[-1] - hold
+        return bool(np.all(self.lift_height()[last] >= min_lift))
+
+    def table_penetration(self) -> float:
+        """Deepest box corner below the table top over the run (m, >= 0)."""
+        return float(self.meta["max_table_penetration"])
+
+    def summary(self) -> str:
+        phases = self.arrays["phase"]
+        order = [int(phases[0])] + [int(p) for i, p in enumerate(phases[1:]) if p != phases[i]]
+        names = " -> ".join(PHASE_NAMES[p] for p in order)
+        return (
+            f"demonstration seed {self.meta['seed']}: first hand {self.meta['first_hand']}, "
+            f"box mass {self.meta['box_mass']:.2f} kg\n"
+            f"  phases seen: {names}\n"
+            f"  box lifted {100 * self.lift_height()[-1]:.1f} cm (held: {self.succeeded()}), "
+            f"max table penetration {1000 * self.table_penetration():.2f} mm, "
+            f"real-time factor {self.meta['real_time_factor']:.2f}"
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` (arrays + JSON metadata, no pickle)."""
+        return save_model(path, "Demonstration", _SCHEMA, self.arrays, self.meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Demonstration:
+        arrays, meta = load_model(path, "Demonstration", _SCHEMA)
+        return cls(arrays, meta)
+
+
+def touching(
+    distribution: np.ndarray, on_force: float, off_force: float, min_steps: int = 5
+) -> np.ndarray:
+    """Whether a pair touches at each step, from its (T, 15) distributions.
+
+    Hysteresis: contact is made when the normal force exceeds ``on_force`` and broken when it
+    falls below ``off_force`` (N). Debouncing: a run of fewer than ``min_steps`` samples (micro
+    bounces of a stiff contact, stick-slip) is merged into the state before it.
+    """
+    state = contact_flag(distribution, on_force, off_force).astype(bool)
+    if min_steps > 1 and len(state):
+        edges = np.flatnonzero(np.diff(state.astype(np.int8))) + 1
+        starts = np.concatenate([[0], edges])
+        ends = np.concatenate([edges, [len(state)]])
+        for a, b in zip(starts[1:], ends[1:], strict=True):
+            if b - a < min_steps and b < len(state):
+                state[a:b] = state[a - 1]
+    return state
+
+
+def ground_truth_phase(
+    left: np.ndarray,
+    right: np.ndarray,
+    table: np.ndarray,
+    on_force: float = ON_FORCE,
+    off_force: float = OFF_FORCE,
+    min_steps: int = 5,
+) -> np.ndarray:
+    """Contact phase per step from the pairs' 15-vectors (T, 15) each.
+
+    0 no hand touches, 1 left only, 2 right only, 3 both with the box on the table,
+    4 both with the box off the table (lifted).
+    """
+    lt, rt, tt = (touching(d, on_force, off_force, min_steps) for d in (left, right, table))
+    phase = np.where(lt & rt, 3, np.where(lt, 1, np.where(rt, 2, 0)))
+    return np.where((phase == 3) & ~tt, 4, phase).astype(np.int64)
+
+
+def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) -> Scenario:
+    scenario = load_scenario(config.scenario)
+    box = scenario.boxes[0]
+    size = [
+        rng.uniform(*config.box_size_x),
+        rng.uniform(*config.box_size_y),
+        rng.uniform(*config.box_size_z),
+    ]
+    table_z = scenario.table.top_xyz[2] if scenario.table else 0.0
+    box.size = size
+    box.mass = float(rng.uniform(*config.box_mass))
+    box.xyz = [rng.uniform(*config.box_x), rng.uniform(*config.box_y), table_z + 0.5 * size[2]]
+    box.yaw_deg = float(rng.uniform(*config.box_yaw_deg))
+    return scenario
+
+
+def _box_corners_min_z(box_pose: np.ndarray, R_WB: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """Height of the box's lowest corner at each step (T,), from its poses and rotations."""
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    corners = 0.5 * signs * size  # (8, 3)
+    return box_pose[:, 2] + (R_WB[:, 2, :] @ corners.T).min(axis=1)
+
+
+def run_demonstration(
+    config: DemonstrationConfig | None = None,
+    meshcat=None,
+    record: bool = False,
+    add_systems: Callable[..., dict[str, Any]] | None = None,
+) -> Demonstration:
+    """Simulate one scripted grasp-and-lift and return its log.
+
+    ``add_systems(builder, station, plan)``, if given, adds systems of its own to the diagram
+    (e.g. a phase estimator reading the station's outputs) before it is built and returns
+    ``{name: OutputPort}``: each port is logged at the control period into ``arrays[name]``
+    (T, size), on the same sample times as the rest of the log.
+    """
+    config = config or DemonstrationConfig()
+    rng = np.random.default_rng(config.seed)
+    scenario = _randomised_scenario(config, rng)
+    box_cfg = scenario.boxes[0]
+    X_WB = RigidTransform(RollPitchYaw(0.0, 0.0, np.radians(box_cfg.yaw_deg)), box_cfg.xyz)
+
+    station = make_station(scenario, meshcat=meshcat)
+    start = {}
+    context = station.CreateDefaultContext()
+    for hand in ("left_hand", "right_hand"):
+        start[hand] = station.GetOutputPort(f"{hand}.pose").Eval(context).copy()
+    plan = plan_grasp_and_lift(
+        X_WB,
+        np.array(box_cfg.size),
+        start["left_hand"],
+        start["right_hand"],
+        rng,
+        config.teacher,
+        dt=scenario.control_period,
+    )
+    commands = {
+        "left_hand.pose_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.left.T),
+        "right_hand.pose_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.right.T),
+        "left_hand.grip_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.grip[None]),
+        "right_hand.grip_desired": PiecewisePolynomial.FirstOrderHold(plan.t, plan.grip[None]),
+    }
+    period = scenario.control_period
+    logged = ["left_hand.pose", "right_hand.pose", "box.pose"] + [
+        f"contact.{p}" for p in CONTACT_PAIRS
+    ]
+    periods = {n: period for n in logged}
+    has_vibration = station.HasOutputPort("vibration.signal")
+    if has_vibration:
+        vib_rate = scenario.vibration.rate_hz
+        periods["vibration.signal"] = 1.0 / vib_rate
+    extra: list[str] = []
+
+    def add(builder, station):
+        ports = add_systems(builder, station, plan)
+        for n in ports:
+            if n in logged or n in ("t", "action", "phase", "left_rel", "right_rel"):
+                raise ValueError(f"add_systems returned the port name {n!r}, which the log uses")
+        extra.extend(ports)
+        return ports
+
+    run = play_through_station(
+        station, commands, periods, plan.t[-1], meshcat, record,
+        add_systems=add if add_systems is not None else None, added_period=period,
+        name="demonstration",
+    )
+    wall, cpu = run.wall_s, run.cpu_s
+
+    t = run.times["box.pose"]
+    arrays: dict[str, np.ndarray] = {"t": t}
+    for n in logged:
+        arrays[n.replace(".pose", "_pose") if n.endswith(".pose") else n] = run.data[n]
+    for n in extra:
+        arrays[n] = run.data[n]
+    arrays["left_pose"] = arrays.pop("left_hand_pose")
+    arrays["right_pose"] = arrays.pop("right_hand_pose")
+    box_pose = arrays["box_pose"]
+    for side in ("left", "right"):
+        arrays[f"{side}_rel"] = relative_positions(arrays[f"{side}_pose"], box_pose)
+    t_plan = np.clip(t, plan.t[0], plan.t[-1])
+    arrays["action"] = np.hstack(
+        [
+            np.stack([np.interp(t_plan, plan.t, plan.left_velocity[:, k]) for k in range(3)], 1),
+            np.stack([np.interp(t_plan, plan.t, plan.right_velocity[:, k]) for k in range(3)], 1),
+        ]
+    )
+    if has_vibration:
+        v = run.data["vibration.signal"][:, 0]
+        arrays["vibration_signal"] = v
+        n_per = max(1, round(period * vib_rate))
+        padded = np.concatenate([np.zeros(n_per), v])
+        idx = np.clip(np.round(t * vib_rate).astype(int), 0, len(v))
+        csum = np.concatenate([[0.0], np.cumsum(padded**2)])
+        arrays["vibration"] = np.sqrt((csum[idx + n_per] - csum[idx]) / n_per)
+    arrays["phase"] = ground_truth_phase(
+        arrays["contact.left_hand.box"],
+        arrays["contact.right_hand.box"],
+        arrays["contact.box.table"],
+        config.contact_on_force,
+        config.contact_off_force,
+    )
+    table_z = scenario.table.top_xyz[2]
+    lowest = _box_corners_min_z(box_pose, quat_to_matrix(box_pose[:, 3:]), np.array(box_cfg.size))
+    penetration = max(0.0, float(table_z - lowest.min()))
+    meta = {
+        "seed": config.seed,
+        "first_hand": plan.first_hand,
+        "box_size": list(map(float, box_cfg.size)),
+        "box_mass": float(box_cfg.mass),
+        "box_xyz": list(map(float, box_cfg.xyz)),
+        "box_yaw_deg": float(box_cfg.yaw_deg),
+        "segment_times": plan.segment_times.tolist(),
+        "control_period": period,
+        "vibration_rate": float(scenario.vibration.rate_hz) if has_vibration else 0.0,
+        "max_table_penetration": penetration,
+        "real_time_factor": float(plan.t[-1] / wall),
+        "cpu_real_time_factor": float(plan.t[-1] / cpu),
+        "phase_names": list(PHASE_NAMES),
+    }
+    return Demonstration(arrays, meta)
+
+
+def _run_and_save(args: tuple[int, str]) -> str:
+    seed, out = args
+    demo = run_demonstration(DemonstrationConfig(seed=seed))
+    return str(demo.save(Path(out) / f"demo_{seed:04d}.npz"))
+
+
+def generate_demonstrations(
+    out: str | Path, n: int = 30, seed: int = 0, processes: int = 2
+) -> list[Path]:
+    """Run ``n`` demonstrations (seeds ``seed`` to ``seed + n - 1``) in parallel into ``out``."""
+    from multiprocessing import get_context
+
+    from tqdm import tqdm
+
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    Path(out).mkdir(parents=True, exist_ok=True)
+    jobs = [(seed + i, str(out)) for i in range(n)]
+    with get_context("spawn").Pool(processes) as pool:
+        paths = list(tqdm(pool.imap(_run_and_save, jobs), total=n, desc="demonstrations"))
+    return [Path(p) for p in paths]

@@ -1,0 +1,246 @@
+"""Touch-only material classification in a Drake diagram: a stroke in the ``tactile_bench``
+station with a :class:`systems.tactile.TactileClassifier` fed by its
+``vibration.window`` output (issue 6 acceptance, "in a diagram").
+
+The diagram: ``TrajectorySource`` (the stroke's palm poses, ``diagrams.tactile``'s
+motion) -> station (one plate, the tactile pin, the ``VibrationSensor`` with the robot's own
+vibrations *in the loop*) -> ``TactileClassifier`` -> loggers of ``material.label`` and
+``material.scores``.
+
+:func:`surface_plate` rebuilds a data-set surface (``diagrams.tactile.plan_surfaces``)
+as a plate, relief seed included, so a learned classifier can be tried on a line of that surface
+that was never stroked for learning (:func:`held_out_starts`). :func:`robot_noise` draws the
+robot's vibrations from the data set's distribution (hum fundamental, levels, broadband), which
+here reach the signal through the station's ``RobotNoise`` instead of being added offline.
+
+The classifier sees exactly the segments the learning pipeline cuts from a data-set stroke: its
+``period`` defaults to the model's segment hop (``segment_duration - overlap``) and, with the
+sensor window one segment long (the bench's 50 ms), each decision adds the word of one segment
+to the stroke's counts; its first decision comes when the window holds the first 50 ms of the
+constant-speed part, i.e. the data set's first segment (``offset``), and its last when the window
+holds the data set's last segment. :func:`stroke_signal` cuts the logged ``vibration.signal`` as
+the data set cuts its strokes, so the accumulated counts can be checked against the model's
+``word_counts`` of that signal (they are equal).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from diagrams.scenario import PlateConfig, Scenario, load_scenario
+from diagrams.station import make_station
+from diagrams.tactile._dataset_plan import DatasetConfig, region_starts
+from diagrams.tactile._stroke import StrokeConfig, pin_offset, stroke_poses, stroke_scenario
+from models.tactile import MaterialClassifier
+from systems.tactile import TactileClassifier
+
+__all__ = [
+    "ClassifiedStroke",
+    "acceptance_dataset",
+    "build_classified_stroke",
+    "dataset_stroke",
+    "held_out_starts",
+    "robot_noise",
+    "run_classified_stroke",
+    "stroke_signal",
+    "surface_plate",
+]
+
+
+@dc.dataclass
+class ClassifiedStroke:
+    """Result of one classified stroke: ``t`` (K,) decision times (s), ``labels`` (K,) the
+    ``material.label`` index at each, ``scores`` (K, n_classes); ``label`` the final
+    (accumulated) decision as an index into the model's ``classes_`` and ``material`` that class;
+    ``wall_time`` (s) of the simulation and ``build_time`` (s) of the diagram; ``t_signal`` (S,)
+    and ``signal`` (S,) the station's ``vibration.signal`` logged at the sensor rate (to compare
+    the features the classifier accumulated with those of the logged stroke); ``counts``
+    (n_words,) the word counts the classifier accumulated over the stroke."""
+
+    t: np.ndarray
+    labels: np.ndarray
+    scores: np.ndarray
+    label: int
+    material: int
+    wall_time: float
+    build_time: float
+    t_signal: np.ndarray
+    signal: np.ndarray
+    counts: np.ndarray
+
+
+def acceptance_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetConfig:
+    """The small data set of the in-diagram acceptance (issue 6): the small preset's 4 materials
+    and 6 surfaces, 5 lines per surface 7 mm apart, each stroked ``n_repeats`` times, strokes of
+    3 cm (as in the full set) on 4.5 x 4 cm plates."""
+    return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.03,
+                      plate_size=(0.045, 0.04), n_regions=5, n_repeats=n_repeats)
+
+
+def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None = None
+                  ) -> PlateConfig:
+    """The plate ``"surface"`` of a planned data-set surface (same relief, size and resolution
+    as ``diagrams.tactile.simulate_surface`` strokes; ``xyz`` default: the bench's first
+    plate position)."""
+    if xyz is None:
+        xyz = load_scenario("tactile_bench").plates[0].xyz
+    return PlateConfig(
+        name="surface", kind=surface["kind"], params=dict(surface["params"]),
+        seed=surface["relief_seed"], size=list(config.plate_size), xyz=list(xyz),
+        resolution=config.plate_resolution,
+    )
+
+
+def held_out_starts(config) -> list[tuple[float, float]]:
+    """Stroke starts (plate frame, m) on lines halfway between the data set's regions: each is
+    ``region_spacing / 2`` from the nearest learned line, so (for spacing >= 2 pin diameters) the
+    pin never touches a learned track. ``n_regions - 1`` lines."""
+    ys = np.array([y for _, y in region_starts(config)])
+    mids = 0.5 * (ys[:-1] + ys[1:])
+    return [(-0.5 * config.stroke_length, float(y)) for y in mids]
+
+
+def dataset_stroke(config, start: tuple[float, float]) -> StrokeConfig:
+    """The data set's task-space motion (``DatasetConfig`` stroke parameters) from ``start``."""
+    return StrokeConfig(
+        plate="surface", start=tuple(start), angle_deg=0.0, length=config.stroke_length,
+        speed=config.stroke_speed, press_depth=config.press_depth, press_time=config.press_time,
+        settle_time=config.settle_time, lift_time=0.0, approach_height=config.approach_height,
+    )
+
+
+def robot_noise(config, rng: np.random.Generator) -> dict:
+    """The robot's vibrations of one stroke drawn as the data set draws them: ``robot_hum_hz``,
+    ``robot_hum_amplitudes`` (N), ``robot_broadband_std`` (N), ``noise_seed`` (``VibrationConfig``
+    fields)."""
+    scale = rng.uniform(*config.noise_scale_range)
+    return {
+        "robot_hum_hz": float(rng.uniform(*config.hum_hz_range)),
+        "robot_hum_amplitudes": [float(scale * a) for a in config.hum_amplitudes],
+        "robot_broadband_std": float(config.broadband_std * rng.uniform(*config.noise_scale_range)),
+        "noise_seed": int(rng.integers(0, 2**31)),
+    }
+
+
+def build_classified_stroke(
+    stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
+    scenario: Scenario | str = "tactile_bench", offset: float | None = None,
+    accumulate: bool = True, period: float | None = None,
+):
+    """The diagram station + stroke source + ``TactileClassifier`` + label/score loggers.
+
+    Parameters
+    ----------
+    stroke : StrokeConfig
+        The motion (``stroke.plate`` must be ``plate.name``).
+    plate : PlateConfig
+        The only plate on the bench.
+    model : MaterialClassifier or path
+        The learned classifier (npz of ``MaterialClassifier.save``).
+    noise : dict, optional
+        ``VibrationConfig`` fields of the robot's vibrations (see :func:`robot_noise`); default:
+        the bench's.
+    offset : float, optional
+        Time (s) of the first classification; default: when the window holds the first
+        ``window_s`` of the constant-speed part (the data set's first samples), placed half a
+        sensor sample before the sensor's update so that float rounding cannot shift it.
+    period : float, optional
+        Seconds between classifications; default the model's segment hop
+        (``segment_duration - overlap``): with a one-segment window (the bench's) the classifier
+        then accumulates exactly the learning pipeline's segments (a longer window would count
+        each segment several times).
+
+    Returns
+    -------
+    diagram, classifier, label_logger, scores_logger, signal_logger
+    """
+    base = load_scenario(scenario) if isinstance(scenario, str) else dc.replace(scenario)
+    if base.vibration is None:
+        raise ValueError("scenario must have a vibration sensor (scenario.vibration)")
+    if stroke.plate != plate.name:
+        raise ValueError(f"stroke.plate ({stroke.plate!r}) must be plate.name ({plate.name!r})")
+    base.plates = [plate]
+    base.contact_pairs = []
+    base.vibration = dc.replace(base.vibration, **(noise or {}))
+    sc = stroke_scenario(stroke, base)
+    v = sc.vibration
+    window = int(round(v.window_s * v.rate_hz))
+    if not isinstance(model, MaterialClassifier):
+        model = MaterialClassifier.load(model)
+    if offset is None:
+        # the logged sample at time t is the sensor's output before its update at t, which is
+        # what a classifier event at t sees too: the window at t2 + window - 1.5 / rate ends
+        # with the sample logged at t2 + window - 1 / rate, the data set's samples start at t2
+        offset = stroke.stroke_window[0] + v.window_s - 1.5 / v.rate_hz
+    if period is None:
+        period = model.bag_.segment_duration - model.bag_.overlap
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_station(sc))
+    t, poses = stroke_poses(stroke, plate, pin_offset(sc.arms[0].hand_model), sc.control_period)
+    source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, poses.T)))
+    source.set_name("stroke")
+    builder.Connect(source.get_output_port(),
+                    station.GetInputPort(f"{sc.arms[0].hand_name}.pose_desired"))
+    classifier = builder.AddSystem(TactileClassifier(
+        model, window_size=window, period=period, offset=offset,
+        accumulate=accumulate))
+    builder.Connect(station.GetOutputPort("vibration.window"),
+                    classifier.GetInputPort("vibration.window"))
+    # the label and scores every window_s (for plots); the signal at the sensor rate
+    labels = LogVectorOutput(classifier.GetOutputPort("material.label"), builder, v.window_s)
+    scores = LogVectorOutput(classifier.GetOutputPort("material.scores"), builder, v.window_s)
+    signal = LogVectorOutput(station.GetOutputPort("vibration.signal"), builder, 1.0 / v.rate_hz)
+    labels.set_name("label_logger")
+    scores.set_name("scores_logger")
+    signal.set_name("signal_logger")
+    diagram = builder.Build()
+    diagram.set_name("tactile_classification")
+    return diagram, classifier, labels, scores, signal
+
+
+def run_classified_stroke(
+    stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
+    scenario: Scenario | str = "tactile_bench", offset: float | None = None,
+    accumulate: bool = True, period: float | None = None,
+) -> ClassifiedStroke:
+    """Build (:func:`build_classified_stroke`) and simulate one stroke to its end; the final
+    decision is the classifier's state after the last window of the constant-speed part."""
+    wall = time.perf_counter()
+    diagram, classifier, labels, scores, signal = build_classified_stroke(
+        stroke, plate, model, noise, scenario, offset, accumulate, period)
+    build = time.perf_counter() - wall
+    simulator = Simulator(diagram)
+    context = simulator.get_context()
+    # one control period past the end, so the decision at the stroke's end time is taken
+    wall = time.perf_counter()
+    simulator.AdvanceTo(stroke.stroke_window[1] + 1e-3)
+    wall = time.perf_counter() - wall
+    llog, slog, vlog = labels.FindLog(context), scores.FindLog(context), signal.FindLog(context)
+    cctx = classifier.GetMyContextFromRoot(context)
+    final = int(classifier.GetOutputPort("material.label").Eval(cctx)[0])
+    return ClassifiedStroke(
+        t=llog.sample_times(), labels=llog.data()[0].astype(int), scores=slog.data().T,
+        label=final, material=int(classifier.classes[final]) if final >= 0 else -1,
+        wall_time=wall, build_time=build, t_signal=vlog.sample_times(), signal=vlog.data()[0],
+        counts=classifier.word_counts(cctx),
+    )
+
+
+def stroke_signal(result: ClassifiedStroke, stroke: StrokeConfig, n_samples: int) -> np.ndarray:
+    """The logged ``vibration.signal`` of a classified stroke cut as the data set cuts its strokes
+    (``diagrams.tactile.simulate_surface``): ``n_samples`` (the config's
+    ``n_stroke_samples``) from the first sample logged at or after the constant-speed part's
+    start. Shape (n_samples,)."""
+    first = int(np.searchsorted(result.t_signal, stroke.stroke_window[0] - 1e-9))
+    out = result.signal[first:first + int(n_samples)]
+    if len(out) != int(n_samples):
+        raise ValueError(f"n_samples must be <= {len(out)} (samples logged from the stroke's "
+                         f"start), got {n_samples}")
+    return out

@@ -1,0 +1,362 @@
+"""The simulated materials data set of seed section 6.4.1: strokes and images of textured plates.
+
+What is made (materials, surfaces, lines, noise and image parameters) is planned in
+:mod:`diagrams.tactile` (:class:`DatasetConfig`, :func:`plan_surfaces`; re-exported
+here); this module simulates and caches it.
+
+Touch (``diagrams.tactile.StrokeRig`` on the ``tactile_bench`` station, plant at the
+sensor's 5 kHz): each surface is a ``plate_size`` plate; ``n_regions`` parallel lines
+``region_spacing`` apart, all with the same task-space motion (the pin starts ``approach_height``
+above the line, presses ``press_depth`` in ``press_time``, settles, strokes ``stroke_length`` at
+``stroke_speed``; no lift is simulated). The signal kept is the vibration sensor's output during the
+constant-speed part. The robot's own vibrations (motor hum with harmonics, broadband noise; per
+stroke a seeded hum fundamental, level and noise) reach the tactile signal through the same sensor
+chain: the sensor (``systems.tactile``) is linear, so they are filtered offline with
+``simulate_sensor`` and added to the station's noise-free signal, exactly what the in-loop
+``RobotNoise`` would give, but without rebuilding the station per stroke.
+
+Vision (``diagrams.tactile``): ``n_images`` grayscale images per surface from ``RgbdSensor``
+cameras (VTK, headless) with different in-plane rotations and light intensities, under a raking
+light; the robot's vibrations do not reach them.
+
+Output: one npz in the layout of ``models.tactile.DATASET_LAYOUT`` (``synthetic`` =
+False) plus JSON metadata (``models.persistence.save_model``, kind ``TactileMaterialsDataset``):
+material names and specs, surface colours and seeds, stroke parameters, per-stroke noise and
+per-image rotation and light. Cached under ``sdf.cache_dir() / "tactile_datasets"`` by a hash of
+the :class:`DatasetConfig`; generated in parallel (``multiprocessing`` spawn, one task per surface)
+with a progress bar.
+
+CLI: ``python -m diagrams.tactile --out PATH [--small] [--processes N] [--figure PNG]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses as dc
+import hashlib
+import json
+import multiprocessing as mp
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diagrams.tactile._dataset_plan import (
+    DATASET_KIND,
+    DATASET_MATERIALS,
+    SCHEMA_VERSION,
+    DatasetConfig,
+    plan_surfaces,
+    region_starts,
+)
+from models.persistence import load_model, save_model
+
+__all__ = [
+    "build_dataset",
+    "default_path",
+    "load_tactile_dataset",
+    "plot_dataset",
+    "robot_vibration",
+    "simulate_surface",
+]
+
+
+# --------------------------------------------------------------------------- one surface
+def robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
+    """The robot's own vibration force (N) over ``n`` samples at ``period`` (s), drawn from
+    ``config``'s distribution with ``rng`` (hum fundamental, level, broadband, phase seed), and
+    its parameters (a dict)."""
+    from systems.tactile import RobotNoise, robot_hum
+
+    scale = rng.uniform(*config.noise_scale_range)
+    noise = RobotNoise(
+        hum_fundamental_hz=float(rng.uniform(*config.hum_hz_range)),
+        hum_amplitudes=tuple(float(scale * a) for a in config.hum_amplitudes),
+        broadband_std=float(config.broadband_std * rng.uniform(*config.noise_scale_range)),
+        seed=int(rng.integers(0, 2**31)),
+    )
+    t = np.arange(n) * period
+    force = robot_hum(t, noise) + noise.broadband_std * rng.standard_normal(n)
+    meta = {"hum_hz": noise.hum_fundamental_hz, "hum_amplitudes": list(noise.hum_amplitudes),
+            "broadband_std": noise.broadband_std, "hum_phase_seed": noise.seed}
+    return force, meta
+
+
+def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dict:
+    """Strokes and images of one planned surface (see :func:`plan_surfaces`) on ``scenario``
+    (default: ``tactile_bench`` as loaded now; its plates and contact pairs are replaced).
+
+    Returns
+    -------
+    dict
+        ``signals`` (n_regions * n_repeats, n_stroke_samples) float32 (the repeats of a line
+        consecutive), ``images`` (n_images, P, P) uint8,
+        ``strokes`` / ``images_meta`` (lists of dicts), ``cpu_seconds``, ``sim_seconds``
+        (simulated time) and ``wall_seconds``.
+    """
+    from diagrams.scenario import PlateConfig, load_scenario
+    from diagrams.tactile._stroke import StrokeConfig, StrokeRig
+    from diagrams.tactile._surface_camera import CameraConfig, render_plate_images
+    from sdf.surfaces import SurfaceSpec, write_surface_sdf
+    from systems.tactile import simulate_sensor
+
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    rng = np.random.default_rng(surface["seed"])
+    scenario = dc.replace(scenario or load_scenario("tactile_bench"))
+    plate = PlateConfig(
+        name="surface", kind=surface["kind"], params=dict(surface["params"]),
+        seed=surface["relief_seed"], size=list(config.plate_size),
+        xyz=list(scenario.plates[0].xyz), resolution=config.plate_resolution,
+    )
+    scenario.plates = [plate]
+    scenario.contact_pairs = []
+    vib = dc.replace(scenario.vibration, robot_hum_amplitudes=[], robot_broadband_std=0.0)
+    scenario.vibration = vib  # noise-free in the loop; the robot's vibrations are added below
+    period = 1.0 / vib.rate_hz
+    strokes = [
+        StrokeConfig(plate="surface", start=start, angle_deg=0.0, length=config.stroke_length,
+                     speed=config.stroke_speed, press_depth=config.press_depth,
+                     press_time=config.press_time, settle_time=config.settle_time,
+                     lift_time=0.0, approach_height=config.approach_height)
+        for start in region_starts(config)
+    ]
+    rig = StrokeRig("surface", scenario, first=strokes[0])
+    n_keep = config.n_stroke_samples
+    signals, meta, sim_seconds = [], [], 0.0
+    for r, stroke in enumerate(strokes):
+        result = rig.run(stroke)
+        sim_seconds += stroke.duration
+        a, b = stroke.stroke_window
+        first = int(np.searchsorted(result.t_sensor, a - 1e-9))
+        fz = result.force[first:first + n_keep, 2]
+        contact = float(np.mean(np.linalg.norm(result.force[first:first + n_keep], axis=1) > 1e-6))
+        for k in range(config.n_repeats):
+            force, noise_meta = robot_vibration(config, len(result.vibration), period, rng)
+            # the station's logged signal lags its input by one sample: so does the added one
+            y = result.vibration + np.r_[0.0, simulate_sensor(force, period)[:-1]]
+            seg = y[first:first + n_keep]
+            if len(seg) != n_keep:
+                raise RuntimeError(f"stroke {r} logged {len(seg)} samples, expected {n_keep}")
+            signals.append(seg.astype(np.float32))
+            meta.append({"region": r, "repeat": k, "start": list(stroke.start), **noise_meta,
+                         "mean_force_n": float(fz.mean()), "contact_fraction": contact})
+    # images: the same relief (same grid), dense visual mesh, colour + albedo map
+    spec = SurfaceSpec(surface["kind"], dict(surface["params"]), seed=surface["relief_seed"])
+    sdf_path = write_surface_sdf(
+        spec, size=config.plate_size, resolution=config.plate_resolution,
+        visual_max_triangles=400_000, color=tuple(surface["color"]), texture=True,
+        albedo_variation=surface["albedo_variation"], texture_seed=surface["texture_seed"],
+        max_triangles=400_000,
+    )
+    k = np.arange(config.n_images)
+    yaws = (rng.uniform(0, 360) + k * 360.0 / config.n_images + rng.uniform(-20, 20, len(k)))
+    yaws = yaws % 360.0
+    intensities = rng.uniform(*config.light_intensity_range, len(k))
+    camera = CameraConfig(pixels=config.image_pixels, view_size=config.image_view_size)
+    images = render_plate_images(sdf_path.with_name(sdf_path.stem + "_visual.obj"), yaws,
+                                 intensities, camera)
+    return {
+        "signals": np.stack(signals),
+        "images": images,
+        "strokes": meta,
+        "images_meta": [{"yaw_deg": float(a), "light_intensity": float(b)}
+                        for a, b in zip(yaws, intensities, strict=True)],
+        "cpu_seconds": time.process_time() - cpu0,
+        "wall_seconds": time.perf_counter() - wall0,
+        "sim_seconds": sim_seconds,
+    }
+
+
+def _worker(args):
+    config, surface, scenario = args
+    return surface["surface"], simulate_surface(config, surface, scenario)
+
+
+# --------------------------------------------------------------------------- assemble
+def _bench_key(scenario) -> str:
+    text = json.dumps(dc.asdict(scenario), sort_keys=True, default=float)
+    return hashlib.sha1(text.encode()).hexdigest()[:8]
+
+
+def default_path(config: DatasetConfig, scenario=None) -> Path:
+    """Where :func:`build_dataset` caches ``config``'s data set on ``scenario`` (default: the
+    ``tactile_bench`` as it is now; a changed bench is a new data set)."""
+    import sdf
+    from diagrams.scenario import load_scenario
+
+    bench = _bench_key(scenario or load_scenario("tactile_bench"))
+    return sdf.cache_dir() / "tactile_datasets" / f"dataset_{config.key()}_{bench}.npz"
+
+
+def build_dataset(
+    config: DatasetConfig | None = None, path: str | Path | None = None, progress: bool = True,
+    force: bool = False,
+) -> Path:
+    """Generate (or reuse from the cache) a data set; return the npz path.
+
+    Parameters
+    ----------
+    config : DatasetConfig, optional
+        What to make (default: the full data set).
+    path : str or Path, optional
+        Also copy the data set there.
+    progress : bool
+        Show a ``tqdm`` bar over surfaces.
+    force : bool
+        Regenerate even if cached.
+    """
+    from tqdm import tqdm
+
+    from diagrams.scenario import load_scenario
+
+    config = config or DatasetConfig()
+    scenario = load_scenario("tactile_bench")  # once: every worker simulates the same bench
+    cached = default_path(config, scenario)
+    if force or not cached.exists():
+        surfaces = plan_surfaces(config)
+        tasks = [(config, s, scenario) for s in surfaces]
+        wall = time.perf_counter()
+        results: dict[int, dict] = {}
+        bar = tqdm(total=len(tasks), desc="tactile data set (surfaces)", disable=not progress)
+        if config.processes > 1:
+            with mp.get_context("spawn").Pool(config.processes) as pool:
+                for sid, res in pool.imap_unordered(_worker, tasks):
+                    results[sid] = res
+                    bar.update()
+        else:
+            for task in tasks:
+                sid, res = _worker(task)
+                results[sid] = res
+                bar.update()
+        bar.close()
+        wall = time.perf_counter() - wall
+        _write(cached, config, surfaces, results, wall, scenario)
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.resolve() != cached.resolve():
+            shutil.copyfile(cached, path)
+        return path
+    return cached
+
+
+def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dict,
+           wall: float, scenario) -> None:
+    signals, s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], [], []
+    for s in surfaces:
+        res = results[s["surface"]]
+        for sig, m in zip(res["signals"], res["strokes"], strict=True):
+            signals.append(sig)
+            s_mat.append(s["material"])
+            s_surf.append(s["surface"])
+            s_reg.append(m["region"])
+        for img in res["images"]:
+            images.append(img)
+            i_surf.append(s["surface"])
+        strokes += [{"surface": s["surface"], **m} for m in res["strokes"]]
+        imeta += [{"surface": s["surface"], **m} for m in res["images_meta"]]
+    surface_material = np.array([s["material"] for s in surfaces])
+    i_surf = np.array(i_surf)
+    arrays = {
+        "tactile_signals": np.stack(signals).astype(np.float32),
+        "tactile_fs": np.array(5000.0),
+        "stroke_material": np.array(s_mat),
+        "stroke_surface": np.array(s_surf),
+        "stroke_region": np.array(s_reg),
+        "images": np.stack(images).astype(np.uint8),
+        "image_surface": i_surf,
+        "image_material": surface_material[i_surf],
+        "synthetic": np.array(False),
+    }
+    cpu = sum(r["cpu_seconds"] for r in results.values())
+    sim = sum(r["sim_seconds"] for r in results.values())
+    n_strokes = len(signals)
+    metadata = {
+        "config": config.to_dict(),
+        "config_key": config.key(),
+        "bench": dc.asdict(scenario),
+        "material_names": list(config.materials),
+        "material_specs": {m: list(DATASET_MATERIALS[m]) for m in config.materials},
+        "surfaces": surfaces,
+        "strokes": strokes,
+        "images": imeta,
+        "cost": {"wall_seconds": wall, "processes": config.processes, "cpu_seconds": cpu,
+                 "simulated_seconds": sim, "n_strokes": n_strokes,
+                 "cpu_seconds_per_stroke": cpu / n_strokes,
+                 "cpu_per_simulated_second": cpu / sim},
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.npz")
+    save_model(tmp, DATASET_KIND, SCHEMA_VERSION, arrays, metadata)
+    tmp.replace(path)
+
+
+def load_tactile_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
+    """Arrays (``DATASET_LAYOUT``) and metadata of a data set written by :func:`build_dataset`."""
+    return load_model(path, DATASET_KIND, SCHEMA_VERSION)
+
+
+def plot_dataset(arrays: dict, meta: dict, path: str | Path) -> Path:
+    """Figure: the first image and the mean log spectrum (Welch) of every material's strokes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from scipy.signal import welch
+
+    names = meta["material_names"]
+    n = len(names)
+    cols = min(n, 6)
+    rows = int(np.ceil(n / cols))
+    fig = plt.figure(figsize=(2.2 * cols, 2.3 * rows + 3.2))
+    grid = fig.add_gridspec(rows + 1, cols, height_ratios=[1.0] * rows + [1.4])
+    fs = float(arrays["tactile_fs"])
+    spec_ax = fig.add_subplot(grid[rows, :])
+    for m, name in enumerate(names):
+        ax = fig.add_subplot(grid[m // cols, m % cols])
+        ax.imshow(arrays["images"][np.flatnonzero(arrays["image_material"] == m)[0]],
+                  cmap="gray", vmin=0, vmax=255)
+        ax.set_title(name, fontsize=7)
+        ax.axis("off")
+        f, p = welch(arrays["tactile_signals"][arrays["stroke_material"] == m], fs=fs,
+                     nperseg=512)
+        band = (f > 5) & (f < 1500)
+        spec_ax.semilogy(f[band], p[:, band].mean(0), lw=0.8, label=name)
+    spec_ax.set_xlabel("frequency (Hz)")
+    spec_ax.set_ylabel("PSD (N$^2$/Hz)")
+    spec_ax.legend(fontsize=5, ncol=6)
+    fig.suptitle(f"Simulated materials: {n} materials, {len(arrays['tactile_signals'])} strokes, "
+                 f"{len(arrays['images'])} images", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", required=True, help="npz path to write")
+    parser.add_argument("--small", action="store_true", help="the small test data set")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--force", action="store_true", help="regenerate even if cached")
+    parser.add_argument("--figure", help="also write a figure (PNG) of images and spectra")
+    args = parser.parse_args(argv)
+    config = (DatasetConfig.small(args.seed, args.processes) if args.small
+              else DatasetConfig(seed=args.seed, processes=args.processes))
+    t = time.perf_counter()
+    out = build_dataset(config, args.out, force=args.force)
+    arrays, meta = load_tactile_dataset(out)
+    print(f"{out}: {arrays['tactile_signals'].shape[0]} strokes x "
+          f"{arrays['tactile_signals'].shape[1]} samples, {arrays['images'].shape[0]} images "
+          f"{arrays['images'].shape[1:]}, {len(meta['material_names'])} materials; "
+          f"generation {meta['cost']['wall_seconds']:.0f} s wall "
+          f"({meta['cost']['processes']} processes), this call {time.perf_counter() - t:.0f} s")
+    if args.figure:
+        print(f"figure: {plot_dataset(arrays, meta, args.figure)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,249 @@
+"""Orientation DMP on unit quaternions (Ude, Nemec, Petric and Morimoto, ICRA 2014).
+
+With ``T = tau * duration_``, goal orientation ``g`` and ``eta = T omega`` (world-frame angular
+velocity ``omega``)::
+
+    T d(eta)/dt = alpha_z (beta_z 2 log(g * conj(q)) - eta) + f(x)
+    T dq/dt     = 1/2 eta * q
+    T dx/dt     = -alpha_x x
+
+``f`` uses the same normalised Gaussian basis as :mod:`models.dmp`. The forcing term is not
+scaled by the goal rotation (rotations do not scale like translations; Ude et al.'s optional
+diagonal scaling is not used), so a new goal keeps the demonstrated rotation profile and the
+attractor makes it converge. Integration is semi-implicit Euler with sub-steps of at most 1 ms;
+the quaternion update ``q <- exp(dt omega / 2) q`` keeps ``q`` on the unit sphere.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from models.dmp._core import check_demonstration, make_basis, ridge_weights
+from models.dmp._discrete import DMP, DmpGains, basis_features
+from models.dmp._task_frame import quat_conjugate, quat_exp, quat_log, quat_multiply
+from models.persistence import load_model, save_model
+from models.validation import check_array, check_positive
+
+__all__ = ["OrientationDMP", "orientation_step"]
+
+_MAX_SUBSTEP = 1e-3
+
+
+def _continuous(Q: np.ndarray) -> np.ndarray:
+    """Flip signs so that consecutive quaternions lie in the same hemisphere."""
+    Q = Q / np.linalg.norm(Q, axis=-1, keepdims=True)
+    signs = np.ones(len(Q))
+    for k in range(1, len(Q)):
+        signs[k] = signs[k - 1] * (1.0 if Q[k] @ Q[k - 1] >= 0 else -1.0)
+    return Q * signs[:, None]
+
+
+def orientation_step(
+    q: np.ndarray,
+    eta: np.ndarray,
+    x: float,
+    goal: np.ndarray,
+    weights: np.ndarray,
+    centers: np.ndarray,
+    widths: np.ndarray,
+    gains: DmpGains,
+    time_constant: float,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """Advance an orientation DMP by ``dt`` (pure function).
+
+    Parameters
+    ----------
+    q : ndarray, shape (4,)
+        Unit quaternion (w, x, y, z).
+    eta : ndarray, shape (3,)
+        Scaled angular velocity ``T omega`` (rad).
+    x : float
+        Phase.
+    goal : ndarray, shape (4,)
+    weights : ndarray, shape (3, n_basis)
+    centers, widths : ndarray, shape (n_basis,)
+    gains : DmpGains
+    time_constant, dt : float
+        Seconds.
+
+    Returns
+    -------
+    q, eta, x : the new state; omega : ndarray, shape (3,), angular velocity in rad/s.
+    """
+    n_sub = max(1, int(np.ceil(dt / _MAX_SUBSTEP - 1e-9)))
+    h = dt / n_sub
+    decay = np.exp(-gains.alpha_x * h / time_constant)
+    for _ in range(n_sub):
+        f = weights @ basis_features(x * np.sqrt(decay), centers, widths)
+        err = 2.0 * quat_log(quat_multiply(goal, quat_conjugate(q)))
+        eta = eta + h / time_constant * (gains.alpha_z * (gains.beta_z * err - eta) + f)
+        q = quat_multiply(quat_exp(0.5 * h / time_constant * eta), q)
+        q = q / np.linalg.norm(q)
+        x = x * decay
+    return q, eta, x, eta / time_constant
+
+
+class OrientationDMP:
+    """An orientation DMP learned from demonstrated unit quaternions.
+
+    Parameters
+    ----------
+    n_basis : int
+        Gaussian basis functions per rotation axis.
+    width, regularization : float
+        As in :class:`models.dmp.DMP`.
+    gains : DmpGains, optional
+
+    Attributes
+    ----------
+    weights_ : ndarray, shape (3, n_basis)
+    q0_, goal_ : ndarray, shape (4,)
+        Demonstrated start and goal orientation.
+    duration_ : float
+        Demonstration duration in seconds.
+    centers_, widths_ : ndarray, shape (n_basis,)
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 30,
+        *,
+        width: float = 0.75,
+        regularization: float = 1e-8,
+        gains: DmpGains | None = None,
+    ) -> None:
+        self.n_basis = n_basis
+        self.width = width
+        self.regularization = regularization
+        self.gains = gains
+
+    def _check_params(self) -> DmpGains:
+        """Validate the hyper-parameters (as :class:`models.dmp.DMP` does) and return the gains."""
+        return DMP(3, self.n_basis, width=self.width, regularization=self.regularization,
+                   gains=self.gains)._check_params()  # fmt: skip
+
+    def fit(self, t: object, Q: object) -> OrientationDMP:
+        """Learn from one demonstration.
+
+        Parameters
+        ----------
+        t : ndarray, shape (T,)
+            Strictly increasing times in seconds.
+        Q : ndarray, shape (T, 4)
+            Quaternions (w, x, y, z); normalised and made sign-continuous here.
+
+        Returns
+        -------
+        OrientationDMP
+            ``self``.
+        """
+        gains = self._check_params()
+        t, Q = check_demonstration(t, Q, 4, self.n_basis, "t", "Q")
+        if np.any(np.linalg.norm(Q, axis=1) < 1e-9):
+            raise ValueError("Q contains a zero quaternion")
+        Q = _continuous(Q)
+        T = t[-1] - t[0]
+        # angular velocity between samples, then at the samples by averaging
+        dq = quat_multiply(Q[1:], quat_conjugate(Q[:-1]))
+        w_mid = 2.0 * quat_log(dq) / np.diff(t)[:, None]
+        t_mid = 0.5 * (t[1:] + t[:-1])
+        omega = np.column_stack([np.interp(t, t_mid, w_mid[:, i]) for i in range(3)])
+        omega[0] = omega[-1] = 0.0
+        omega_d = np.gradient(omega, t, axis=0, edge_order=2)
+        goal = Q[-1]
+        err = 2.0 * quat_log(quat_multiply(goal[None], quat_conjugate(Q)))
+        force = T**2 * omega_d - gains.alpha_z * (gains.beta_z * err - T * omega)
+        centers, widths = make_basis(self.n_basis, self.width, gains.alpha_x)
+        Phi = basis_features(np.exp(-gains.alpha_x * (t - t[0]) / T), centers, widths)
+        self.weights_ = ridge_weights(Phi, force, self.regularization)
+        self.centers_, self.widths_, self.gains_ = centers, widths, gains
+        self.q0_, self.goal_, self.duration_ = Q[0].copy(), goal.copy(), float(T)
+        return self
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "weights_"):
+            raise ValueError("this OrientationDMP is not fitted yet: call fit(t, Q) first")
+
+    def step(
+        self, q: np.ndarray, eta: np.ndarray, x: float, goal: np.ndarray, dt: float,
+        tau: float = 1.0,
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:  # fmt: skip
+        """One step with this DMP's weights (see :func:`orientation_step`)."""
+        return orientation_step(q, eta, x, goal, self.weights_, self.centers_, self.widths_,
+                                self.gains_, tau * self.duration_, dt)  # fmt: skip
+
+    def rollout(
+        self,
+        duration: float | None = None,
+        dt: float = 0.01,
+        q0: object = None,
+        goal: object = None,
+        tau: float = 1.0,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Integrate from rest.
+
+        Returns
+        -------
+        t : ndarray, shape (T,)
+        Q : ndarray, shape (T, 4)
+            Unit quaternions.
+        Omega : ndarray, shape (T, 3)
+            Angular velocity, rad/s.
+        """
+        self._check_fitted()
+        tau = float(check_positive(tau, "tau"))
+        dt = float(check_positive(dt, "dt"))
+        duration = tau * self.duration_ if duration is None else float(
+            check_positive(duration, "duration", allow_zero=True)
+        )
+        q = self.q0_ if q0 is None else check_array(q0, "q0", shape=(4,))
+        g = self.goal_ if goal is None else check_array(goal, "goal", shape=(4,))
+        for name, v in (("q0", q), ("goal", g)):
+            if np.linalg.norm(v) < 1e-9:
+                raise ValueError(f"{name} must be a non-zero quaternion (w, x, y, z)")
+        q, g = q / np.linalg.norm(q), g / np.linalg.norm(g)
+        n = int(round(duration / dt))
+        Q, Om = np.empty((n + 1, 4)), np.zeros((n + 1, 3))
+        Q[0] = q
+        eta, x = np.zeros(3), 1.0
+        for k in range(n):
+            q, eta, x, Om[k + 1] = self.step(q, eta, x, g, dt, tau)
+            Q[k + 1] = q
+        return np.arange(n + 1) * dt, Q, Om
+
+    def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`)."""
+        self._check_fitted()
+        g = self.gains_
+        return (
+            {"weights": self.weights_, "q0": self.q0_, "goal": self.goal_},
+            {"n_basis": self.n_basis, "width": self.width, "regularization": self.regularization,
+             "duration": self.duration_, "alpha_z": g.alpha_z, "beta_z": g.beta_z,
+             "alpha_x": g.alpha_x},
+        )  # fmt: skip
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> OrientationDMP:
+        """Inverse of :meth:`to_arrays`."""
+        gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
+        odmp = cls(meta["n_basis"], width=meta["width"], regularization=meta["regularization"],
+                   gains=gains)  # fmt: skip
+        odmp.centers_, odmp.widths_ = make_basis(odmp.n_basis, odmp.width, gains.alpha_x)
+        odmp.gains_ = gains
+        odmp.weights_ = np.asarray(arrays["weights"], dtype=float)
+        odmp.q0_, odmp.goal_ = np.asarray(arrays["q0"]), np.asarray(arrays["goal"])
+        odmp.duration_ = float(meta["duration"])
+        return odmp
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``path`` (npz + JSON)."""
+        arrays, meta = self.to_arrays()
+        return save_model(path, "OrientationDMP", 1, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> OrientationDMP:
+        """Read a model written by :meth:`save`."""
+        return cls.from_arrays(*load_model(path, "OrientationDMP", 1))

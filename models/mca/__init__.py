@@ -1,0 +1,47 @@
+"""Maximum covariance analysis: MCA, uMCA, WMCA, kernel and multi-modal variants."""
+
+from models.mca._core import (
+    annealing_schedule,
+    check_n_components,
+    check_weakly_paired,
+    group_sums,
+    mca_directions,
+    row_space_basis,
+    weakly_paired_directions,
+)
+from models.mca._kernel import (
+    KernelMCA,
+    KernelMeanMCA,
+    KernelWeaklyPairedMCA,
+    center_kernel,
+    linear_kernel,
+    rbf_kernel,
+)
+from models.mca._linear import (
+    MCA,
+    MeanMCA,
+    WeaklyPairedMCA,
+)
+from models.mca._multimodal import (
+    MultiModalMCA,
+)
+
+__all__ = [
+    "KernelMCA",
+    "KernelMeanMCA",
+    "KernelWeaklyPairedMCA",
+    "MCA",
+    "MeanMCA",
+    "MultiModalMCA",
+    "WeaklyPairedMCA",
+    "annealing_schedule",
+    "center_kernel",
+    "check_n_components",
+    "check_weakly_paired",
+    "group_sums",
+    "linear_kernel",
+    "mca_directions",
+    "rbf_kernel",
+    "row_space_basis",
+    "weakly_paired_directions",
+]

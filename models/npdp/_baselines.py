@@ -1,0 +1,313 @@
+"""Policy-evaluation baselines of seed 5.3-5.4: LSTD, KTD and DSDP, with NPDP's fit/value API.
+
+All three take ``fit(states (n, d), rewards (n,), next_states (n, d) or (n, m, d),
+terminal=None)`` and ``value(states (k, d)) -> (k,)``; with ``(n, m, d)`` next states the
+next-state features are averaged over the ``m`` samples, and terminal transitions (absorbing,
+value 0) drop the next-state term. Continuous states only (no discrete dimensions).
+
+- :class:`LSTD`: least-squares temporal differences with normalised Gaussian RBF features on a
+  regular grid, ``theta = (Phi' (Phi - gamma Phi_next) + ridge I)^-1 Phi' r``.
+- :class:`KTD`: kernelised TD in Taylor & Parr's model-based form (ICML 2009): a kernel
+  regression of the reward (regulariser ``Sigma_R``) and of the expected next-state kernel
+  features (``Sigma_P``) give ``(I - gamma (K + Sigma_P)^-1 K') w = (K + Sigma_R)^-1 r``; with
+  ``Sigma_P = Sigma_R = lambda I`` this is ``w = (K + lambda I - gamma K')^-1 r`` (seed 5.3.2
+  without regularisation: ``(K - gamma K')^-1 r``). ``V(s) = k(s)' w``.
+- :class:`DSDP`: discrete-state DP on a histogram of the state space (seed 5.3.3),
+  ``v = (I - gamma P)^-1 r`` with empirical bin transition frequencies and mean bin rewards.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+from models.validation import check_array, check_positive, check_same_length
+
+__all__ = ["DSDP", "KTD", "LSTD", "rbf_features"]
+
+
+def _check_gamma(gamma: object) -> float:
+    g = float(check_array(gamma, "gamma", ndim=0))
+    if not 0.0 <= g < 1.0:
+        raise ValueError(f"gamma must be in [0, 1), got {gamma!r}")
+    return g
+
+
+def _check_data(states, rewards, next_states, terminal):
+    """Validate the transition data; return states (n,d), rewards (n,), next (n,m,d), w (n,m)."""
+    states = check_array(states, "states", ndim=2, min_rows=1)
+    n, d = states.shape
+    rewards = check_array(rewards, "rewards", shape=(None,))
+    check_same_length("states", states, "rewards", rewards)
+    ns = check_array(next_states, "next_states", ndim=(2, 3))
+    check_same_length("states", states, "next_states", ns)
+    if ns.shape[-1] != d:
+        raise ValueError(f"next_states must have shape (n, {d}) or (n, m, {d}), got {ns.shape}")
+    ns = ns if ns.ndim == 3 else ns[:, None, :]
+    if ns.shape[1] == 0:
+        raise ValueError("next_states must hold at least one sample per state (m >= 1)")
+    m = ns.shape[1]
+    w = np.full((n, m), 1.0 / m)
+    if terminal is not None:
+        term = check_array(terminal, "terminal", ndim=(1, 2), dtype=bool)
+        if term.shape not in ((n,), (n, m)):
+            raise ValueError(f"terminal must have shape ({n},) or ({n}, {m}), got {term.shape}")
+        w[np.broadcast_to(term.reshape(n, -1), (n, m))] = 0.0
+    return states, rewards, ns, w
+
+
+def _bounds(bounds, states: np.ndarray) -> np.ndarray:
+    d = states.shape[1]
+    if bounds is None:
+        return np.stack([states.min(0), states.max(0)], axis=1)
+    b = check_array(bounds, "bounds")
+    b = np.broadcast_to(b, (d, 2)) if b.shape == (2,) else b
+    if b.shape != (d, 2) or np.any(b[:, 1] <= b[:, 0]):
+        raise ValueError(f"bounds must have shape (2,) or ({d}, 2) with low < high, got {b}")
+    return np.asarray(b, dtype=float)
+
+
+def _per_dim(value, d: int, name: str, *, integer: bool = False) -> np.ndarray:
+    arr = check_positive(value, name)
+    arr = np.broadcast_to(arr, (d,)) if arr.ndim == 0 else arr
+    if arr.shape != (d,):
+        raise ValueError(f"{name} must be a scalar or have shape ({d},), got shape {arr.shape}")
+    if integer and np.any(arr != np.round(arr)):
+        raise ValueError(f"{name} must be integer, got {value!r}")
+    return arr.astype(int) if integer else arr.astype(float)
+
+
+def rbf_features(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """Normalised Gaussian RBF features, shape (p, d) -> (p, K); rows sum to one."""
+    logk = -0.5 * np.sum(((x[:, None, :] - centres[None]) / widths) ** 2, axis=2)
+    logk -= logk.max(axis=1, keepdims=True)
+    k = np.exp(logk)
+    return k / k.sum(axis=1, keepdims=True)
+
+
+class LSTD:
+    """LSTD with normalised Gaussian RBF features on a regular grid.
+
+    Parameters
+    ----------
+    gamma : float
+        Discount in [0, 1).
+    n_features : int or sequence of int
+        Grid points per dimension (seed: 15 in 1-D).
+    width_factor : float
+        RBF standard deviation as a multiple of the grid spacing.
+    ridge : float
+        Ridge added to ``Phi' (Phi - gamma Phi_next)`` (0 = plain LSTD).
+    bounds : array_like, shape (2,) or (d, 2), optional
+        Grid range; default the range of the training states.
+
+    Attributes
+    ----------
+    centres_ : ndarray, shape (K, d)
+        RBF centres (the grid), state units.
+    widths_ : ndarray, shape (d,)
+        RBF standard deviations, state units.
+    theta_ : ndarray, shape (K,)
+        Linear value weights.
+    n_features_in_ : int
+        State dimension ``d``.
+    """
+
+    def __init__(self, gamma: float, n_features: int | Sequence[int] = 15, *,
+                 width_factor: float = 1.0, ridge: float = 0.0,
+                 bounds: np.ndarray | None = None) -> None:
+        self.gamma = gamma
+        self.n_features = n_features
+        self.width_factor = width_factor
+        self.ridge = ridge
+        self.bounds = bounds
+
+    def fit(self, states, rewards, next_states, terminal=None) -> LSTD:
+        """Fit the linear value weights (shapes as the module docstring)."""
+        states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
+        g = _check_gamma(self.gamma)
+        n, d = states.shape
+        k = _per_dim(self.n_features, d, "n_features", integer=True)
+        wf = float(check_positive(self.width_factor, "width_factor"))
+        ridge = float(check_positive(self.ridge, "ridge", allow_zero=True))
+        b = _bounds(self.bounds, states)
+        axes = [np.linspace(lo, hi, kk) for (lo, hi), kk in zip(b, k, strict=True)]
+        spacing = np.array([(hi - lo) / max(kk - 1, 1) for (lo, hi), kk in zip(b, k, strict=True)])
+        self.centres_ = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+        self.widths_ = wf * spacing
+        phi = rbf_features(states, self.centres_, self.widths_)
+        m = ns.shape[1]
+        phin = rbf_features(ns.reshape(n * m, d), self.centres_, self.widths_).reshape(n, m, -1)
+        phin = np.einsum("nmk,nm->nk", phin, w)
+        A = phi.T @ (phi - g * phin) + ridge * np.eye(phi.shape[1])
+        try:
+            self.theta_ = np.linalg.solve(A, phi.T @ rewards)
+        except np.linalg.LinAlgError:
+            self.theta_ = np.linalg.lstsq(A, phi.T @ rewards, rcond=None)[0]
+        self.n_features_in_ = d
+        return self
+
+    def value(self, states) -> np.ndarray:
+        """``V(s)``, shape (k, d) -> (k,)."""
+        if not hasattr(self, "theta_"):
+            raise RuntimeError("LSTD is not fitted")
+        x = check_array(states, "states", shape=(None, self.n_features_in_))
+        return rbf_features(x, self.centres_, self.widths_) @ self.theta_
+
+
+class KTD:
+    """Kernelised TD (Taylor & Parr 2009, model-based form) with a Gaussian kernel.
+
+    Parameters
+    ----------
+    bandwidth : float or array_like, shape (d,)
+        Gaussian kernel standard deviation(s).
+    gamma : float
+    regularization : float
+        ``Sigma_R = regularization * I`` (reward regression).
+    transition_regularization : float, optional
+        ``Sigma_P``; default equal to ``regularization`` (then ``w = (K + l I - gamma K')^-1 r``).
+
+    Attributes
+    ----------
+    states_ : ndarray, shape (n, d)
+        Kernel centres (the training states).
+    weights_ : ndarray, shape (n,)
+        Kernel weights ``w`` of ``V(s) = k(s)' w``.
+    h_ : ndarray, shape (d,)
+        Kernel standard deviations, state units.
+    n_features_in_ : int
+    """
+
+    def __init__(self, bandwidth: float | Sequence[float], gamma: float, *,
+                 regularization: float = 1e-2,
+                 transition_regularization: float | None = None) -> None:
+        self.bandwidth = bandwidth
+        self.gamma = gamma
+        self.regularization = regularization
+        self.transition_regularization = transition_regularization
+
+    def _kernel(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.exp(-0.5 * np.sum(((a[:, None, :] - b[None]) / self.h_) ** 2, axis=2))
+
+    def fit(self, states, rewards, next_states, terminal=None) -> KTD:
+        """Fit the kernel weights (shapes as the module docstring)."""
+        states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
+        g = _check_gamma(self.gamma)
+        n, d = states.shape
+        self.h_ = _per_dim(self.bandwidth, d, "bandwidth")
+        lr = float(check_positive(self.regularization, "regularization", allow_zero=True))
+        lp = lr if self.transition_regularization is None else float(
+            check_positive(self.transition_regularization, "transition_regularization",
+                           allow_zero=True))
+        K = self._kernel(states, states)
+        m = ns.shape[1]
+        Kn = np.einsum("nmj,nm->nj", self._kernel(ns.reshape(n * m, d), states).reshape(n, m, n),
+                       w)
+        eye = np.eye(n)
+        if lp == lr:
+            rhs = rewards
+        else:
+            rhs = (K + lp * eye) @ sla.solve(K + lr * eye, rewards, assume_a="pos")
+        A = K + lp * eye - g * Kn
+        try:
+            self.weights_ = np.linalg.solve(A, rhs)
+        except np.linalg.LinAlgError:
+            self.weights_ = np.linalg.lstsq(A, rhs, rcond=None)[0]
+        self.states_ = states
+        self.n_features_in_ = d
+        return self
+
+    def value(self, states) -> np.ndarray:
+        """``V(s) = k(s)' w``, shape (k, d) -> (k,)."""
+        if not hasattr(self, "weights_"):
+            raise RuntimeError("KTD is not fitted")
+        x = check_array(states, "states", shape=(None, self.n_features_in_))
+        return self._kernel(x, self.states_) @ self.weights_
+
+
+class DSDP:
+    """Discrete-state dynamic programming on a regular histogram (seed 5.3.3).
+
+    States outside ``bounds`` fall in the edge bins. A next state (or query) in a bin that holds
+    no training state is mapped to the nearest occupied bin (bin-centre distance in units of the
+    bin width), so every row of the empirical ``P`` sums to one.
+
+    Parameters
+    ----------
+    gamma : float
+    n_bins : int or sequence of int
+        Bins per dimension (seed: 10).
+    bounds : array_like, shape (2,) or (d, 2), optional
+        Histogram range; default the range of the training states.
+
+    Attributes
+    ----------
+    values_ : ndarray, shape (n_occupied,)
+        Value of each occupied bin.
+    P_ : ndarray, shape (n_occupied, n_occupied)
+        Empirical bin transition frequencies (rows sum to one minus the terminal mass).
+    bins_ : ndarray of int, shape (d,)
+    bounds_ : ndarray, shape (d, 2)
+    occupied_bins_ : ndarray of int, shape (n_occupied,)
+        Flat indices of the occupied bins.
+    lookup_ : ndarray of int, shape (prod(bins_),)
+        Nearest occupied bin (index into ``values_``) of every bin.
+    n_features_in_ : int
+    """
+
+    def __init__(self, gamma: float, n_bins: int | Sequence[int] = 10, *,
+                 bounds: np.ndarray | None = None) -> None:
+        self.gamma = gamma
+        self.n_bins = n_bins
+        self.bounds = bounds
+
+    def _bin_index(self, x: np.ndarray) -> np.ndarray:
+        lo, hi = self.bounds_[:, 0], self.bounds_[:, 1]
+        idx = np.floor((x - lo) / (hi - lo) * self.bins_).astype(int)
+        idx = np.clip(idx, 0, self.bins_ - 1)
+        return np.ravel_multi_index(tuple(idx.T), tuple(self.bins_))
+
+    def _occupied_index(self, x: np.ndarray) -> np.ndarray:
+        flat = self._bin_index(x)
+        return self.lookup_[flat]
+
+    def fit(self, states, rewards, next_states, terminal=None) -> DSDP:
+        """Histogram the transitions and solve the tabular Bellman equation."""
+        states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
+        g = _check_gamma(self.gamma)
+        n, d = states.shape
+        self.bins_ = _per_dim(self.n_bins, d, "n_bins", integer=True)
+        self.bounds_ = _bounds(self.bounds, states)
+        if np.any(self.bounds_[:, 1] <= self.bounds_[:, 0]):
+            raise ValueError("states must span a non-empty range in every dimension")
+        flat = self._bin_index(states)
+        occupied = np.unique(flat)
+        # nearest occupied bin for every bin of the grid
+        grid = np.stack(np.unravel_index(np.arange(np.prod(self.bins_)), tuple(self.bins_)), 1)
+        occ_coords = grid[occupied]
+        d2 = np.sum((grid[:, None, :] - occ_coords[None]) ** 2, axis=2)
+        self.lookup_ = np.argmin(d2, axis=1)
+        q = len(occupied)
+        s_idx = self.lookup_[flat]
+        m = ns.shape[1]
+        n_idx = self._occupied_index(ns.reshape(n * m, d)).reshape(n, m)
+        counts = np.bincount(s_idx, minlength=q).astype(float)
+        rbar = np.bincount(s_idx, weights=rewards, minlength=q) / counts
+        P = np.zeros((q, q))
+        np.add.at(P, (np.repeat(s_idx, m), n_idx.ravel()), w.ravel())
+        P /= counts[:, None]
+        self.P_ = P
+        self.values_ = np.linalg.solve(np.eye(q) - g * P, rbar)
+        self.occupied_bins_ = occupied
+        self.n_features_in_ = d
+        return self
+
+    def value(self, states) -> np.ndarray:
+        """Value of each query's (nearest occupied) bin, shape (k, d) -> (k,)."""
+        if not hasattr(self, "values_"):
+            raise RuntimeError("DSDP is not fitted")
+        x = check_array(states, "states", shape=(None, self.n_features_in_))
+        return self.values_[self._occupied_index(x)]

@@ -1,0 +1,405 @@
+"""Non-parametric dynamic programming (NPDP, seed 5.3; Kroemer & Peters, NIPS 2011).
+
+The system is modelled by a kernel density estimate with a factorised kernel,
+``p(s, s') = n^-1 sum_i phi(s, s_i) psi(s', s'_i)``; the value function is then the
+Nadaraya-Watson regression ``V(s) = sum_i theta_i phi(s, s_i) / sum_j phi(s, s_j)`` with
+``theta = (I - gamma P)^-1 r`` and
+
+    P_ij = integral psi(s', s'_i) phi(s', s_j) / sum_k phi(s', s_k) ds'.
+
+``phi`` is a Gaussian product kernel over the continuous dimensions times a Kronecker delta on
+the discrete dimensions (phase, primitive id; seed 5.5.1). ``psi`` is a Gaussian of bandwidth
+``next_state_bandwidth`` around each next state, or, with ``(n, m, d)`` next states and no
+``next_state_bandwidth``, the empirical distribution of the ``m`` model samples. The integral is
+computed by Gauss-Hermite quadrature (``p_method="quadrature"``), a shared trapezoid grid
+(``"grid"``, see :func:`grid_transition_matrix`), Monte Carlo sampling
+(``"sampling"``) or the cheap closed-form approximation
+``P_ij ~ N(s'_i; s_j, L + L') / sum_k N(s'_i; s_k, L + L')`` (``"approx"``, METHODS.md). Every
+quadrature point's weights are normalised exactly, so the rows of ``P`` sum to one (minus the
+probability of reaching an absorbing terminal state, see ``terminal`` in :meth:`NPDP.fit`).
+
+For small ``n`` ``P`` is dense and solved directly; for large ``n`` (``solver="sparse"``) the
+kernels are truncated at ``truncate`` bandwidths and ``theta`` comes from matrix-free BiCGSTAB
+(``I - gamma P`` is well conditioned: cond <= (1+gamma)/(1-gamma)). With 1-2 continuous
+dimensions (``p_method="auto"``/``"grid"``) ``P`` stays factored as ``Psi @ W`` on a shared grid
+(:mod:`models.npdp`, memory O(grid nodes x neighbours + n x nodes per psi)); otherwise it is
+a ``scipy.sparse`` CSR matrix from Gauss-Hermite points (memory O(n x neighbours)).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from models.npdp._grid import (
+    FactoredTransition,
+    GridTooLargeError,
+    grid_transition_matrix,
+    sparse_grid_transition,
+)
+from models.npdp._kernels import KernelSpace, normalised_weights, sparse_normalised_weights
+from models.persistence import load_model, save_model
+from models.validation import check_array, check_positive, check_rng, check_same_length
+
+__all__ = ["NPDP", "quadrature_points", "solve_theta"]
+
+_KIND = "NPDP"
+_SCHEMA = 1
+_P_METHODS = ("auto", "quadrature", "grid", "sampling", "approx")
+
+
+def quadrature_points(
+    next_states: np.ndarray,
+    continuous_dims: np.ndarray,
+    next_state_bandwidth: np.ndarray | None,
+    p_method: str,
+    n_quadrature: int,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Points and weights that represent each ``psi_i``.
+
+    Parameters
+    ----------
+    next_states : ndarray, shape (n, m, d)
+        ``m`` next-state samples per transition (``m = 1`` for a single next state).
+    continuous_dims : ndarray of int, shape (dc,)
+        Indices of the continuous dimensions (``psi`` is a delta on the discrete ones).
+    next_state_bandwidth : ndarray, shape (dc,), or None
+        Standard deviations of ``psi`` around each sample; ``None`` = empirical distribution.
+    p_method : {"quadrature", "sampling", "approx"}
+        ``"approx"`` uses the samples themselves (the kernel is widened by the caller).
+    n_quadrature : int
+        Gauss-Hermite nodes per continuous dimension, or Monte Carlo samples.
+    rng : numpy.random.Generator
+        Used by ``"sampling"`` only (common random numbers for all ``i``).
+
+    Returns
+    -------
+    points : ndarray, shape (n, q, d)
+    weights : ndarray, shape (q,)
+        Non-negative, summing to one.
+    """
+    n, m, d = next_states.shape
+    dc = len(continuous_dims)
+    if next_state_bandwidth is None or dc == 0 or p_method == "approx":
+        return next_states, np.full(m, 1.0 / m)
+    if p_method == "quadrature":
+        nodes, w = np.polynomial.hermite.hermgauss(n_quadrature)
+        if n_quadrature**dc > 4096:
+            raise ValueError(
+                f"p_method='quadrature' needs n_quadrature**d_continuous = {n_quadrature**dc} "
+                "points (> 4096); use p_method='sampling'"
+            )
+        grids = np.meshgrid(*([nodes] * dc), indexing="ij")
+        z = np.sqrt(2.0) * np.stack([g.ravel() for g in grids], axis=1)  # (q, dc)
+        wz = np.prod(np.meshgrid(*([w] * dc), indexing="ij"), axis=0).ravel() / np.pi ** (dc / 2)
+    else:  # sampling, antithetic pairs
+        half = rng.standard_normal((max(1, n_quadrature // 2), dc))
+        z = np.concatenate([half, -half])
+        wz = np.full(len(z), 1.0 / len(z))
+    q = len(z)
+    pts = np.repeat(next_states[:, :, None, :], q, axis=2)  # (n, m, q, d)
+    pts[..., continuous_dims] += z * next_state_bandwidth
+    weights = np.tile(wz / m, m)
+    return pts.reshape(n, m * q, d), weights
+
+
+def solve_theta(
+    P: np.ndarray | sp.csr_matrix | FactoredTransition, rewards: np.ndarray, gamma: float, *,
+    tol: float = 1e-10
+) -> tuple[np.ndarray, int]:
+    """Solve ``(I - gamma P) theta = r``; dense LU or sparse BiCGSTAB.
+
+    Returns
+    -------
+    theta : ndarray, shape (n,)
+    n_iter : int
+        Krylov iterations (0 for the dense solve).
+    """
+    n = len(rewards)
+    if isinstance(P, np.ndarray):
+        A = -gamma * P
+        A[np.diag_indices(n)] += 1.0
+        lu = sla.lu_factor(A, overwrite_a=True, check_finite=False)
+        return sla.lu_solve(lu, rewards, check_finite=False), 0
+    P = P.tocsr() if sp.issparse(P) else P
+    # matrix-free I - gamma P: no second copy of the (large) sparse matrix
+    A = spla.LinearOperator((n, n), matvec=lambda x: x - gamma * (P @ x), dtype=float)
+    count = [0]
+
+    def _cb(_xk: np.ndarray) -> None:
+        count[0] += 1
+
+    x0 = np.full(n, rewards.mean() / (1.0 - gamma))
+    theta, info = spla.bicgstab(A, rewards, x0=x0, rtol=tol, atol=0.0, maxiter=10 * n,
+                                callback=_cb)
+    if info != 0:
+        theta, info = spla.gmres(A, rewards, x0=theta, rtol=tol, atol=0.0, restart=50,
+                                 maxiter=200)
+        if info != 0:
+            raise RuntimeError(f"iterative NPDP solve did not converge (info={info})")
+    return theta, count[0]
+
+
+_FACTORED_MIN_N = 256
+
+
+class NPDP:
+    """Non-parametric dynamic programming policy evaluation (seed 5.3).
+
+    Parameters
+    ----------
+    bandwidth : float or array_like, shape (d_continuous,) or (d,)
+        Standard deviation(s) of the Gaussian state kernel ``phi``, in state units.
+    gamma : float
+        Discount factor in [0, 1).
+    next_state_bandwidth : float or array_like, optional
+        Standard deviation(s) of ``psi``. ``None``: equal to ``bandwidth`` for ``(n, d)`` next
+        states; the empirical distribution of the samples for ``(n, m, d)`` next states.
+    discrete_dims : sequence of int
+        Dimensions compared with a Kronecker delta (phase, primitive id).
+    p_method : {"auto", "quadrature", "grid", "sampling", "approx"}
+        How ``P`` is integrated (module docstring); ``"grid"`` (dense path, 1-3 continuous
+        dimensions) shares one trapezoid grid between all samples and is the fastest;
+        ``"auto"`` uses it for 1-2 continuous dimensions when the grid is small enough, else
+        ``"quadrature"``.
+    n_quadrature : int
+        Gauss-Hermite nodes per continuous dimension, or Monte Carlo samples.
+    solver : {"auto", "dense", "sparse"}
+        ``"auto"``: dense up to ``dense_max_n`` samples, sparse beyond; with 1-2 continuous
+        dimensions and grid integration the factored sparse path already from 256 samples
+        (it is faster than the dense LU there; ``P_`` is then a ``FactoredTransition``).
+    dense_max_n : int
+        Largest ``n`` solved densely by ``"auto"``.
+    truncate : float
+        Sparse path: kernels are cut at this many bandwidths (weight ``exp(-truncate^2/2)``).
+    unmatched : {"error", "terminal"}
+        What to do with a next state whose discrete values match no training state:
+        raise, or treat it as an absorbing terminal state of value 0.
+    random_state : int or numpy.random.Generator, optional
+        Seed for ``p_method="sampling"``.
+
+    Attributes
+    ----------
+    states_ : ndarray, shape (n, d)
+    theta_ : ndarray, shape (n,)
+        Value weights (``theta_i`` is the value of sample i's transition).
+    P_ : ndarray, scipy.sparse.csr_matrix or FactoredTransition, shape (n, n)
+        Transition matrix between the kernels (dense; sparse; or, on the sparse path with
+        grid integration, the factored operator ``Psi @ W`` that supports ``@`` and ``sum``).
+    solver_ : str
+        ``"dense"`` or ``"sparse"``.
+    n_solver_iter_ : int
+        Krylov iterations of the sparse solve (0 when dense).
+    rewards_ : ndarray, shape (n,)
+    space_ : KernelSpace
+        The state kernel (continuous bandwidths, discrete codes of ``states_``).
+    n_features_in_ : int
+        State dimension ``d``.
+
+    Notes
+    -----
+    :meth:`load` restores what :meth:`value` needs (``states_``, ``theta_``, ``space_``), not
+    ``P_`` or ``rewards_``.
+    """
+
+    def __init__(
+        self,
+        bandwidth: float | Sequence[float] | np.ndarray,
+        gamma: float,
+        *,
+        next_state_bandwidth: float | Sequence[float] | np.ndarray | None = None,
+        discrete_dims: Sequence[int] = (),
+        p_method: str = "auto",
+        n_quadrature: int = 8,
+        solver: str = "auto",
+        dense_max_n: int = 3000,
+        truncate: float = 4.0,
+        unmatched: str = "error",
+        random_state: int | np.random.Generator | None = None,
+    ) -> None:
+        self.bandwidth = bandwidth
+        self.gamma = gamma
+        self.next_state_bandwidth = next_state_bandwidth
+        self.discrete_dims = discrete_dims
+        self.p_method = p_method
+        self.n_quadrature = n_quadrature
+        self.solver = solver
+        self.dense_max_n = dense_max_n
+        self.truncate = truncate
+        self.unmatched = unmatched
+        self.random_state = random_state
+
+    # ------------------------------------------------------------------ validation
+    def _check_params(self, d: int) -> None:
+        g = float(check_array(self.gamma, "gamma", ndim=0))
+        if not 0.0 <= g < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {self.gamma!r}")
+        if self.p_method not in _P_METHODS:
+            raise ValueError(f"p_method must be one of {_P_METHODS}, got {self.p_method!r}")
+        if self.solver not in ("auto", "dense", "sparse"):
+            raise ValueError(f"solver must be 'auto', 'dense' or 'sparse', got {self.solver!r}")
+        if self.unmatched not in ("error", "terminal"):
+            raise ValueError(f"unmatched must be 'error' or 'terminal', got {self.unmatched!r}")
+        if int(self.n_quadrature) < 1:
+            raise ValueError(f"n_quadrature must be >= 1, got {self.n_quadrature!r}")
+        check_positive(self.truncate, "truncate")
+
+    def fit(
+        self,
+        states: np.ndarray,
+        rewards: np.ndarray,
+        next_states: np.ndarray,
+        terminal: np.ndarray | None = None,
+    ) -> NPDP:
+        """Evaluate the policy that generated the samples.
+
+        Parameters
+        ----------
+        states : array_like, shape (n, d)
+        rewards : array_like, shape (n,)
+        next_states : array_like, shape (n, d) or (n, m, d)
+            One next state per sample, or ``m`` model samples per sample.
+        terminal : array_like of bool, shape (n,) or (n, m), optional
+            True where the transition ends the trial (an absorbing state of value 0); those
+            rows of ``P`` lose that probability mass.
+
+        Returns
+        -------
+        self
+        """
+        states = check_array(states, "states", ndim=2, min_rows=1)
+        n, d = states.shape
+        if d == 0:
+            raise ValueError("states must have at least one column, got shape (n, 0)")
+        rewards = check_array(rewards, "rewards", shape=(None,))
+        check_same_length("states", states, "rewards", rewards)
+        next_states = check_array(next_states, "next_states", ndim=(2, 3))
+        check_same_length("states", states, "next_states", next_states)
+        if next_states.shape[-1] != d:
+            raise ValueError(
+                f"next_states must have shape (n, {d}) or (n, m, {d}), got {next_states.shape}"
+            )
+        self._check_params(d)
+        sampled = next_states.ndim == 3
+        ns3 = next_states if sampled else next_states[:, None, :]
+        if ns3.shape[1] == 0:
+            raise ValueError("next_states must hold at least one sample per state (m >= 1)")
+        space = KernelSpace.build(self.bandwidth, self.discrete_dims, d, "bandwidth")
+        space.fit_codes(states)
+        nsb = self.next_state_bandwidth
+        if nsb is None:
+            nsb_arr = None if sampled else space.bandwidth
+        else:
+            nsb_arr = space.parse_bandwidth(nsb, "next_state_bandwidth")
+        m_samples = ns3.shape[1]
+        sample_w = np.full((n, m_samples), 1.0 / m_samples)
+        if terminal is not None:
+            term = check_array(terminal, "terminal", ndim=(1, 2), dtype=bool)
+            if term.shape not in ((n,), (n, m_samples)):
+                raise ValueError(
+                    f"terminal must have shape ({n},) or ({n}, {m_samples}), got {term.shape}"
+                )
+            sample_w[np.broadcast_to(term.reshape(n, -1), (n, m_samples))] = 0.0
+        grid_ok = (self.p_method in ("auto", "grid") and nsb_arr is not None
+                   and 1 <= len(space.continuous) <= 2)
+        use_sparse = self.solver == "sparse" or (self.solver == "auto" and (
+            n > self.dense_max_n or (grid_ok and n >= _FACTORED_MIN_N)))
+        P = self._transition_matrix(space, states, ns3, sample_w, nsb_arr, use_sparse)
+        theta, iters = solve_theta(P, rewards, float(self.gamma))
+        self.space_ = space
+        self.states_ = states
+        self.rewards_ = rewards
+        self.theta_ = theta
+        self.P_ = P
+        self.solver_ = "sparse" if use_sparse else "dense"
+        self.n_solver_iter_ = iters
+        self.n_features_in_ = d
+        return self
+
+    def _transition_matrix(self, space: KernelSpace, states: np.ndarray, ns3: np.ndarray,
+                           sample_w: np.ndarray, nsb: np.ndarray | None,
+                           use_sparse: bool) -> np.ndarray | sp.csr_matrix | FactoredTransition:
+        n, m, d = ns3.shape
+        method = self.p_method
+        if method in ("auto", "grid") and nsb is not None and len(space.continuous) and \
+                (method == "grid" or len(space.continuous) <= 2):
+            try:
+                if use_sparse:
+                    return sparse_grid_transition(space, ns3, sample_w, nsb, states,
+                                                  self.unmatched, float(self.truncate))
+                # the dense Psi is (n m) x nodes: keep it under ~160 MB
+                cap = 20_000 if method == "grid" else max(1, min(20_000, 20_000_000 // (n * m)))
+                return grid_transition_matrix(space, ns3, sample_w, nsb, states, self.unmatched,
+                                              max_grid=cap)
+            except GridTooLargeError:
+                if method == "grid":
+                    raise
+        if method in ("auto", "grid"):
+            method = "quadrature"
+        rng = check_rng(self.random_state)
+        points, qw = quadrature_points(ns3, space.continuous, nsb, method,
+                                       int(self.n_quadrature), rng)
+        q = points.shape[1] // m
+        point_w = (np.repeat(sample_w, q, axis=1) * (qw * m)).ravel()  # qw sums to 1 over m*q
+        kspace = space
+        if method == "approx" and nsb is not None:
+            kspace = space.widened(np.sqrt(space.bandwidth**2 + nsb**2))
+        flat = points.reshape(-1, d)
+        if use_sparse:
+            return sparse_normalised_weights(kspace, flat, states, float(self.truncate),
+                                             self.unmatched, "next_states",
+                                             row_weights=point_w, row_groups=m * q)
+        W = normalised_weights(kspace, flat, states, self.unmatched, "next_states",
+                               row_scale=point_w)
+        return W.reshape(n, m * q, n).sum(axis=1)
+
+    # ------------------------------------------------------------------ prediction
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "theta_"):
+            raise RuntimeError("NPDP is not fitted: call fit() or load() first")
+
+    def weights(self, states: np.ndarray) -> np.ndarray | sp.csr_matrix:
+        """Nadaraya-Watson weights ``phi(s, s_j) / sum_k phi(s, s_k)``, shape (k, n)."""
+        self._check_fitted()
+        x = check_array(states, "states", shape=(None, self.n_features_in_))
+        if self.solver_ == "sparse":
+            return sparse_normalised_weights(self.space_, x, self.states_, float(self.truncate),
+                                             "error", "states")
+        return normalised_weights(self.space_, x, self.states_, "error", "states")
+
+    def value(self, states: np.ndarray) -> np.ndarray:
+        """Value ``V(s)`` at query states, shape (k, d) -> (k,)."""
+        return np.asarray(self.weights(states) @ self.theta_).ravel()
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | Path) -> Path:
+        """Write the fitted value function (states, theta, kernel) to ``path`` (npz + JSON)."""
+        self._check_fitted()
+        arrays = {"states": self.states_, "theta": self.theta_,
+                  "bandwidth": self.space_.bandwidth}
+        meta = {"gamma": float(self.gamma), "discrete_dims": [int(i) for i in self.discrete_dims],
+                "truncate": float(self.truncate), "solver": self.solver_,
+                "p_method": self.p_method, "n_quadrature": int(self.n_quadrature)}
+        return save_model(path, _KIND, _SCHEMA, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> NPDP:
+        """Read a value function written by :meth:`save`."""
+        arrays, meta = load_model(path, _KIND, _SCHEMA)
+        obj = cls(arrays["bandwidth"], meta["gamma"], discrete_dims=meta["discrete_dims"],
+                  p_method=meta["p_method"], n_quadrature=meta["n_quadrature"],
+                  truncate=meta["truncate"])
+        obj.states_ = arrays["states"]
+        obj.theta_ = arrays["theta"]
+        obj.n_features_in_ = obj.states_.shape[1]
+        obj.solver_ = meta["solver"]
+        obj.space_ = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
+                                       obj.n_features_in_, "bandwidth")
+        obj.space_.fit_codes(obj.states_)
+        return obj

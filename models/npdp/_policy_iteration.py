@@ -1,0 +1,290 @@
+"""Policy iteration over discrete actions (motor primitives) with NPDP evaluation (seed 5.5.1).
+
+Given prototype states ``s_i`` (e.g. sampled sequences of the multi-phase model), a set of
+actions, a transition sampler ``(state, action, rng) -> next-state samples (m, d)`` (a learned
+model such as STARHMM, or a simulator) and a reward ``r(state, action)``:
+
+1. draw ``m`` next-state samples for every prototype and action once, and build each action's
+   NPDP transition matrix ``W_a`` (``psi`` = the empirical distribution of the samples);
+2. evaluate the current policy ``pi_i``: ``theta = (I - gamma P_pi)^-1 r_pi`` with
+   ``[P_pi]_i = [W_{pi_i}]_i`` and ``[r_pi]_i = r(s_i, pi_i)``;
+3. improve greedily: ``pi_i <- argmax_a r(s_i, a) + gamma E[V(s')]`` with
+   ``E[V(s')] = [W_a]_i theta`` (ties keep the current action, so the loop terminates);
+
+until the policy is stable. The policy at a new state is the Nadaraya-Watson action posterior
+(the last equation of seed 5.5.1)
+``pi(a | s) = sum_i phi(s, s_i) [pi_i = a] / sum_j phi(s, s_j)`` and ``policy(s)`` its argmax.
+
+Absorbing terminal states: an action listed in ``terminal_actions`` (a task primitive, seed
+5.5.2) always ends the trial, and the sampler may also return ``(samples, done)`` with a boolean
+``done`` of shape ``(m,)``; a terminal transition earns its reward and then value 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from models.npdp._evaluation import NPDP, solve_theta
+from models.npdp._kernels import KernelSpace, normalised_weights
+from models.persistence import load_model, save_model
+from models.validation import check_array, check_rng
+
+__all__ = ["NPDPPolicyIteration"]
+
+_KIND = "NPDPPolicyIteration"
+_SCHEMA = 1
+
+Sampler = Callable[[np.ndarray, int, np.random.Generator], object]
+Reward = Callable[[np.ndarray, int], float]
+
+
+class NPDPPolicyIteration:
+    """High-level policy over discrete actions by NPDP policy iteration (seed 5.5.1).
+
+    Parameters
+    ----------
+    bandwidth : float or array_like
+        State kernel standard deviation(s) of the continuous dimensions (see :class:`NPDP`).
+    gamma : float
+        Discount in [0, 1) per action (primitive).
+    discrete_dims : sequence of int
+        Dimensions compared with a Kronecker delta (e.g. the phase).
+    n_samples : int
+        Next-state samples ``m`` drawn per prototype and action.
+    max_iter : int
+        Maximum policy-iteration steps.
+    unmatched : {"error", "terminal"}
+        A sampled next state whose discrete values match no prototype: raise, or treat it as
+        absorbing (value 0).
+    random_state : int or numpy.random.Generator, optional
+        Passed (as a Generator) to the sampler.
+
+    Attributes
+    ----------
+    prototypes_ : ndarray, shape (n, d)
+    action_names_ : list of str, length A
+    policy_ : ndarray of int, shape (n,)
+        Action of each prototype.
+    theta_ : ndarray, shape (n,)
+        NPDP value weights of the final policy.
+    q_values_ : ndarray, shape (n, A)
+        ``r(s_i, a) + gamma E[V(s')]`` under the final value function.
+    rewards_ : ndarray, shape (n, A)
+    terminal_actions_ : ndarray of int
+    bandwidth_ : ndarray, shape (d_continuous,)
+        Kernel standard deviations of the continuous dimensions.
+    space_ : KernelSpace
+        The state kernel (continuous bandwidths, discrete codes of the prototypes).
+    transition_matrices_ : ndarray, shape (A, n, n)
+        Each action's NPDP transition matrix ``W_a`` (not restored by :meth:`load`).
+    next_state_samples_ : ndarray, shape (A, n, m, d)
+        The sampled next states (not restored by :meth:`load`).
+    n_iter_ : int
+    converged_ : bool
+    policy_history_ : list of ndarray
+        The policy after each iteration.
+    """
+
+    def __init__(self, bandwidth: float | Sequence[float] | np.ndarray, gamma: float, *,
+                 discrete_dims: Sequence[int] = (), n_samples: int = 10, max_iter: int = 20,
+                 unmatched: str = "error",
+                 random_state: int | np.random.Generator | None = None) -> None:
+        self.bandwidth = bandwidth
+        self.gamma = gamma
+        self.discrete_dims = discrete_dims
+        self.n_samples = n_samples
+        self.max_iter = max_iter
+        self.unmatched = unmatched
+        self.random_state = random_state
+
+    # ------------------------------------------------------------------ fitting
+    @staticmethod
+    def _names(actions: int | Sequence[str]) -> list[str]:
+        if isinstance(actions, int | np.integer):
+            if actions < 1:
+                raise ValueError(f"actions must be >= 1 or a list of names, got {actions}")
+            return [f"action_{a}" for a in range(int(actions))]
+        names = [str(a) for a in actions]
+        if not names or len(set(names)) != len(names):
+            raise ValueError(f"actions must be a non-empty list of distinct names, got {actions}")
+        return names
+
+    def _action_index(self, a: int | str, names: list[str], what: str) -> int:
+        if isinstance(a, str):
+            if a not in names:
+                raise ValueError(f"{what}: unknown action {a!r}; actions are {names}")
+            return names.index(a)
+        if not 0 <= int(a) < len(names):
+            raise ValueError(f"{what}: action index {a} out of range [0, {len(names)})")
+        return int(a)
+
+    def _draw(self, sampler: Sampler, reward: Reward, protos: np.ndarray, n_actions: int,
+              terminal: set[int], rng: np.random.Generator):
+        n, d = protos.shape
+        m = int(self.n_samples)
+        samples = np.empty((n_actions, n, m, d))
+        done = np.zeros((n_actions, n, m), dtype=bool)
+        rewards = np.empty((n, n_actions))
+        for a in range(n_actions):
+            for i in range(n):
+                out = sampler(protos[i].copy(), a, rng)
+                if isinstance(out, tuple):
+                    out, dn = out
+                    dn = check_array(dn, "sampler done flags", shape=(m,), dtype=bool)
+                    done[a, i] = dn
+                samples[a, i] = check_array(out, f"sampler(state {i}, action {a})",
+                                            shape=(m, d))
+                rew = check_array(reward(protos[i].copy(), a), f"reward(state {i}, action {a})",
+                                  ndim=0)
+                rewards[i, a] = float(rew)
+            if a in terminal:
+                done[a] = True
+        return samples, done, rewards
+
+    def fit(self, prototype_states: np.ndarray, actions: int | Sequence[str], sampler: Sampler,
+            reward: Reward, *, terminal_actions: Sequence[int | str] = (),
+            initial_policy: np.ndarray | None = None) -> NPDPPolicyIteration:
+        """Run policy iteration.
+
+        Parameters
+        ----------
+        prototype_states : array_like, shape (n, d)
+            The prototype (extended) states ``s_i``, e.g. features plus a phase column.
+        actions : int or sequence of str
+            Number of actions, or their names (e.g. primitive names). Actions are passed to
+            ``sampler`` and ``reward`` as integer indices.
+        sampler : callable ``(state (d,), action int, rng) -> (m, d)`` or ``((m, d), (m,) bool)``
+            Next-state samples after executing the action from the state, with ``m =
+            n_samples``; the optional boolean array marks samples that ended the trial.
+        reward : callable ``(state (d,), action int) -> float``
+            Expected immediate reward of executing the action.
+        terminal_actions : sequence of int or str
+            Actions that always end the trial (absorbing state).
+        initial_policy : array_like of int, shape (n,), optional
+            Default: greedy on the immediate reward.
+
+        Returns
+        -------
+        self
+        """
+        protos = check_array(prototype_states, "prototype_states", ndim=2, min_rows=1)
+        names = self._names(actions)
+        n_act = len(names)
+        if int(self.max_iter) < 1:
+            raise ValueError(f"max_iter must be >= 1, got {self.max_iter!r}")
+        if int(self.n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {self.n_samples!r}")
+        term = {self._action_index(a, names, "terminal_actions") for a in terminal_actions}
+        # validates gamma, bandwidth and discrete_dims before any sampling
+        NPDP(self.bandwidth, self.gamma, discrete_dims=self.discrete_dims,
+             unmatched=self.unmatched)._check_params(protos.shape[1])
+        space = KernelSpace.build(self.bandwidth, self.discrete_dims, protos.shape[1], "bandwidth")
+        space.fit_codes(protos)
+        n = len(protos)
+        if initial_policy is not None:  # checked before any (possibly costly) sampling
+            pol = check_array(initial_policy, "initial_policy", shape=(n,), dtype=int)
+            if np.any((pol < 0) | (pol >= n_act)):
+                raise ValueError(f"initial_policy entries must be in [0, {n_act})")
+            pol = pol.copy()
+        rng = check_rng(self.random_state)
+        samples, done, rewards = self._draw(sampler, reward, protos, n_act, term, rng)
+        W = []
+        for a in range(n_act):
+            model = NPDP(self.bandwidth, self.gamma, discrete_dims=self.discrete_dims,
+                         unmatched=self.unmatched, solver="dense")
+            W.append(model.fit(protos, rewards[:, a], samples[a], terminal=done[a]).P_)
+        W = np.stack(W)  # (A, n, n)
+        pol = np.argmax(rewards, axis=1) if initial_policy is None else pol
+        g = float(self.gamma)
+        history = []
+        converged = False
+        rows = np.arange(n)
+        for _it in range(int(self.max_iter)):
+            theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
+            q = rewards + g * np.einsum("anj,j->na", W, theta)
+            best = q.max(axis=1)
+            tol = 1e-9 * max(1.0, float(np.abs(best).max()))
+            keep = q[rows, pol] >= best - tol
+            new = np.where(keep, pol, np.argmax(q, axis=1))
+            history.append(new.copy())
+            if np.array_equal(new, pol):
+                converged = True
+                break
+            pol = new
+        if not converged:  # evaluate the last improved policy
+            theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
+            q = rewards + g * np.einsum("anj,j->na", W, theta)
+        self.prototypes_ = protos
+        self.action_names_ = names
+        self.terminal_actions_ = np.array(sorted(term), dtype=int)
+        self.policy_ = pol
+        self.theta_ = theta
+        self.q_values_ = q
+        self.rewards_ = rewards
+        self.next_state_samples_ = samples
+        self.transition_matrices_ = W
+        self.n_iter_ = len(history)
+        self.converged_ = converged
+        self.policy_history_ = history
+        self.space_ = space
+        self.bandwidth_ = space.bandwidth
+        return self
+
+    # ------------------------------------------------------------------ prediction
+    def _weights(self, states: np.ndarray) -> np.ndarray:
+        if not hasattr(self, "policy_"):
+            raise RuntimeError("NPDPPolicyIteration is not fitted: call fit() or load() first")
+        x = check_array(states, "states", shape=(None, self.prototypes_.shape[1]))
+        return normalised_weights(self.space_, x, self.prototypes_, "error", "states")
+
+    def action_probabilities(self, states: np.ndarray) -> np.ndarray:
+        """Nadaraya-Watson action posterior ``pi(a | s)``, shape (k, d) -> (k, A)."""
+        onehot = np.zeros((len(self.prototypes_), len(self.action_names_)))
+        onehot[np.arange(len(self.policy_)), self.policy_] = 1.0
+        return self._weights(states) @ onehot
+
+    def policy(self, states: np.ndarray) -> np.ndarray:
+        """Most likely action ``argmax_a pi(a | s)``, shape (k, d) -> (k,) int."""
+        return np.argmax(self.action_probabilities(states), axis=1)
+
+    def value(self, states: np.ndarray) -> np.ndarray:
+        """NPDP value of the learned policy, shape (k, d) -> (k,)."""
+        return self._weights(states) @ self.theta_
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | Path) -> Path:
+        """Write the fitted policy (npz + JSON), loadable by ``NpdpSequencer``."""
+        if not hasattr(self, "policy_"):
+            raise RuntimeError("NPDPPolicyIteration is not fitted")
+        arrays = {"prototypes": self.prototypes_, "policy": self.policy_, "theta": self.theta_,
+                  "q_values": self.q_values_, "rewards": self.rewards_,
+                  "bandwidth": self.space_.bandwidth,
+                  "terminal_actions": self.terminal_actions_}
+        meta = {"gamma": float(self.gamma), "discrete_dims": [int(i) for i in self.discrete_dims],
+                "action_names": self.action_names_, "n_samples": int(self.n_samples),
+                "n_iter": int(self.n_iter_), "converged": bool(self.converged_)}
+        return save_model(path, _KIND, _SCHEMA, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> NPDPPolicyIteration:
+        """Read a policy written by :meth:`save` (sampler-free: prediction only)."""
+        arrays, meta = load_model(path, _KIND, _SCHEMA)
+        obj = cls(arrays["bandwidth"], meta["gamma"], discrete_dims=meta["discrete_dims"],
+                  n_samples=meta["n_samples"])
+        obj.prototypes_ = arrays["prototypes"]
+        obj.policy_ = arrays["policy"].astype(int)
+        obj.theta_ = arrays["theta"]
+        obj.q_values_ = arrays["q_values"]
+        obj.rewards_ = arrays["rewards"]
+        obj.terminal_actions_ = arrays["terminal_actions"].astype(int)
+        obj.action_names_ = list(meta["action_names"])
+        obj.n_iter_ = meta["n_iter"]
+        obj.converged_ = meta["converged"]
+        obj.space_ = KernelSpace.build(arrays["bandwidth"], meta["discrete_dims"],
+                                       obj.prototypes_.shape[1], "bandwidth")
+        obj.space_.fit_codes(obj.prototypes_)
+        obj.bandwidth_ = obj.space_.bandwidth
+        return obj

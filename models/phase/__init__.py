@@ -1,0 +1,153 @@
+"""The multi-phase model: STARHMM, its inference, sampling, filter and features."""
+
+from models.phase._ar_dynamics import (
+    fit_weighted,
+    level_log_likelihoods,
+    log_likelihoods,
+    log_likelihoods_whitened,
+    regressors,
+    whitening,
+)
+from models.phase._demonstration_data import (
+    KEYS,
+    load_demonstrations,
+    make_synthetic_demonstrations,
+    save_demonstration,
+)
+from models.phase._features import (
+    CONTACT_COLUMNS,
+    ENERGY_POLE,
+    FIRST_SAMPLE,
+    FORCE_SCALE,
+    LEVEL_COLUMNS,
+    LEVEL_VARIANCE,
+    LIFT_SCALE,
+    OFF_FORCE,
+    ON_FORCE,
+    PAIRS,
+    PHASE_NAMES,
+    REGRESSOR_COLUMNS,
+    STATE_NAMES,
+    TRANSITION_COLUMNS,
+    contact_flag,
+    demonstration_sequence,
+    hysteresis_step,
+    phase_model_params,
+    phase_states,
+    relative_positions,
+    transition_features,
+    vibration_energy,
+)
+from models.phase._inference import (
+    backward,
+    filter_step,
+    forward,
+    logsumexp,
+    pad_identity,
+    posteriors,
+    viterbi,
+)
+from models.phase._initialisation import (
+    INIT_METHODS,
+    contact_kernel_labels,
+    contact_pattern_labels,
+    initial_labels,
+    kmeans_labels,
+    perturb_labels,
+    random_block_labels,
+    segment_labels,
+)
+from models.phase._metrics import (
+    detection_delays,
+    match_phases,
+    matched_accuracy,
+)
+from models.phase._online_filter import (
+    OnlinePhaseFilter,
+)
+from models.phase._persistence import (
+    json_safe,
+    load_phase_model,
+    save_phase_model,
+)
+from models.phase._sampling import (
+    rollout,
+)
+from models.phase._sequence_checks import (
+    check_sequence,
+    check_sequences,
+    check_state_columns,
+)
+from models.phase._starhmm import (
+    ARHMM,
+    STARHMM,
+)
+from models.phase._transitions import (
+    EntryExitTransitions,
+    check_transition_mask,
+)
+
+__all__ = [
+    "ARHMM",
+    "CONTACT_COLUMNS",
+    "ENERGY_POLE",
+    "EntryExitTransitions",
+    "FIRST_SAMPLE",
+    "FORCE_SCALE",
+    "INIT_METHODS",
+    "KEYS",
+    "LEVEL_COLUMNS",
+    "LEVEL_VARIANCE",
+    "LIFT_SCALE",
+    "OFF_FORCE",
+    "ON_FORCE",
+    "OnlinePhaseFilter",
+    "PAIRS",
+    "PHASE_NAMES",
+    "REGRESSOR_COLUMNS",
+    "STARHMM",
+    "STATE_NAMES",
+    "TRANSITION_COLUMNS",
+    "backward",
+    "check_sequence",
+    "check_sequences",
+    "check_state_columns",
+    "check_transition_mask",
+    "contact_flag",
+    "contact_kernel_labels",
+    "contact_pattern_labels",
+    "demonstration_sequence",
+    "detection_delays",
+    "filter_step",
+    "fit_weighted",
+    "forward",
+    "hysteresis_step",
+    "initial_labels",
+    "json_safe",
+    "kmeans_labels",
+    "level_log_likelihoods",
+    "load_demonstrations",
+    "load_phase_model",
+    "log_likelihoods",
+    "log_likelihoods_whitened",
+    "logsumexp",
+    "make_synthetic_demonstrations",
+    "match_phases",
+    "matched_accuracy",
+    "pad_identity",
+    "perturb_labels",
+    "phase_model_params",
+    "phase_states",
+    "posteriors",
+    "random_block_labels",
+    "regressors",
+    "relative_positions",
+    "rollout",
+    "save_demonstration",
+    "save_phase_model",
+    "segment_labels",
+    "transition_features",
+    "vibration_energy",
+    "viterbi",
+    "whitening",
+]

@@ -1,0 +1,74 @@
+"""Rolling a fitted phase model forward: the multi-phase model as a simulator.
+
+Used by :meth:`models.phase.STARHMM.sample` (and so by the NPDP sequencer, which draws
+next-state samples from the multi-phase model). At every step the phase moves by the model's
+transition distribution given the current state (and action), then the state by the new
+phase's linear-Gaussian dynamics. Pure numpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from models.validation import check_array, check_rng
+
+__all__ = ["rollout"]
+
+
+def rollout(
+    model,
+    initial_state: np.ndarray,
+    phase: int | None,
+    controller: Callable[[int, np.ndarray], np.ndarray] | np.ndarray,
+    n_steps: int,
+    rng: int | np.random.Generator | None = None,
+    *,
+    features_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+    deterministic: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sample phases and states from a fitted STARHMM; see :meth:`STARHMM.sample`."""
+    if not hasattr(model, "dynamics_"):
+        raise ValueError("this STARHMM is not fitted yet: call fit first")
+    ds, da, k = model.n_states_in_, model.n_actions_in_, model.n_phases
+    s0 = check_array(initial_state, "initial_state", shape=(ds,))
+    if int(n_steps) < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if model.uses_features_ and features_fn is None:
+        raise ValueError("this model was fit with features: pass features_fn(state)")
+    if not callable(controller):
+        acts = check_array(controller, "controller", ndim=2, min_rows=int(n_steps) - 1)
+        if acts.shape[1] != da:
+            raise ValueError(f"controller actions must have shape (n, {da}), got {acts.shape}")
+    gen = check_rng(rng)
+    chol = np.linalg.cholesky(model.covariances_)
+    states, phases = np.empty((int(n_steps), ds)), np.empty(int(n_steps), dtype=np.int64)
+    actions = np.empty((max(int(n_steps) - 1, 0), da))
+    states[0] = s0
+    if phase is None:  # p(z_0 | s_0): the prior weighed by the first state's level emission
+        log_start = np.log(model.startprob_) + model.initial_log_likelihood(s0[None, :])[0]
+        start = np.exp(log_start - log_start.max())
+        start /= start.sum()
+        phases[0] = np.argmax(start) if deterministic else gen.choice(k, p=start)
+    elif not 0 <= int(phase) < k:
+        raise ValueError(f"phase must lie in [0, {k}), got {phase}")
+    else:
+        phases[0] = int(phase)
+    for t in range(int(n_steps) - 1):
+        s = states[t]
+        a = controller(t, s.copy()) if callable(controller) else acts[t]
+        actions[t] = check_array(a, "controller(t, state)", shape=(da,))
+        f = s if features_fn is None else np.asarray(features_fn(s), float)
+        phi = model._phi(model._raw_features((s, actions[t][None, :], f[None, :])))[0]
+        probs = np.exp(model.transitions_.log_matrices(phi)[phases[t]])
+        probs /= probs.sum()
+        z = int(np.argmax(probs)) if deterministic else int(gen.choice(k, p=probs))
+        x = np.concatenate([s[model.regressor_columns_], actions[t], [1.0]])
+        mean = model.dynamics_[z] @ x
+        noise = 0.0 if deterministic else chol[z] @ gen.standard_normal(ds)
+        states[t + 1], phases[t + 1] = mean + noise, z
+        if not np.all(np.isfinite(states[t + 1])):
+            raise ValueError(f"the sampled state diverged at step {t + 1} (unstable dynamics)")
+    return states, phases, actions
+

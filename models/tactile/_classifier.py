@@ -1,0 +1,330 @@
+"""Material classification from touch alone (Kroemer thesis, Algorithm 6).
+
+Pipeline: tactile bag of cepstrum words -> standardisation -> learned projection ``W`` (naive:
+identity; PCA; uMCA or WMCA against visual strip features) -> 1-nearest-neighbour classifier, or
+k-means clustering when no labels are given. :class:`MaterialClassifier` learns and persists the
+whole pipeline (npz + JSON); the functions :func:`loo_nn_accuracy`, :func:`kmeans_labels` and
+:func:`conditional_entropy` are the evaluation core of the experiments of section 6.4.3;
+:func:`fold_accuracy` cross-validates the whole pipeline over folds of strokes (e.g. one stroke
+line of every surface left out), the way its hyper-parameters are chosen.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from models.mca import MeanMCA, WeaklyPairedMCA
+from models.persistence import load_model, save_model
+from models.tactile._standardizer import FeatureStandardizer
+from models.tactile._touch_features import TactileBagOfFeatures, fit_codebook, word_histograms
+from models.tactile._visual_features import StripLBPFeatures
+from models.validation import check_array, check_rng
+
+__all__ = [
+    "METHODS",
+    "pairwise_sq_dists",
+    "loo_nn_accuracy",
+    "kmeans_labels",
+    "conditional_entropy",
+    "pca_weights",
+    "MaterialClassifier",
+    "fold_accuracy",
+]
+
+#: Projection methods of the experiments.
+METHODS = ("naive", "pca", "umca", "wmca")
+
+
+def pairwise_sq_dists(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distances, shape (n_a, n_b), never negative."""
+    return np.maximum((A * A).sum(1)[:, None] - 2.0 * A @ B.T + (B * B).sum(1)[None, :], 0.0)
+
+
+def loo_nn_accuracy(Z: np.ndarray, labels: np.ndarray) -> float:
+    """Leave-one-out 1-nearest-neighbour accuracy of samples ``Z`` (n, q) with ``labels`` (n,).
+
+    Each sample is classified by its nearest *other* sample (ties: the lowest index).
+    """
+    Z = check_array(Z, "Z", ndim=2, min_rows=2)
+    labels = np.asarray(labels)
+    if labels.shape != (Z.shape[0],):
+        raise ValueError(f"labels must have shape ({Z.shape[0]},), got {labels.shape}")
+    d = pairwise_sq_dists(Z, Z)
+    np.fill_diagonal(d, np.inf)
+    return float(np.mean(labels[d.argmin(axis=1)] == labels))
+
+
+def kmeans_labels(Z: np.ndarray, n_clusters: int, *, n_init: int = 5, n_iter: int = 50,
+                  random_state: int | np.random.Generator | None = None) -> np.ndarray:
+    """k-means cluster index of each row of ``Z`` (n, q); best of ``n_init`` k-means++ runs."""
+    Z = check_array(Z, "Z", ndim=2, min_rows=1)
+    rng = check_rng(random_state)
+    best, best_cost = None, np.inf
+    for _ in range(int(n_init)):
+        c = fit_codebook(Z, n_clusters, n_iter=n_iter, random_state=rng)
+        d = pairwise_sq_dists(Z, c)
+        lab = d.argmin(axis=1)
+        cost = d[np.arange(len(Z)), lab].sum()
+        if cost < best_cost:
+            best, best_cost = lab, cost
+    return best
+
+
+def conditional_entropy(labels_true: np.ndarray, clusters: np.ndarray, base: float = 2.0) -> float:
+    """``H(label | cluster)``: the information about the true label a cluster leaves unexplained.
+
+    0 when every cluster is pure. In bits by default (the seed does not state its base).
+    """
+    lt, cl = np.asarray(labels_true), np.asarray(clusters)
+    if lt.shape != cl.shape or lt.ndim != 1:
+        raise ValueError(f"labels_true and clusters must be 1-D of equal length, got {lt.shape} "
+                         f"and {cl.shape}")
+    _, li = np.unique(lt, return_inverse=True)
+    _, ci = np.unique(cl, return_inverse=True)
+    joint = np.zeros((ci.max() + 1, li.max() + 1))
+    np.add.at(joint, (ci, li), 1.0)
+    joint /= joint.sum()
+    pc = joint.sum(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(joint > 0, joint * np.log(joint / pc), 0.0)
+    return float(-terms.sum() / np.log(base))
+
+
+def pca_weights(X: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean (d,) and top-``q`` principal directions (d, q) of ``X`` (n, d), ``q <= min(n, d)``."""
+    X = check_array(X, "X", ndim=2, min_rows=1)
+    if not 1 <= q <= min(X.shape):
+        raise ValueError(f"n_components must be in [1, {min(X.shape)}] for PCA, got {q}")
+    mean = X.mean(axis=0)
+    vt = np.linalg.svd(X - mean, full_matrices=False)[2]
+    return mean, vt[:q].T
+
+
+class MaterialClassifier:
+    """Learned touch-only material classifier: codebook, standardiser, projection, 1-NN.
+
+    Parameters
+    ----------
+    fs : float
+        Tactile sampling rate in Hz.
+    method : {"naive", "pca", "umca", "wmca"}
+        Projection learned at ``fit``; ``"umca"``/``"wmca"`` need images.
+    n_components : int
+        Output dimensionality q (ignored by ``"naive"``; uMCA uses ``min(q, g)``).
+    n_words : int
+        Codebook size (seed: 1000).
+    segment_duration, overlap, n_coefficients, log_compress
+        See :class:`models.tactile.TactileBagOfFeatures`.
+    n_strips : int
+        Strips per image (seed: 32).
+    random_state : int or Generator, optional
+
+    Attributes
+    ----------
+    bag_ : TactileBagOfFeatures
+    x_mean_, x_scale_ : numpy.ndarray, shape (n_words,)
+        Standardisation of the histograms.
+    proj_mean_ : numpy.ndarray, shape (n_words,)
+    proj_weights_ : numpy.ndarray, shape (n_words, q)
+    classes_ : numpy.ndarray, shape (n_classes,)
+    train_embedding_ : numpy.ndarray, shape (n_train, q)
+    train_labels_ : numpy.ndarray of int, shape (n_train,)
+        Index into ``classes_``.
+    temperature_ : float
+        Distance scale of the scores (median leave-one-out nearest-neighbour distance).
+    """
+
+    _KIND = "MaterialClassifier"
+    _SCHEMA = 1
+
+    def __init__(self, fs: float, method: str = "umca", n_components: int = 16,
+                 n_words: int = 1000, segment_duration: float = 0.05, overlap: float = 0.0125,
+                 n_coefficients: int | None = None, log_compress: bool = False,
+                 n_strips: int = 32,
+                 random_state: int | np.random.Generator | None = None) -> None:
+        self.fs = fs
+        self.method = method
+        self.n_components = n_components
+        self.n_words = n_words
+        self.segment_duration = segment_duration
+        self.overlap = overlap
+        self.n_coefficients = n_coefficients
+        self.log_compress = log_compress
+        self.n_strips = n_strips
+        self.random_state = random_state
+
+    # ------------------------------------------------------------------ learning
+    def fit(self, signals: Sequence[np.ndarray] | np.ndarray, labels: np.ndarray,
+            images: np.ndarray | None = None, image_groups: np.ndarray | None = None,
+            stroke_groups: np.ndarray | None = None) -> MaterialClassifier:
+        """Learn the pipeline.
+
+        Parameters
+        ----------
+        signals : array_like (n_strokes, n_samples) or sequence of 1-D arrays
+        labels : array_like, shape (n_strokes,)
+            Material of each stroke (the 1-NN classes).
+        images : array_like, shape (n_images, H, W), optional
+            Needed by uMCA/WMCA.
+        image_groups : array_like, shape (n_images,), optional
+            Weak-pairing group of each image.
+        stroke_groups : array_like, shape (n_strokes,), optional
+            Weak-pairing group of each stroke (default: ``labels``).
+        """
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        labels = np.asarray(labels)
+        if labels.shape != (len(signals),):
+            raise ValueError(f"labels must have shape ({len(signals)},), got {labels.shape}")
+        rng = check_rng(self.random_state)
+        self.bag_ = TactileBagOfFeatures(
+            self.fs, self.n_words, self.segment_duration, self.overlap,
+            n_coefficients=self.n_coefficients, log_compress=self.log_compress, random_state=rng)
+        H = self.bag_.fit_transform(signals)
+        std = FeatureStandardizer().fit(H)
+        self.x_mean_, self.x_scale_ = std.mean_, std.scale_
+        X = std.transform(H)
+        q = int(self.n_components)
+        if self.method == "naive":
+            self.proj_mean_, self.proj_weights_ = np.zeros(X.shape[1]), np.eye(X.shape[1])
+        elif self.method == "pca":
+            self.proj_mean_, self.proj_weights_ = pca_weights(X, q)
+        else:
+            if images is None or image_groups is None:
+                raise ValueError(f"method {self.method!r} needs images and image_groups")
+            groups = labels if stroke_groups is None else np.asarray(stroke_groups)
+            V, strip_groups = StripLBPFeatures(self.n_strips).transform(images, image_groups)
+            Y = FeatureStandardizer().fit_transform(V)
+            if self.method == "umca":
+                est = MeanMCA(min(q, len(np.unique(groups)))).fit(X, Y, groups, strip_groups)
+            else:
+                est = WeaklyPairedMCA(q).fit(X, Y, groups, strip_groups)
+            self.proj_mean_, self.proj_weights_ = est.x_mean_, est.x_weights_
+        self.classes_, self.train_labels_ = np.unique(labels, return_inverse=True)
+        self.train_embedding_ = (X - self.proj_mean_) @ self.proj_weights_
+        d = pairwise_sq_dists(self.train_embedding_, self.train_embedding_)
+        np.fill_diagonal(d, np.inf)
+        self.temperature_ = float(max(np.median(np.sqrt(d.min(axis=1))), 1e-12))
+        return self
+
+    # ------------------------------------------------------------------ inference
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "train_embedding_"):
+            raise ValueError("MaterialClassifier is not fitted: call fit or load first")
+
+    def word_counts(self, signal: np.ndarray) -> np.ndarray:
+        """Codebook word counts (n_words,) of one signal's segments (not normalised)."""
+        self._check_fitted()
+        f = self.bag_.segment_features(signal)
+        return word_histograms([f], self.bag_.codebook_)[0] * len(f)
+
+    def embed_histograms(self, H: np.ndarray) -> np.ndarray:
+        """Normalised histograms (n, n_words) -> projected features (n, q)."""
+        self._check_fitted()
+        H = check_array(H, "H", shape=(None, self.x_mean_.shape[0]))
+        return ((H - self.x_mean_) / self.x_scale_ - self.proj_mean_) @ self.proj_weights_
+
+    def scores_from_histograms(self, H: np.ndarray) -> np.ndarray:
+        """Class scores (n, n_classes), rows sum to 1; the argmax is the 1-NN class.
+
+        ``score_c = softmax_c(-d_c / temperature_)`` with ``d_c`` the distance to the nearest
+        training sample of class c.
+        """
+        z = self.embed_histograms(H)
+        d = np.sqrt(pairwise_sq_dists(z, self.train_embedding_))
+        n_c = len(self.classes_)
+        dc = np.full((len(z), n_c), np.inf)
+        for c in range(n_c):
+            dc[:, c] = d[:, self.train_labels_ == c].min(axis=1)
+        logits = -(dc - dc.min(axis=1, keepdims=True)) / self.temperature_
+        e = np.exp(logits)
+        return e / e.sum(axis=1, keepdims=True)
+
+    def predict_scores(self, signals: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+        """Class scores (n_strokes, n_classes) of whole signals."""
+        self._check_fitted()
+        return self.scores_from_histograms(self.bag_.transform(signals))
+
+    def predict(self, signals: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+        """Material label (an entry of ``classes_``) of each signal."""
+        return self.classes_[self.predict_scores(signals).argmax(axis=1)]
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str) -> None:
+        """Write everything needed for inference to one npz (+ JSON metadata)."""
+        self._check_fitted()
+        bag_arrays, bag_meta = self.bag_.to_arrays()
+        arrays = {"codebook": bag_arrays["codebook"], "x_mean": self.x_mean_,
+                  "x_scale": self.x_scale_, "proj_mean": self.proj_mean_,
+                  "proj_weights": self.proj_weights_, "classes": self.classes_,
+                  "train_embedding": self.train_embedding_, "train_labels": self.train_labels_}
+        meta = {"bag": bag_meta, "method": self.method, "n_components": int(self.n_components),
+                "n_strips": int(self.n_strips), "temperature": self.temperature_}
+        save_model(path, self._KIND, self._SCHEMA, arrays, meta)
+
+    @classmethod
+    def load(cls, path: str) -> MaterialClassifier:
+        arrays, meta = load_model(path, cls._KIND, cls._SCHEMA)
+        b = meta["bag"]
+        obj = cls(fs=b["fs"], method=meta["method"], n_components=meta["n_components"],
+                  n_words=b["n_words"], segment_duration=b["segment_duration"],
+                  overlap=b["overlap"], n_coefficients=b["n_coefficients"],
+                  log_compress=b["log_compress"], n_strips=meta["n_strips"])
+        obj.bag_ = TactileBagOfFeatures.from_arrays({"codebook": arrays["codebook"]}, b)
+        for key in ("x_mean", "x_scale", "proj_mean", "proj_weights", "classes",
+                    "train_embedding", "train_labels"):
+            setattr(obj, key + "_", arrays[key])
+        obj.temperature_ = float(meta["temperature"])
+        return obj
+
+
+def fold_accuracy(fs: float, params: dict, signals: np.ndarray, labels: np.ndarray,
+                  folds: np.ndarray, images: np.ndarray | None = None,
+                  image_groups: np.ndarray | None = None,
+                  seeds: Sequence[int] = (0, 1, 2)) -> np.ndarray:
+    """Leave-one-fold-out accuracy of a :class:`MaterialClassifier` with ``params``.
+
+    For every fold value ``f`` the pipeline (codebook, standardisation, projection, 1-NN) is
+    learned from the strokes with ``folds != f`` (and all images: vision is not what is held out)
+    and predicts the strokes with ``folds == f``.
+
+    Parameters
+    ----------
+    fs : float
+        Sampling rate, Hz.
+    params : dict
+        ``MaterialClassifier`` keyword arguments (without ``fs`` and ``random_state``).
+    signals : array_like, shape (n_strokes, n_samples)
+    labels : array_like, shape (n_strokes,)
+    folds : array_like, shape (n_strokes,)
+        Fold of each stroke (e.g. its line on the surface); at least two distinct values.
+    images, image_groups : optional
+        As in :meth:`MaterialClassifier.fit`.
+    seeds : sequence of int
+        ``random_state`` of each repetition (codebook seeding).
+
+    Returns
+    -------
+    numpy.ndarray, shape (len(seeds),)
+        Fraction of strokes predicted right, per seed.
+    """
+    signals = check_array(signals, "signals", ndim=2, min_rows=2)
+    labels, folds = np.asarray(labels), np.asarray(folds)
+    for name, v in (("labels", labels), ("folds", folds)):
+        if v.shape != (signals.shape[0],):
+            raise ValueError(f"{name} must have shape ({signals.shape[0]},), got {v.shape}")
+    values = np.unique(folds)
+    if len(values) < 2:
+        raise ValueError(f"folds must hold at least two distinct values, got {values.tolist()}")
+    out = np.zeros(len(seeds))
+    for i, seed in enumerate(seeds):
+        right = 0
+        for f in values:
+            test = folds == f
+            clf = MaterialClassifier(fs, random_state=int(seed), **params)
+            clf.fit(signals[~test], labels[~test], images, image_groups)
+            right += int(np.sum(clf.predict(signals[test]) == labels[test]))
+        out[i] = right / len(labels)
+    return out

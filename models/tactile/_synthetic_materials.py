@@ -1,0 +1,198 @@
+"""Synthetic weakly paired tactile/visual materials data (a stand-in for the simulated data set).
+
+Seeded and pure numpy/scipy; it produces exactly the array layout the tactile experiments read
+(:data:`DATASET_LAYOUT`), so ``benchmarks/tactile_experiments.py`` and the tests run before the
+Drake-simulated data set (``diagrams/tactile/_dataset.py``) exists. It is *not* a physics model.
+
+Model. A material is a texture: 1-3 gratings (spatial frequency 1-8 cycles/mm, orientation within
+60 degrees of the stroke direction, amplitude), an isotropic roughness (amplitude, correlation
+length 0.05-0.5 mm) and a contact non-linearity exponent (harmonics). A few materials are
+deliberately close copies of others (``similarity``). A surface is an instance of a material (its
+own phases and roughness realisation, +-3% parameter jitter).
+
+- Tactile stroke along x at ``speed`` mm/s (+-5% per stroke): each grating gives a tone at
+  ``speed * |k_x|`` Hz, roughness gives low-pass noise with cut-off ``speed / length``; the sum goes
+  through ``sign(s) |s|^p``. The robot's own vibration reaches the tactile signal only: motor hum
+  (fundamental 80-120 Hz and level ``hum_level`` times U(0.3, 1.7) relative to the texture,
+  drawn per stroke; 4 harmonics) and broadband noise.
+- Image (grayscale, 0.05 mm per pixel): the same gratings and roughness, rotated in-plane by a
+  random angle per image, times a smooth albedo pattern, plus an illumination gradient, random
+  contrast, brightness and gamma and camera noise: nuisances the camera sees and touch does not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+from scipy.signal import lfilter
+
+from models.validation import check_rng
+
+__all__ = ["DATASET_LAYOUT", "make_materials_dataset"]
+
+#: Arrays of a materials data set npz (the contract between data set and experiments).
+DATASET_LAYOUT = {
+    "tactile_signals": "(n_strokes, n_samples) float: vibration signal of each stroke",
+    "tactile_fs": "() float: sampling rate in Hz (>= 5000)",
+    "stroke_material": "(n_strokes,) int: material label, 0 .. n_materials-1",
+    "stroke_surface": "(n_strokes,) int: surface id, 0 .. n_surfaces-1",
+    "stroke_region": "(n_strokes,) int: region index on its surface, 0 .. n_regions-1",
+    "images": "(n_images, H, W) uint8: grayscale images of the surfaces",
+    "image_surface": "(n_images,) int: surface id of each image",
+    "image_material": "(n_images,) int: material label of each image",
+    "synthetic": "() bool: True for this generator's data (optional for others)",
+}
+
+_MM_PER_PIXEL = 0.05
+
+
+def _draw_material(rng: np.random.Generator) -> dict:
+    n_g = int(rng.integers(1, 4))
+    return {
+        "k": rng.uniform(1.0, 8.0, n_g),  # cycles/mm
+        "theta": rng.uniform(-np.pi / 3, np.pi / 3, n_g),  # rad from the stroke direction
+        "amp": rng.uniform(0.3, 1.0, n_g),
+        "rough": rng.uniform(0.0, 0.6),
+        "length": np.exp(rng.uniform(np.log(0.05), np.log(0.5))),  # mm
+        "p": rng.uniform(1.0, 2.0),
+    }
+
+
+def _perturb(m: dict, rng: np.random.Generator, rel: float) -> dict:
+    out = {}
+    for key, val in m.items():
+        if key == "theta":
+            out[key] = val + rng.normal(0.0, rel, np.shape(val))
+        else:
+            out[key] = val * (1.0 + rng.normal(0.0, rel, np.shape(val)))
+    out["rough"] = float(np.clip(out["rough"], 0.0, 1.5))
+    out["p"] = float(np.clip(out["p"], 0.8, 2.5))
+    return out
+
+
+def _lowpass_noise(rng: np.random.Generator, n: int, cutoff_hz: float, fs: float) -> np.ndarray:
+    """Unit-variance white noise through a one-pole low-pass at ``cutoff_hz``."""
+    a = np.exp(-2 * np.pi * min(cutoff_hz, 0.45 * fs) / fs)
+    x = lfilter([1.0 - a], [1.0, -a], rng.standard_normal(n))
+    return x / (x.std() + 1e-12)
+
+
+def _stroke(surf: dict, rng: np.random.Generator, fs: float, n: int, speed: float,
+            hum_level: float, noise_level: float) -> np.ndarray:
+    t = np.arange(n) / fs
+    v = speed * (1.0 + rng.uniform(-0.05, 0.05))
+    s = np.zeros(n)
+    for k, th, a in zip(surf["k"], surf["theta"], surf["amp"], strict=True):
+        s += a * np.sin(2 * np.pi * v * abs(k * np.cos(th)) * t + rng.uniform(0, 2 * np.pi))
+    s += surf["rough"] * _lowpass_noise(rng, n, v / surf["length"], fs)
+    s = np.sign(s) * np.abs(s) ** surf["p"]
+    s /= s.std() + 1e-12
+    hum_f = rng.uniform(80.0, 120.0)
+    hum = sum(rng.uniform(0.3, 1.0) / h * np.sin(2 * np.pi * h * hum_f * t + rng.uniform(0, 6.3))
+              for h in range(1, 5))
+    hum *= hum_level * rng.uniform(0.3, 1.7) / (np.std(hum) + 1e-12)
+    return s + hum + noise_level * rng.uniform(0.5, 1.5) * rng.standard_normal(n)
+
+
+def _image(surf: dict, rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+    h, w = shape
+    yy, xx = np.mgrid[0:h, 0:w] * _MM_PER_PIXEL
+    alpha = rng.uniform(0, 2 * np.pi)
+    xr = np.cos(alpha) * xx - np.sin(alpha) * yy
+    yr = np.sin(alpha) * xx + np.cos(alpha) * yy
+    tex = np.zeros(shape)
+    for k, th, a in zip(surf["k"], surf["theta"], surf["amp"], strict=True):
+        tex += a * np.sin(2 * np.pi * k * (np.cos(th) * xr + np.sin(th) * yr)
+                          + rng.uniform(0, 2 * np.pi))
+    rough = gaussian_filter(rng.standard_normal(shape), surf["length"] / _MM_PER_PIXEL / 2)
+    tex += surf["rough"] * rough / (rough.std() + 1e-12)
+    tex = (tex - tex.mean()) / (tex.std() + 1e-12)
+    albedo = 1.0 + surf["albedo_var"] * gaussian_filter(rng.standard_normal(shape), 20.0) * 20
+    light = 1.0 + rng.uniform(-0.3, 0.3) * (xx / xx.max() - 0.5) + rng.uniform(-0.3, 0.3) * (
+        yy / yy.max() - 0.5)
+    contrast, bright, gamma = rng.uniform(0.4, 1.2), rng.uniform(0.3, 0.6), rng.uniform(0.7, 1.4)
+    img = np.clip((bright + 0.12 * contrast * tex) * albedo * light, 1e-3, None) ** gamma
+    img = 255.0 * img / max(img.max(), 1e-12) * rng.uniform(0.7, 1.0)
+    img += rng.normal(0.0, 1.5, shape)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def make_materials_dataset(
+    n_materials: int = 17, n_surfaces: int = 26, n_regions: int = 5, n_images: int = 4,
+    fs: float = 5000.0, duration: float = 4.0, image_shape: tuple[int, int] = (160, 160),
+    speed: float = 100.0, n_similar: int = 3, similarity: float = 0.2, hum_level: float = 1.0,
+    noise_level: float = 0.2,
+    random_state: int | np.random.Generator | None = 0,
+) -> dict[str, np.ndarray]:
+    """Generate a synthetic weakly paired data set in the :data:`DATASET_LAYOUT`.
+
+    Parameters
+    ----------
+    n_materials : int
+        Number of materials (seed: 17).
+    n_surfaces : int
+        Number of surfaces, ``>= n_materials`` (seed: 26); materials ``0 .. n_surfaces -
+        n_materials - 1`` get a second surface.
+    n_regions : int
+        Stroked regions per surface (seed: 5).
+    n_images : int
+        Images per surface with different in-plane rotations (seed: 4).
+    fs : float
+        Tactile sampling rate in Hz.
+    duration : float
+        Stroke duration in seconds.
+    image_shape : (int, int)
+        Image height and width in pixels.
+    speed : float
+        Stroke speed in mm/s.
+    n_similar : int
+        The last ``n_similar`` materials are close copies of the first ones.
+    similarity : float
+        Relative perturbation (standard deviation) of those copies' parameters.
+    hum_level : float
+        Motor-hum standard deviation relative to the texture signal's (times U(0.3, 1.7) per
+        stroke).
+    noise_level : float
+        Broadband sensor noise standard deviation relative to the texture signal's (times
+        U(0.5, 1.5) per stroke).
+    random_state : int or Generator, optional
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        See :data:`DATASET_LAYOUT`.
+    """
+    if not n_materials <= n_surfaces <= 2 * n_materials:
+        raise ValueError(f"n_surfaces must be in [{n_materials}, {2 * n_materials}], "
+                         f"got {n_surfaces}")
+    if not 0 <= n_similar < n_materials:
+        raise ValueError(f"n_similar must be in [0, {n_materials - 1}], got {n_similar}")
+    rng = check_rng(random_state)
+    mats = [_draw_material(rng) for _ in range(n_materials - n_similar)]
+    mats += [_perturb(mats[i % len(mats)], rng, similarity) for i in range(n_similar)]
+    surface_material = np.r_[np.arange(n_materials), np.arange(n_surfaces - n_materials)]
+    n_samples = int(round(duration * fs))
+    signals, s_mat, s_surf, s_reg, images, i_surf = [], [], [], [], [], []
+    for sid, mid in enumerate(surface_material):
+        surf = _perturb(mats[mid], rng, 0.03)
+        surf["albedo_var"] = rng.uniform(0.05, 0.3)
+        for r in range(n_regions):
+            signals.append(_stroke(surf, rng, fs, n_samples, speed, hum_level, noise_level))
+            s_mat.append(mid)
+            s_surf.append(sid)
+            s_reg.append(r)
+        for _ in range(n_images):
+            images.append(_image(surf, rng, image_shape))
+            i_surf.append(sid)
+    i_surf = np.array(i_surf)
+    return {
+        "tactile_signals": np.array(signals, dtype=np.float32),
+        "tactile_fs": np.array(float(fs)),
+        "stroke_material": np.array(s_mat),
+        "stroke_surface": np.array(s_surf),
+        "stroke_region": np.array(s_reg),
+        "images": np.array(images),
+        "image_surface": i_surf,
+        "image_material": surface_material[i_surf],
+        "synthetic": np.array(True),
+    }

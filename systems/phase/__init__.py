@@ -1,0 +1,13 @@
+"""Phase estimation in a diagram: the STARHMM forward filter and the state features it reads."""
+
+from systems.phase._estimator import (
+    PhaseEstimator,
+)
+from systems.phase._state_features import (
+    PhaseStateFeatures,
+)
+
+__all__ = [
+    "PhaseEstimator",
+    "PhaseStateFeatures",
+]

@@ -1,0 +1,91 @@
+"""Scripted bimanual grasp-and-lift demonstrations in the simulated station."""
+
+from multiprocessing import get_context
+
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+
+from diagrams.bimanual import (
+    Demonstration,
+    DemonstrationConfig,
+    ground_truth_phase,
+    run_demonstration,
+    touching,
+)
+
+
+@pytest.fixture(scope="module")
+def demo() -> Demonstration:
+    return run_demonstration(DemonstrationConfig(seed=3))
+
+
+def test_demonstration_lifts_and_logs_everything(demo, tmp_path):
+    a = demo.arrays
+    T = len(a["t"])
+    for key, shape in [
+        ("left_pose", (T, 7)),
+        ("right_rel", (T, 3)),
+        ("action", (T, 6)),
+        ("box_pose", (T, 7)),
+        ("contact.left_hand.box", (T, 15)),
+        ("contact.box.table", (T, 15)),
+        ("phase", (T,)),
+        ("vibration", (T,)),
+    ]:
+        assert a[key].shape == shape, key
+    assert np.all(np.isfinite(a["contact.left_hand.box"]))
+    assert demo.lift_height()[-1] > 0.08
+    assert demo.succeeded()
+    assert demo.table_penetration() < 2e-3
+    # the phases follow the teacher: none -> first hand -> both -> lifted
+    first = 1 if demo.meta["first_hand"] == "left" else 2
+    phases = a["phase"]
+    order = [phases[0]] + [p for i, p in enumerate(phases[1:]) if p != phases[i]]
+    assert order == [0, first, 3, 4]
+    loaded = Demonstration.load(demo.save(tmp_path / "demo.npz"))
+    assert_array_equal(loaded["phase"], phases)
+    assert loaded.meta["first_hand"] == demo.meta["first_hand"]
+
+
+def test_hand_positions_relative_to_box_are_in_box_frame(demo):
+    a = demo.arrays
+    half_width = 0.5 * demo.meta["box_size"][1]
+    lifted = a["phase"] == 4
+    # while lifted the inner fingers press on the faces: palms just outside the box half-width
+    assert np.all(np.abs(a["left_rel"][lifted, 1] - half_width) < 0.03)
+    assert np.all(np.abs(a["right_rel"][lifted, 1] + half_width) < 0.03)
+
+
+def _distributions(force) -> np.ndarray:
+    d = np.zeros((len(force), 15))
+    d[:, 0] = np.asarray(force) > 0
+    d[:, 1] = force
+    return d
+
+
+def test_touching_has_hysteresis_and_debouncing():
+    d = _distributions([0, 0.6, 0.3, 0.04, 0.3, 0.6, 0.0])
+    # hysteresis alone: on above 0.5 N, off below 0.05 N
+    assert_array_equal(touching(d, 0.5, 0.05, min_steps=1), [0, 1, 1, 0, 0, 1, 0])
+    z = np.zeros((7, 15))
+    assert_array_equal(ground_truth_phase(d, d, z, min_steps=1), [0, 4, 4, 0, 0, 4, 0])
+    # debouncing: a 2-sample gap inside a contact and a 2-sample blip are merged away
+    d = _distributions([0, 0, 0.6, 0.6, 0.6, 0.0, 0.0, 0.6, 0.6, 0.6, 0, 0, 0, 0.6, 0.6, 0, 0, 0])
+    assert_array_equal(
+        touching(d, 0.5, 0.05, min_steps=3),
+        [0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0],
+    )
+
+
+def _lift_ok(seed: int) -> tuple[bool, float]:
+    d = run_demonstration(DemonstrationConfig(seed=seed))
+    return d.succeeded(), d.table_penetration()
+
+
+def test_nineteen_of_twenty_randomised_demonstrations_lift_and_hold():
+    with get_context("spawn").Pool(2) as pool:
+        results = pool.map(_lift_ok, range(100, 120))
+    successes = sum(ok for ok, _ in results)
+    assert successes >= 19, results
+    assert max(p for _, p in results) < 2e-3

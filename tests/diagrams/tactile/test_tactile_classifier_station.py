@@ -1,0 +1,173 @@
+"""Issue 6 acceptance, in a diagram: the hand strokes surface lines never used for learning and
+the ``TactileClassifier`` (fed by the station's ``vibration.window``) names the material.
+
+A small simulated data set (``DATASET``: the small preset's 4 materials and 6 surfaces, 5 lines
+per surface, each stroked ``n_repeats`` = 3 times, strokes of ``STROKE_LENGTH`` = 3 cm as in the
+full set) is built once and cached (``sdf.cache_dir()``, keyed by its config and the bench), a
+uMCA ``MaterialClassifier`` is learned from all its strokes and images and saved; then each
+surface is stroked in a new station diagram on the 4 lines halfway between the learned ones,
+with the robot's vibrations in the loop drawn from the data set's distribution (seed 61, as
+before). The issue's acceptance: the final accumulated label is right for >= 90% of those strokes.
+
+Why the diagram was below the offline estimate (21/24 = 87.5% against 93% leaving one learned
+line out), measured (``benchmarks/tactile_heldout_diagnosis.py``, results in
+``benchmarks/results/tactile_heldout_diagnosis.md``):
+- the pipeline was not the cause: the word counts the classifier accumulates in the loop are
+  exactly the model's ``word_counts`` of the logged stroke (tested below), except that its
+  windows were one sensor sample late (the sample logged at ``t`` is the sensor's output before
+  its update at ``t``). That shift is a bug (fixed: the first decision is now at
+  ``t2 + window - 1.5 / rate`` and the period defaults to the model's segment hop, 5 ms) but
+  not the cause either: a one-sample shift changes the word of 44-75 of a stroke's 90 segments
+  (the words are that fine-grained), so it gives another sample of the same histogram
+  distribution; it flipped 1 of the 24 decisions.
+- the robot noise in the loop is the data set's (same distribution): the held-out lines stroked
+  through the data set's own pipeline (noise-free rig + offline noise) gave 23/24 with the same
+  model, and over 20 robot-noise draws per held-out stroke its expected accuracy was 94.0-95.0%
+  (3 codebook seeds). The 87.5% was one unlucky draw on a few borderline strokes.
+- the borderline strokes come from the held-out lines' relief: the lines at y = +-10.5 mm run
+  between two rows of the 3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the
+  studs (relief under the pin 11-16 um std against 63-137 um on every learned studs line); the
+  worst of them (studs, y = +10.5 mm) is named right in half of the noise draws.
+
+What changed. The diagnosis (misses depend on the noise draw) motivated more learned data:
+each learned line stroked 3 times (``n_repeats``; the robot's vibrations differ between the
+repeats, the simulated contact is deterministic). Its benefit and every hyper-parameter were
+judged only by 5-fold cross-validation over the learned lines (``fold_accuracy``, lines as
+folds so the repeats of a line stay together, 4 codebook seeds), never on the held-out strokes:
+the grid ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components, the 45 ms overlap
+of the earlier selection), rule: best mean, ties to fewer words then fewer components. Best:
+uMCA, 2 components, 32 words, 98.9% (next: WMCA 4 components 32 words 98.1%, uMCA 2/24 and
+2/48 97.8%); with one stroke per line the best was 96.1% (uMCA 2/24 and 2/32, 6 seeds). The
+slow test below re-runs the selection.
+
+Measured in the diagram with that model: 22 of 24 held-out strokes named right (91.7%; the two
+misses are the between-rows studs lines, one on each studs surface, both named ridges_2mm), so
+the 90% criterion is met. Over 20 noise draws the same model's expected held-out accuracy is
+97.3% (seeds 1, 2: 94.8%, 97.7%); the between-rows line at y = +10.5 mm stays a coin flip
+(the learned lines never run between stud rows).
+"""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from diagrams.tactile import (
+    acceptance_dataset,
+    build_dataset,
+    dataset_stroke,
+    held_out_starts,
+    load_tactile_dataset,
+    robot_noise,
+    run_classified_stroke,
+    stroke_signal,
+    surface_plate,
+)
+from models.tactile import MaterialClassifier, fold_accuracy
+
+DATASET = acceptance_dataset(n_repeats=3)
+STROKE_LENGTH = DATASET.stroke_length
+LINES = held_out_starts(DATASET)  # the 4 lines halfway between the 5 learned ones
+# chosen by 5-fold cross-validation over the learned lines (module docstring; slow test below)
+CLASSIFIER = {"method": "umca", "n_components": 2, "n_words": 32, "overlap": 0.045}
+# the selection's grid and rule: best mean accuracy, ties to fewer words, then fewer components
+SELECTION_GRID = [{"method": m, "n_components": q, "n_words": w, "overlap": 0.045}
+                  for m in ("umca", "wmca") for w in (16, 24, 32, 48) for q in (2, 4)]
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory):
+    path = build_dataset(DATASET, progress=False)
+    arrays, meta = load_tactile_dataset(path)
+    clf = MaterialClassifier(float(arrays["tactile_fs"]), random_state=0, **CLASSIFIER)
+    clf.fit(arrays["tactile_signals"].astype(float), arrays["stroke_material"],
+            arrays["images"], arrays["image_material"])
+    model_path = tmp_path_factory.mktemp("tactile_model") / "material_classifier.npz"
+    clf.save(model_path)
+    return arrays, meta, clf, model_path
+
+
+@pytest.fixture(scope="module")
+def held_out_strokes(learned):
+    """Every surface stroked on every held-out line, in a new diagram each."""
+    _, meta, _, model_path = learned
+    rng = np.random.default_rng(61)
+    out = []
+    for surface in meta["surfaces"]:
+        plate = surface_plate(DATASET, surface)
+        for start in LINES:
+            result = run_classified_stroke(dataset_stroke(DATASET, start), plate, model_path,
+                                           robot_noise(DATASET, rng))
+            out.append((surface, start, result))
+    return out
+
+
+def test_held_out_lines_never_touch_the_learned_tracks():
+    ys_learned = (np.arange(DATASET.n_regions) - 2.0) * DATASET.region_spacing
+    assert len(held_out_starts(DATASET)) == DATASET.n_regions - 1
+    for x, y in LINES:
+        assert x == pytest.approx(-0.5 * STROKE_LENGTH)
+        # the pin tip is a 2 mm sphere: its tracks (<= 2 mm wide) are disjoint at >= 3.5 mm
+        assert np.min(np.abs(ys_learned - y)) == pytest.approx(0.5 * DATASET.region_spacing)
+
+
+def test_acceptance_ninety_percent_of_held_out_strokes(learned, held_out_strokes):
+    """Issue 6: >= 90% of the held-out strokes named right in the diagram. Measured: 22 of 24
+    (91.7%); the two misses are the studs lines at y = +-10.5 mm between two stud rows (one per
+    studs surface), both named ridges_2mm. Over 20 robot-noise draws per held-out stroke (offline,
+    the data set's noise on the noise-free held-out strokes) the same model's expected accuracy
+    is 97.3% (codebook seeds 1 and 2: 94.8%, 97.7%)."""
+    _, meta, _, _ = learned
+    truth = np.array([s["material"] for s, _, _ in held_out_strokes])
+    named = np.array([r.material for _, _, r in held_out_strokes])
+    accuracy = float(np.mean(named == truth))
+    print(f"\nheld-out strokes: {len(truth)}, accuracy {accuracy:.3f}; "
+          f"truth {truth.tolist()}, named {named.tolist()}")
+    assert len(truth) == len(meta["surfaces"]) * len(LINES)
+    assert accuracy >= 0.9, (truth, named)
+
+
+def test_diagram_accumulates_the_learning_pipelines_features(learned, held_out_strokes):
+    """The counts the classifier accumulated in the loop are the model's word counts of the
+    logged stroke cut as the data set cuts its strokes (same segments, same words), and the final
+    label is the offline prediction of that signal."""
+    _, _, clf, _ = learned
+    for _, start, r in held_out_strokes:
+        x = stroke_signal(r, dataset_stroke(DATASET, start), DATASET.n_stroke_samples)
+        assert r.counts.sum() == len(clf.bag_.segment_features(x))
+        assert_array_equal(r.counts, clf.word_counts(x))
+        assert clf.predict([x])[0] == r.material
+
+
+def test_decisions_are_taken_on_stroke_windows_only(learned, held_out_strokes):
+    """The label stays -1 (scores uniform) until the window holds the first 50 ms of the
+    constant-speed part; then a decision every segment hop; scores are probabilities; the final
+    label is the argmax."""
+    _, _, clf, _ = learned
+    stroke = dataset_stroke(DATASET, held_out_starts(DATASET)[0])
+    window = 0.05
+    for _, _, r in held_out_strokes:
+        before = r.t < stroke.stroke_window[0] + window - 1.5 / 5000.0
+        assert_array_equal(r.labels[before], -1)
+        assert_allclose(r.scores[before], 1.0 / len(clf.classes_))
+        assert np.all(r.labels[~before] >= 0)
+        assert_allclose(r.scores.sum(axis=1), 1.0, rtol=1e-9)
+        assert r.label >= 0 and r.material == clf.classes_[r.label]
+        # logged every window from t = 0 to the end of the stroke
+        assert len(r.t) == int(stroke.stroke_window[1] / window + 1e-9) + 1
+
+
+@pytest.mark.slow
+def test_classifier_is_the_cross_validation_choice(learned):
+    """Re-runs the selection of ``CLASSIFIER``: 5-fold cross-validation over the learned lines
+    (the 3 repeats of a line stay in one fold), 4 codebook seeds, on the learned data only."""
+    arrays, _, _, _ = learned
+    X = arrays["tactile_signals"].astype(float)
+    means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, arrays["stroke_material"],
+                           arrays["stroke_region"], arrays["images"], arrays["image_material"],
+                           seeds=range(4)).mean() for params in SELECTION_GRID]
+    print("\n".join(f"{m:.4f} {p}" for m, p in zip(means, SELECTION_GRID, strict=True)))
+    best = max(range(len(means)), key=lambda i: (round(means[i], 6),
+                                                 -SELECTION_GRID[i]["n_words"],
+                                                 -SELECTION_GRID[i]["n_components"]))
+    assert SELECTION_GRID[best] == CLASSIFIER
+    assert means[best] >= 0.95
