@@ -1,18 +1,17 @@
 """Pure numpy/scipy learning code: no pydrake import anywhere in this package.
 
-Modules
--------
-- ``dmp`` (estimator), ``dmp_core`` (pure step/batch functions), ``orientation_dmp``,
-  ``task_frame``, ``primitive_library``, ``retiming`` (toppra), ``policy_search`` (REPS):
-  dynamic movement primitives, their retiming and improvement.
-- ``starhmm``, ``hmm_inference``, ``ar_dynamics``, ``transition_model``, ``phase_init``,
-  ``phase_sampling``, ``sequence_checks``, ``online_filter``, ``phase_metrics``: the
-  state-based-transition autoregressive HMM (phase model), its online filter and scores.
-- ``npdp``, ``npdp_kernels``, ``npdp_grid``, ``npdp_policy``, ``value_baselines``:
-  non-parametric dynamic programming, policy iteration and the value-function baselines.
-- ``mca``, ``kernel_mca``, ``multimodal_mca``, ``features``, ``tactile_features``,
-  ``visual_features``, ``material_classifier``, ``synthetic_materials``: maximum covariance
-  analysis, tactile/visual features and the material classifier.
-- ``contact_kernel``: kernels between Gaussian contact distributions.
-- ``persistence``, ``validation``: shared ``np.savez`` + JSON storage and input checks.
+Subpackages, one per method (each re-exports its public names):
+
+- ``dmp``: dynamic movement primitives, orientation DMPs, task frames, primitive libraries,
+  toppra retiming and REPS policy search;
+- ``phase``: the multi-phase model (STARHMM), its inference, initialisation, sampling, online
+  filter, scores, state features and demonstration data;
+- ``npdp``: non-parametric dynamic programming, policy iteration and value baselines;
+- ``sequencing``: primitive libraries cut from demonstrations, planning tasks on the phase model,
+  the learned task bundle;
+- ``mca``: maximum covariance analysis (MCA, uMCA, WMCA; kernel and multi-modal);
+- ``tactile``: tactile and visual features, the material classifier, synthetic materials.
+
+Flat modules: ``contact_kernel`` (kernels between Gaussian contact distributions),
+``persistence`` (``np.savez`` + JSON storage) and ``validation`` (input checks).
 """

@@ -1,8 +1,15 @@
-"""Pure numerical core of the discrete DMP (see :mod:`models.dmp` for the equations).
+"""Pure numerical core of the discrete DMP [1]_.
 
 Functions without state: the minimum-jerk profile, the normalised basis, the attractor profile,
 the amplitude rules, the exact spring-damper discretisation, the one-step update used by the
-Drake system (:func:`dmp_step`) and the vectorised batch integration (:func:`integrate_batch`).
+Drake trajectory source (:func:`dmp_step`) and the vectorised batch integration
+(:func:`integrate_batch`). The equations are in docs/methods.md, section "Dynamic movement
+primitives"; the estimator built on them is :class:`models.dmp.DMP`.
+
+References
+----------
+.. [1] A. J. Ijspeert, J. Nakanishi, H. Hoffmann, P. Pastor, S. Schaal, "Dynamical Movement
+   Primitives: Learning Attractor Models for Motor Behaviors", Neural Computation 25(2), 2013.
 """
 
 from __future__ import annotations
@@ -38,7 +45,18 @@ ATTRACTORS = ("goal", "minimum_jerk")
 
 @dataclass(frozen=True)
 class DmpGains:
-    """Constant gains shared by the transformation and canonical systems (dimensionless)."""
+    """Constant gains shared by the transformation and canonical systems (dimensionless).
+
+    Attributes
+    ----------
+    alpha_z : float
+        Spring-damper gain of the transformation system.
+    beta_z : float
+        Spring gain; ``alpha_z / 4`` (the default) damps the spring critically.
+    alpha_x : float
+        Canonical-system decay; the default ``ln 100`` gives ``x = 0.01`` at the end of the
+        demonstration.
+    """
 
     alpha_z: float = 25.0
     beta_z: float = 6.25
@@ -60,6 +78,7 @@ def minimum_jerk(t: np.ndarray, y0: np.ndarray, g: np.ndarray, duration: float) 
     Returns
     -------
     ndarray, shape (T, n_dims)
+        Positions, in the units of ``y0``.
     """
     s = np.clip(np.asarray(t, dtype=float) / duration, 0.0, 1.0)[:, None]
     y0 = np.atleast_1d(np.asarray(y0, dtype=float))
@@ -75,10 +94,12 @@ def basis_features(x: np.ndarray, centers: np.ndarray, widths: np.ndarray) -> np
     x : ndarray, shape (...)
         Phase values in (0, 1].
     centers, widths : ndarray, shape (n_basis,)
+        Basis centres ``c_i`` and widths ``h_i`` (:func:`make_basis`).
 
     Returns
     -------
     ndarray, shape (..., n_basis)
+        Features whose product with the weights is the forcing term ``f(x)``.
     """
     x = np.asarray(x, dtype=float)
     psi = np.exp(-widths * (x[..., None] - centers) ** 2)
@@ -181,19 +202,28 @@ def reference_profile(
     """Attractor profile ``p`` and its derivatives in ``s`` at phases ``x``.
 
     The attractor is ``r = y0 + (g - y0) p``, its velocity ``(g - y0) p' / T`` and its
-    acceleration ``(g - y0) p'' / T^2``.
+    acceleration ``(g - y0) p'' / T^2``, with ``s = min(1, -ln(x) / alpha_x)`` the time
+    fraction of the movement (docs/methods.md, section "Moving minimum-jerk attractor").
 
     Parameters
     ----------
-    x : ndarray, shape (...)
-        Phase values.
+    x : float or ndarray, shape (...)
+        Phase values (a Python or numpy scalar takes a faster scalar path).
     alpha_x : float
+        Canonical-system gain.
     attractor : {"goal", "minimum_jerk"}
+        Fixed goal or moving minimum-jerk reference.
 
     Returns
     -------
-    p, dp, ddp : ndarray, shape (...)
-        ``p = 1`` and zero derivatives for the fixed goal attractor.
+    p, dp, ddp : float or ndarray, shape (...)
+        ``p(s)``, ``dp/ds`` and ``d2p/ds2`` (dimensionless); ``p = 1`` and zero derivatives
+        for the fixed goal attractor and once ``s = 1``.
+
+    Raises
+    ------
+    ValueError
+        If ``attractor`` is not one of :data:`ATTRACTORS`.
     """
     if attractor not in ATTRACTORS:
         raise ValueError(f"attractor must be one of {ATTRACTORS}, got {attractor!r}")
@@ -220,7 +250,11 @@ def reference_profile(
 def amplitude(
     y0: np.ndarray, goal: np.ndarray, a_ref: np.ndarray, fixed: np.ndarray, rule: str, eta: float
 ) -> np.ndarray:
-    """Forcing amplitude per dimension (see the module docstring for the two rules).
+    """Forcing amplitude per dimension.
+
+    ``"standard"``: ``a = g - y0``; ``"kroemer"``:
+    ``a = sign(a_ref) ((1 - eta) |a_ref| + eta |g - y0|)``; ``a = 1`` on the ``fixed``
+    dimensions (docs/methods.md, section "Amplitude rules").
 
     Parameters
     ----------
@@ -231,12 +265,19 @@ def amplitude(
     fixed : ndarray of bool, shape (n_dims,)
         Dimensions that use the fixed amplitude 1.
     rule : {"standard", "kroemer"}
+        Amplitude rule.
     eta : float
-        Kroemer's coupling to the goal distance.
+        Coupling of the ``"kroemer"`` amplitude to the goal distance, in [0, 1].
 
     Returns
     -------
     ndarray, shape (..., n_dims)
+        Amplitudes, in the units of ``y0`` (1 on the fixed dimensions).
+
+    Raises
+    ------
+    ValueError
+        If ``rule`` is not one of :data:`AMPLITUDE_RULES`.
     """
     diff = np.asarray(goal, dtype=float) - np.asarray(y0, dtype=float)
     if rule == "standard":
@@ -254,12 +295,24 @@ def transition_matrices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretisation of the spring-damper over one step ``dt``.
 
-    With ``e = y - g``, ``[e, z]_{k+1} = A [e, z]_k + b (a f)_k``.
+    With ``e = y - g``, ``[e, z]_{k+1} = A [e, z]_k + b (a f)_k`` (docs/methods.md, section
+    "Integration"). Results are cached.
+
+    Parameters
+    ----------
+    alpha_z, beta_z : float
+        Transformation-system gains.
+    time_constant : float
+        ``T = tau * duration`` in seconds.
+    dt : float
+        Step in seconds.
 
     Returns
     -------
     A : ndarray, shape (2, 2)
+        State transition of ``[e, z]``.
     b : ndarray, shape (2,)
+        Response of ``[e, z]`` to a forcing ``a f`` held constant over the step.
     """
     cont = np.zeros((3, 3))
     cont[0, 1] = 1.0 / time_constant
@@ -287,6 +340,9 @@ def dmp_step(
 ) -> tuple[np.ndarray, np.ndarray, float | np.ndarray, np.ndarray, np.ndarray]:
     """Advance a DMP by one step ``dt`` (pure function; broadcasts over leading batch axes).
 
+    The spring-damper is integrated exactly, with the forcing held at its mid-step phase
+    (docs/methods.md, section "Integration").
+
     Parameters
     ----------
     y, z : ndarray, shape (..., n_dims)
@@ -296,8 +352,11 @@ def dmp_step(
     goal, amp : ndarray, shape (..., n_dims)
         Goal (may change between steps) and forcing amplitude.
     weights : ndarray, shape (..., n_dims, n_basis)
+        Forcing weights per unit amplitude.
     centers, widths : ndarray, shape (n_basis,)
+        Basis centres and widths (:func:`make_basis`).
     gains : DmpGains
+        Transformation and canonical-system gains.
     time_constant : float
         ``T = tau * duration`` in seconds.
     dt : float
@@ -305,12 +364,21 @@ def dmp_step(
     y0 : ndarray, shape (..., n_dims), optional
         Start of the movement (needed by the ``"minimum_jerk"`` attractor).
     attractor : {"goal", "minimum_jerk"}
+        Fixed goal or moving minimum-jerk reference.
 
     Returns
     -------
-    y, z, x : the new state.
+    y, z : ndarray, shape (..., n_dims)
+        Position and scaled velocity after the step.
+    x : float or ndarray, shape (...)
+        Phase after the step.
     yd, ydd : ndarray, shape (..., n_dims)
         Velocity and acceleration at the new state (units of y per s and per s^2).
+
+    Raises
+    ------
+    ValueError
+        If ``attractor`` is unknown, or is ``"minimum_jerk"`` without ``y0``.
     """
     A, b = transition_matrices(gains.alpha_z, gains.beta_z, time_constant, dt)
     decay = np.exp(-gains.alpha_x * dt / time_constant)
@@ -367,26 +435,36 @@ def integrate_batch(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Integrate B DMPs from rest; the phase-dependent forcing is precomputed by one product.
 
+    The same discretisation as :func:`dmp_step`, run for all B movements at once.
+
     Parameters
     ----------
     duration, dt : float
-        Seconds.
+        Integration time and step, seconds.
     y0, goal, amp : ndarray, shape (B, n_dims)
+        Starts, goals and forcing amplitudes.
     W : ndarray, shape (B or 1, n_dims, n_basis)
+        Forcing weights per unit amplitude; one set shared by all B movements, or one each.
     centers, widths : ndarray, shape (n_basis,)
+        Basis centres and widths (:func:`make_basis`).
     gains : DmpGains
+        Transformation and canonical-system gains.
     time_constant : float
+        ``T = tau * duration`` of the primitive, seconds.
     attractor : {"goal", "minimum_jerk"}
+        Fixed goal or moving minimum-jerk reference.
     derivatives : bool
-        Also return velocities and accelerations (False: positions only, ~40% less work;
-        ``Yd`` and ``Ydd`` are then None).
+        Also return velocities and accelerations (False: positions only, less work; ``Yd`` and
+        ``Ydd`` are then None).
 
     Returns
     -------
     t : ndarray, shape (T,)
+        ``T = round(duration / dt) + 1`` sample times from 0, seconds.
     Y, Yd, Ydd : ndarray, shape (B, T, n_dims)
-        Filled time-major, (T, B, n_dims), so that each step writes contiguous memory; these
-        are (B, T, n_dims) views.
+        Positions, velocities (per s) and accelerations (per s^2). They are filled time-major,
+        (T, B, n_dims), so that each step writes contiguous memory, and returned as
+        (B, T, n_dims) views.
     """
     n_steps = int(round(duration / dt))
     B, d = y0.shape

@@ -1,53 +1,40 @@
 """Discrete dynamic movement primitives (DMPs) with Kroemer's amplitude modification.
 
-Variant (Ijspeert, Nakanishi, Hoffmann, Pastor and Schaal, Neural Computation 2013, eqs. 2.1-2.3),
-with a time constant ``T = tau * duration_`` in seconds (``duration_`` is the demonstration's
-length, so ``tau = 1`` replays at the demonstrated speed and ``tau = 2`` takes twice as long)::
+The discrete DMP of [1]_ (eqs. 2.1-2.3) with a time constant ``T = tau * duration_`` in seconds
+(``duration_`` is the demonstration's length, so ``tau = 1`` replays at the demonstrated speed
+and ``tau = 2`` takes twice as long)::
 
     T dz/dt = alpha_z (beta_z (g - y) - z) + a f(x)      (transformation system)
     T dy/dt = z
     T dx/dt = -alpha_x x                                 (canonical system, x(0) = 1)
-    f(x)    = sum_i w_i psi_i(x) x / sum_i psi_i(x),     psi_i(x) = exp(-h_i (x - c_i)^2)
 
-The centres ``c_i = exp(-alpha_x i / (n_basis - 1))`` are equally spaced in time over the
-demonstration and ``h_i = 1 / (width * (c_{i+1} - c_i))^2``. Per dimension, ``a`` is the forcing
-amplitude, computed from the start ``y0`` and goal ``g`` by the amplitude rule:
+with the normalised Gaussian-basis forcing term ``f(x)`` and a per-dimension amplitude ``a``.
+Two choices extend it (docs/methods.md, section "Dynamic movement primitives"):
 
-- ``"standard"`` (Ijspeert 2013): ``a = g - y0``. The trajectory is scaled by the goal distance,
-  mirrored when ``g - y0`` changes sign and collapsed when ``g`` is near ``y0``.
-- ``"kroemer"`` (Kroemer et al. 2010, thesis ch. 2, eta = 0.25). The exact formula was not
-  available; this module's design decouples the amplitude from ``g - y0``::
+- the amplitude rule: ``"standard"`` (``a = g - y0``, [1]_) or ``"kroemer"``, this package's
+  form of the modified DMP of [2]_ and the thesis [3]_, which decouples ``a`` from ``g - y0``;
+  dimensions that barely moved in the demonstration use the fixed amplitude ``a = 1`` under
+  both rules;
+- the attractor: the fixed goal ``g`` of [1]_, or a moving minimum-jerk reference from the
+  start to the goal with its velocity and acceleration fed forward (after [4]_), so that the
+  forcing carries only the demonstration's deviation from a minimum-jerk reach.
 
-      a = sign(a_ref) ((1 - eta) |a_ref| + eta |g - y0|)
+Integration is exact for the linear spring-damper with the forcing held over a step at its
+mid-step phase value (zero-order hold). :func:`models.dmp.dmp_step` is the pure step function the
+Drake trajectory source uses; :meth:`DMP.rollout_batch` integrates many start states, goals and
+weight vectors at once. The pure functions live in :mod:`models.dmp._core`.
 
-  with ``a_ref`` the (mean) demonstrated ``g - y0``. It equals the demonstrated amplitude on the
-  demonstration, grows only by ``eta`` per unit of extra goal distance (a larger goal stays
-  inside a workspace bound the standard rule would cross), never changes sign (a goal on the
-  other side of the start keeps the demonstrated approach side) and never collapses to zero.
-- Dimensions whose demonstrated ``|g - y0|`` is below ``1e-3`` of their own range (a lateral
-  excursion that returns) or below ``amplitude_tol`` (default 1%) of the largest demonstrated
-  ``|g - y0|`` (a dimension that barely moved, e.g. a hand kept in a plane) use the fixed
-  amplitude ``a = 1`` under both rules: scaling them by ``(g - y0) / a_ref`` would blow a
-  sub-millimetre demonstration up into a violent movement from a new start.
-
-Attractor (``attractor`` parameter). ``"goal"`` is Ijspeert's fixed attractor ``g``. With
-``"minimum_jerk"`` the spring tracks the moving reference ``r(t) = y0 + (g - y0) p(s)``,
-``p(s) = 10 s^3 - 15 s^4 + 6 s^5``, ``s = min(1, -ln(x) / alpha_x)`` (the demonstration's time
-fraction), with its velocity and acceleration fed forward (in the spirit of the moving target of
-Hoffmann et al. 2009)::
-
-    T dz/dt = alpha_z (beta_z (r - y) - (z - T dr/dt)) + T^2 d2r/dt2 + a f(x)
-
-so ``y = r + d`` where the deviation ``d`` is a DMP with goal 0 driven by ``a f``. The forcing
-then carries only the demonstration's deviation from a minimum-jerk reach; with the fixed goal
-it also has to cancel the fast spring, a part that changes sign with ``g - y0`` although the
-shape part should not. Kroemer's amplitude rule is meant for this attractor. Both end at ``g``.
-
-Integration is exact for the linear spring-damper with the forcing term held over a step at its
-mid-step phase value (zero-order hold, second-order accurate in ``dt``), so the same result is
-obtained at 1 ms or 10 ms steps. :func:`dmp_step` is the pure step function the Drake system uses;
-:meth:`DMP.rollout_batch` integrates many start states / goals / weight vectors at once. The
-pure functions live in :mod:`models.dmp` and are re-exported here.
+References
+----------
+.. [1] A. J. Ijspeert, J. Nakanishi, H. Hoffmann, P. Pastor, S. Schaal, "Dynamical Movement
+   Primitives: Learning Attractor Models for Motor Behaviors", Neural Computation 25(2), 2013.
+.. [2] O. Kroemer, R. Detry, J. Piater, J. Peters, "Combining active learning and reactive
+   control for robot grasping", Robotics and Autonomous Systems 58(9), 2010.
+.. [3] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, chapter 2.
+.. [4] H. Hoffmann, P. Pastor, D.-H. Park, S. Schaal, "Biologically-inspired dynamical systems
+   for movement generation: automatic real-time goal adaptation and obstacle avoidance",
+   ICRA 2009.
 """
 
 from __future__ import annotations
@@ -85,13 +72,14 @@ class DMP:
     n_dims : int
         Number of trajectory dimensions.
     n_basis : int
-        Gaussian basis functions per dimension.
+        Gaussian basis functions per dimension (>= 2).
     amplitude_rule : {"standard", "kroemer"}
-        How the forcing amplitude follows a new start/goal (module docstring).
+        How the forcing amplitude follows a new start and goal (module docstring).
     eta : float
-        Kroemer's coupling of the amplitude to the goal distance (0.25 in the thesis).
+        Coupling of the ``"kroemer"`` amplitude to the goal distance, in [0, 1] (0.25 in the
+        thesis [2]_).
     attractor : {"goal", "minimum_jerk"}
-        Fixed goal (Ijspeert 2013) or moving minimum-jerk attractor (module docstring).
+        Fixed goal [1]_ or moving minimum-jerk attractor (module docstring).
     amplitude_tol : float
         Dimensions with a demonstrated ``|g - y0|`` below this fraction of the largest one use a
         fixed amplitude (module docstring).
@@ -100,7 +88,7 @@ class DMP:
     regularization : float
         Ridge coefficient, relative to the mean diagonal of the regression's Gram matrix.
     gains : DmpGains, optional
-        ``alpha_z``, ``beta_z``, ``alpha_x``.
+        ``alpha_z``, ``beta_z``, ``alpha_x``; default :class:`models.dmp.DmpGains`.
 
     Attributes
     ----------
@@ -115,6 +103,41 @@ class DMP:
     duration_ : float
         Mean demonstration duration in seconds.
     centers_, widths_ : ndarray, shape (n_basis,)
+        Basis centres and widths.
+    gains_ : DmpGains
+        The gains used.
+
+    See Also
+    --------
+    models.dmp.OrientationDMP : the same for unit quaternions.
+
+    References
+    ----------
+    .. [1] A. J. Ijspeert, J. Nakanishi, H. Hoffmann, P. Pastor, S. Schaal, "Dynamical Movement
+       Primitives: Learning Attractor Models for Motor Behaviors", Neural Computation 25(2),
+       2013.
+    .. [2] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, chapter 2.
+
+    Examples
+    --------
+    Learn a two-dimensional reach that starts and ends at rest, then replay it towards a new
+    goal and twice as slowly:
+
+    >>> import numpy as np
+    >>> from models.dmp import DMP
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    >>> Y = np.column_stack([s, 0.5 * s + 0.1 * np.sin(np.pi * t)])
+    >>> dmp = DMP(n_dims=2, n_basis=20).fit(t, Y)
+    >>> t_out, Y_out, Yd, Ydd = dmp.rollout(dt=0.01)
+    >>> Y_out.shape
+    (101, 2)
+    >>> print(f"{np.abs(Y_out - Y).max():.2f}")  # largest deviation from the demonstration
+    0.01
+    >>> t_out, Y_out, Yd, Ydd = dmp.rollout(dt=0.01, goal=[1.5, 0.2], tau=2.0)
+    >>> print(f"{t_out[-1]:.1f}", np.round(Y_out[-1], 2))
+    2.0 [1.5 0.2]
     """
 
     def __init__(
@@ -181,6 +204,12 @@ class DMP:
         -------
         DMP
             ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters, a wrong shape, NaN/inf, fewer than ``n_basis`` samples,
+            non-increasing times, or a demonstration with a zero forcing amplitude.
         """
         gains = self._check_params()
         if isinstance(t, list | tuple):
@@ -238,12 +267,39 @@ class DMP:
             raise ValueError("this DMP is not fitted yet: call fit(t, Y) first")
 
     def get_weights(self) -> np.ndarray:
-        """Forcing weights as a flat vector of shape (n_dims * n_basis,) (dimension-major)."""
+        """Forcing weights as a flat vector (a copy), e.g. for policy search.
+
+        Returns
+        -------
+        ndarray, shape (n_dims * n_basis,)
+            ``weights_`` flattened dimension-major.
+
+        Raises
+        ------
+        ValueError
+            If the DMP is not fitted.
+        """
         self._check_fitted()
         return self.weights_.ravel().copy()
 
     def set_weights(self, w: object) -> DMP:
-        """Set the forcing weights from a flat vector of shape (n_dims * n_basis,)."""
+        """Set the forcing weights from a flat vector (the inverse of :meth:`get_weights`).
+
+        Parameters
+        ----------
+        w : array_like, shape (n_dims * n_basis,)
+            Weights, dimension-major.
+
+        Returns
+        -------
+        DMP
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            If the DMP is not fitted or ``w`` has the wrong shape.
+        """
         self._check_fitted()
         w = check_array(w, "w", shape=(self.n_dims * self.n_basis,))
         self.weights_ = w.reshape(self.n_dims, self.n_basis).copy()
@@ -251,7 +307,18 @@ class DMP:
 
     # ----------------------------------------------------------------- rollouts
     def amplitude(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Forcing amplitude for start ``y0`` and ``goal`` (each shape (..., n_dims))."""
+        """Forcing amplitude for a start and goal under this DMP's amplitude rule.
+
+        Parameters
+        ----------
+        y0, goal : ndarray, shape (..., n_dims)
+            Start and goal.
+
+        Returns
+        -------
+        ndarray, shape (..., n_dims)
+            Amplitudes (:func:`models.dmp.amplitude`).
+        """
         self._check_fitted()
         return amplitude(
             y0, goal, self.amplitude_ref_, self.fixed_amplitude_, self.amplitude_rule, self.eta
@@ -278,7 +345,32 @@ class DMP:
         tau: float = 1.0,
         y0: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
-        """One integration step with this DMP's weights (see :func:`dmp_step`)."""
+        """One integration step with this DMP's weights (see :func:`models.dmp.dmp_step`).
+
+        Parameters
+        ----------
+        y, z : ndarray, shape (n_dims,)
+            Position and scaled velocity ``z = T dy/dt``.
+        x : float
+            Phase (1 at the start).
+        goal, amp : ndarray, shape (n_dims,)
+            Goal and forcing amplitude (:meth:`amplitude`).
+        dt : float
+            Step in seconds.
+        tau : float
+            Temporal scaling (2 = twice as slow).
+        y0 : ndarray, shape (n_dims,), optional
+            Start of the movement (needed by the ``"minimum_jerk"`` attractor).
+
+        Returns
+        -------
+        y, z : ndarray, shape (n_dims,)
+            The new position and scaled velocity.
+        x : float
+            The new phase.
+        yd, ydd : ndarray, shape (n_dims,)
+            Velocity (per s) and acceleration (per s^2) at the new state.
+        """
         return dmp_step(
             y, z, x, goal, amp, self.weights_, self.centers_, self.widths_,
             self.gains_, tau * self.duration_, dt, y0, self.attractor,
@@ -308,7 +400,14 @@ class DMP:
         Returns
         -------
         t : ndarray, shape (T,)
+            Sample times from 0, seconds.
         Y, Yd, Ydd : ndarray, shape (T, n_dims)
+            Positions, velocities (per s) and accelerations (per s^2).
+
+        Raises
+        ------
+        ValueError
+            If the DMP is not fitted or an argument has a wrong shape or sign.
         """
         t, Y, Yd, Ydd = self.rollout_batch(duration, dt, y0=y0, goal=goal, tau=tau)
         return t, Y[0], Yd[0], Ydd[0]
@@ -332,6 +431,7 @@ class DMP:
         dt : float
             Step in seconds.
         y0, goal : ndarray, shape (n_dims,) or (B, n_dims), optional
+            Starts and goals (default: the demonstrated ones).
         weights : ndarray, shape (n_dims * n_basis,) or (B, n_dims * n_basis), optional
             Flat weight vectors (default: the fitted weights).
         tau : float
@@ -342,8 +442,16 @@ class DMP:
         Returns
         -------
         t : ndarray, shape (T,)
-            ``T = round(duration / dt) + 1`` sample times from 0.
+            ``T = round(duration / dt) + 1`` sample times from 0, seconds.
         Y, Yd, Ydd : ndarray, shape (B, T, n_dims)
+            Positions, velocities (per s) and accelerations (per s^2); B is the common batch
+            size of ``y0``, ``goal`` and ``weights`` (1 if none is batched).
+
+        Raises
+        ------
+        ValueError
+            If the DMP is not fitted, an argument has a wrong shape or sign, or the batch
+            sizes differ.
         """
         self._check_fitted()
         tau = float(check_positive(tau, "tau"))
@@ -374,7 +482,15 @@ class DMP:
 
     # -------------------------------------------------------------- persistence
     def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`)."""
+        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`).
+
+        Returns
+        -------
+        arrays : dict of str to ndarray
+            Weights, start, goal, reference amplitude and fixed-amplitude mask.
+        meta : dict
+            Hyper-parameters, gains and ``duration_``.
+        """
         self._check_fitted()
         g = self.gains_
         arrays = {
@@ -392,7 +508,20 @@ class DMP:
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> DMP:
-        """Inverse of :meth:`to_arrays`."""
+        """Rebuild a fitted DMP from the output of :meth:`to_arrays`.
+
+        Parameters
+        ----------
+        arrays : dict of str to ndarray
+            As returned by :meth:`to_arrays`.
+        meta : dict
+            As returned by :meth:`to_arrays`.
+
+        Returns
+        -------
+        DMP
+            A fitted DMP.
+        """
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         dmp = cls(
             meta["n_dims"], meta["n_basis"], amplitude_rule=meta["amplitude_rule"],
@@ -409,11 +538,33 @@ class DMP:
         return dmp
 
     def save(self, path: str | Path) -> Path:
-        """Write the fitted DMP to ``path`` (npz + JSON, see :mod:`models.persistence`)."""
+        """Write the fitted DMP to ``path`` (npz + JSON, see :mod:`models.persistence`).
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         arrays, meta = self.to_arrays()
         return save_model(path, "DMP", 1, arrays, meta)
 
     @classmethod
     def load(cls, path: str | Path) -> DMP:
-        """Read a DMP written by :meth:`save`."""
+        """Read a DMP written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            File written by :meth:`save`.
+
+        Returns
+        -------
+        DMP
+            A fitted DMP.
+        """
         return cls.from_arrays(*load_model(path, "DMP", 1))

@@ -1,4 +1,4 @@
-"""Orientation DMP on unit quaternions (Ude, Nemec, Petric and Morimoto, ICRA 2014).
+"""Orientation DMP on unit quaternions, after [1]_.
 
 With ``T = tau * duration_``, goal orientation ``g`` and ``eta = T omega`` (world-frame angular
 velocity ``omega``)::
@@ -7,11 +7,17 @@ velocity ``omega``)::
     T dq/dt     = 1/2 eta * q
     T dx/dt     = -alpha_x x
 
-``f`` uses the same normalised Gaussian basis as :mod:`models.dmp`. The forcing term is not
-scaled by the goal rotation (rotations do not scale like translations; Ude et al.'s optional
-diagonal scaling is not used), so a new goal keeps the demonstrated rotation profile and the
+``f`` uses the same normalised Gaussian basis as :class:`models.dmp.DMP`. The forcing term is
+not scaled by the goal rotation (rotations do not scale like translations; the optional diagonal
+scaling of [1]_ is not used), so a new goal keeps the demonstrated rotation profile and the
 attractor makes it converge. Integration is semi-implicit Euler with sub-steps of at most 1 ms;
-the quaternion update ``q <- exp(dt omega / 2) q`` keeps ``q`` on the unit sphere.
+the quaternion update ``q <- exp(h omega / 2) q`` keeps ``q`` on the unit sphere (fitting and
+integration: docs/methods.md, section "Orientation DMP").
+
+References
+----------
+.. [1] A. Ude, B. Nemec, T. Petric, J. Morimoto, "Orientation in Cartesian space dynamic
+   movement primitives", ICRA 2014.
 """
 
 from __future__ import annotations
@@ -63,15 +69,26 @@ def orientation_step(
     x : float
         Phase.
     goal : ndarray, shape (4,)
+        Goal orientation, unit quaternion (w, x, y, z).
     weights : ndarray, shape (3, n_basis)
+        Forcing weights per rotation axis.
     centers, widths : ndarray, shape (n_basis,)
+        Basis centres and widths (:func:`models.dmp.make_basis`).
     gains : DmpGains
+        Transformation and canonical-system gains.
     time_constant, dt : float
-        Seconds.
+        ``T = tau * duration`` and the step, seconds (integrated in sub-steps of <= 1 ms).
 
     Returns
     -------
-    q, eta, x : the new state; omega : ndarray, shape (3,), angular velocity in rad/s.
+    q : ndarray, shape (4,)
+        The new unit quaternion.
+    eta : ndarray, shape (3,)
+        The new scaled angular velocity (rad).
+    x : float
+        The new phase.
+    omega : ndarray, shape (3,)
+        Angular velocity at the new state, rad/s (world frame).
     """
     n_sub = max(1, int(np.ceil(dt / _MAX_SUBSTEP - 1e-9)))
     h = dt / n_sub
@@ -96,15 +113,40 @@ class OrientationDMP:
     width, regularization : float
         As in :class:`models.dmp.DMP`.
     gains : DmpGains, optional
+        ``alpha_z``, ``beta_z``, ``alpha_x``; default :class:`models.dmp.DmpGains`.
 
     Attributes
     ----------
     weights_ : ndarray, shape (3, n_basis)
+        Forcing weights per rotation axis (not scaled by the goal rotation).
     q0_, goal_ : ndarray, shape (4,)
-        Demonstrated start and goal orientation.
+        Demonstrated start and goal orientation, unit quaternions (w, x, y, z).
     duration_ : float
         Demonstration duration in seconds.
     centers_, widths_ : ndarray, shape (n_basis,)
+        Basis centres and widths.
+    gains_ : DmpGains
+        The gains used.
+
+    Examples
+    --------
+    Learn a 90 degree turn about ``z`` and replay it towards a 120 degree goal:
+
+    >>> import numpy as np
+    >>> from models.dmp import OrientationDMP, quat_exp
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> angle = 0.5 * np.pi * (10 * t**3 - 15 * t**4 + 6 * t**5)
+    >>> zeros = np.zeros_like(t)
+    >>> Q = np.column_stack([np.cos(angle / 2), zeros, zeros, np.sin(angle / 2)])
+    >>> odmp = OrientationDMP(n_basis=20).fit(t, Q)
+    >>> t_out, Q_out, omega = odmp.rollout(dt=0.01)
+    >>> Q_out.shape, omega.shape
+    ((101, 4), (101, 3))
+    >>> np.round(Q_out[-1], 3)
+    array([0.707, 0.   , 0.   , 0.707])
+    >>> goal = quat_exp(np.array([0.0, 0.0, np.pi / 3]))  # 120 degrees: half the rotation vector
+    >>> np.round(odmp.rollout(dt=0.01, goal=goal)[1][-1], 3)
+    array([0.5  , 0.   , 0.   , 0.866])
     """
 
     def __init__(
@@ -139,6 +181,12 @@ class OrientationDMP:
         -------
         OrientationDMP
             ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters, a wrong shape, NaN/inf, fewer than ``n_basis`` samples,
+            non-increasing times or a zero quaternion.
         """
         gains = self._check_params()
         t, Q = check_demonstration(t, Q, 4, self.n_basis, "t", "Q")
@@ -171,7 +219,28 @@ class OrientationDMP:
         self, q: np.ndarray, eta: np.ndarray, x: float, goal: np.ndarray, dt: float,
         tau: float = 1.0,
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:  # fmt: skip
-        """One step with this DMP's weights (see :func:`orientation_step`)."""
+        """One step with this DMP's weights (see :func:`orientation_step`).
+
+        Parameters
+        ----------
+        q : ndarray, shape (4,)
+            Unit quaternion (w, x, y, z).
+        eta : ndarray, shape (3,)
+            Scaled angular velocity ``T omega`` (rad).
+        x : float
+            Phase (1 at the start).
+        goal : ndarray, shape (4,)
+            Goal orientation.
+        dt : float
+            Step in seconds.
+        tau : float
+            Temporal scaling (2 = twice as slow).
+
+        Returns
+        -------
+        q, eta, x, omega
+            As :func:`orientation_step`.
+        """
         return orientation_step(q, eta, x, goal, self.weights_, self.centers_, self.widths_,
                                 self.gains_, tau * self.duration_, dt)  # fmt: skip
 
@@ -183,15 +252,34 @@ class OrientationDMP:
         goal: object = None,
         tau: float = 1.0,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Integrate from rest.
+        """Integrate from rest at ``q0`` towards ``goal``.
+
+        Parameters
+        ----------
+        duration : float, optional
+            Integration time in seconds (default ``tau * duration_``).
+        dt : float
+            Step in seconds.
+        q0, goal : array_like, shape (4,), optional
+            Start and goal quaternions (w, x, y, z), normalised here (default: the
+            demonstrated ones).
+        tau : float
+            Temporal scaling (2 = twice as slow).
 
         Returns
         -------
         t : ndarray, shape (T,)
+            ``T = round(duration / dt) + 1`` sample times from 0, seconds.
         Q : ndarray, shape (T, 4)
             Unit quaternions.
         Omega : ndarray, shape (T, 3)
             Angular velocity, rad/s.
+
+        Raises
+        ------
+        ValueError
+            If the model is not fitted, an argument has a wrong shape or sign, or a quaternion
+            is zero.
         """
         self._check_fitted()
         tau = float(check_positive(tau, "tau"))
@@ -215,7 +303,15 @@ class OrientationDMP:
         return np.arange(n + 1) * dt, Q, Om
 
     def to_arrays(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`)."""
+        """The fitted state as arrays plus JSON-serialisable metadata (for :meth:`save`).
+
+        Returns
+        -------
+        arrays : dict of str to ndarray
+            Weights, start and goal quaternions.
+        meta : dict
+            Hyper-parameters, gains and ``duration_``.
+        """
         self._check_fitted()
         g = self.gains_
         return (
@@ -227,7 +323,18 @@ class OrientationDMP:
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> OrientationDMP:
-        """Inverse of :meth:`to_arrays`."""
+        """Rebuild a fitted model from the output of :meth:`to_arrays`.
+
+        Parameters
+        ----------
+        arrays, meta : dict
+            As returned by :meth:`to_arrays`.
+
+        Returns
+        -------
+        OrientationDMP
+            A fitted model.
+        """
         gains = DmpGains(meta["alpha_z"], meta["beta_z"], meta["alpha_x"])
         odmp = cls(meta["n_basis"], width=meta["width"], regularization=meta["regularization"],
                    gains=gains)  # fmt: skip
@@ -239,11 +346,33 @@ class OrientationDMP:
         return odmp
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``path`` (npz + JSON)."""
+        """Write the fitted model to ``path`` (npz + JSON, see :mod:`models.persistence`).
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         arrays, meta = self.to_arrays()
         return save_model(path, "OrientationDMP", 1, arrays, meta)
 
     @classmethod
     def load(cls, path: str | Path) -> OrientationDMP:
-        """Read a model written by :meth:`save`."""
+        """Read a model written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            File written by :meth:`save`.
+
+        Returns
+        -------
+        OrientationDMP
+            A fitted model.
+        """
         return cls.from_arrays(*load_model(path, "OrientationDMP", 1))

@@ -1,4 +1,4 @@
-"""Episodic Relative Entropy Policy Search (REPS; Peters, Muelling and Altun, AAAI 2010).
+"""Episodic Relative Entropy Policy Search (REPS, [1]_) with a Gaussian search distribution.
 
 A Gaussian search distribution ``N(mu, Sigma)`` over parameter vectors (e.g. flat DMP weights) is
 improved from batches of episodes. Each iteration samples ``n_samples`` parameter vectors, scores
@@ -7,13 +7,17 @@ them with the user's ``rollout(W (B, n_w)) -> returns (B,)`` and solves
     max_p E_p[R]   subject to   KL(p || q) <= epsilon,
 
 over distributions ``p`` on the samples (``q`` uniform). The solution weights sample i by
-``exp(R_i / eta)``, where ``eta`` minimises the dual
+``exp(R_i / eta)``, where the temperature ``eta`` minimises the dual
 
     g(eta) = eta epsilon + eta log( mean_i exp((R_i - max R) / eta) ) + max R,
 
 and the new Gaussian is the weighted maximum-likelihood fit of the samples (a ridge ``min_std^2``
 keeps the covariance positive definite). Returns are standardised before the dual is solved, so
-``epsilon`` alone sets the step size.
+``epsilon`` alone sets the step size (docs/methods.md, section "Episodic REPS").
+
+References
+----------
+.. [1] J. Peters, K. Muelling, Y. Altun, "Relative Entropy Policy Search", AAAI 2010.
 """
 
 from __future__ import annotations
@@ -35,16 +39,29 @@ def reps_weights(returns: object, epsilon: float) -> tuple[np.ndarray, float]:
     Parameters
     ----------
     returns : ndarray, shape (N,)
-        Returns of the episodes (higher is better).
+        Returns of the episodes (higher is better), N >= 2.
     epsilon : float
-        KL bound (> 0).
+        KL bound (> 0), in nats.
 
     Returns
     -------
     weights : ndarray, shape (N,)
-        Non-negative, summing to one.
+        Non-negative, summing to one (uniform if all returns are equal).
     eta : float
-        The temperature, in units of the returns.
+        The temperature, in units of the returns (``inf`` if all returns are equal).
+
+    Raises
+    ------
+    ValueError
+        If ``returns`` is not a finite vector of at least two entries or ``epsilon <= 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.dmp import reps_weights
+    >>> w, eta = reps_weights(np.array([0.0, 1.0, 2.0, 3.0]), epsilon=0.5)
+    >>> print(f"{w.sum():.3f}", bool(np.all(np.diff(w) > 0)))
+    1.000 True
     """
     R = check_array(returns, "returns", shape=(None,), min_rows=2)
     epsilon = float(check_positive(epsilon, "epsilon"))
@@ -65,37 +82,63 @@ def reps_weights(returns: object, epsilon: float) -> tuple[np.ndarray, float]:
 
 
 class EpisodicREPS:
-    """Episodic REPS with a Gaussian search distribution.
+    """Episodic REPS [1]_ with a Gaussian search distribution.
 
     Parameters
     ----------
     epsilon : float
-        KL bound per iteration.
+        KL bound per iteration, nats.
     n_samples : int
-        Episodes per iteration.
+        Episodes per iteration (>= 2).
     n_iterations : int
-        Iterations of :meth:`fit`.
+        Iterations of :meth:`fit` (>= 1).
     init_std : float or ndarray, shape (n_w,)
-        Initial standard deviation of the search distribution.
+        Initial standard deviation of the search distribution, in parameter units.
     min_std : float
-        Ridge on the covariance (standard deviation units).
+        Ridge on the covariance, in parameter (standard deviation) units.
     random_state : int or numpy.random.Generator, optional
+        Seed or generator of the parameter samples.
     progress : bool
         Show a tqdm progress bar.
 
     Attributes
     ----------
     mean_ : ndarray, shape (n_w,)
+        Mean of the final search distribution.
     cov_ : ndarray, shape (n_w, n_w)
+        Covariance of the final search distribution.
     returns_ : ndarray, shape (n_iterations,)
         Mean sampled return per iteration.
     mean_returns_ : ndarray, shape (n_iterations + 1,)
         Return of the distribution mean before the first and after every update.
     eta_ : ndarray, shape (n_iterations,)
-        Temperatures.
+        Temperatures, in units of the returns.
     best_weights_ : ndarray, shape (n_w,)
+        The parameter vector with ``best_return_``.
     best_return_ : float
         Best return of any evaluated parameter vector (samples and means).
+
+    References
+    ----------
+    .. [1] J. Peters, K. Muelling, Y. Altun, "Relative Entropy Policy Search", AAAI 2010.
+
+    Examples
+    --------
+    Maximise a concave quadratic return of three parameters:
+
+    >>> import numpy as np
+    >>> from models.dmp import EpisodicREPS
+    >>> target = np.array([1.0, -2.0, 0.5])
+    >>> def rollout(W):
+    ...     return -np.sum((W - target) ** 2, axis=1)
+    >>> reps = EpisodicREPS(n_samples=40, n_iterations=40, random_state=0)
+    >>> reps = reps.fit(rollout, mean_init=np.zeros(3))
+    >>> reps.mean_.shape, reps.mean_returns_.shape
+    ((3,), (41,))
+    >>> print(f"{reps.mean_returns_[0]:.2f} -> {reps.mean_returns_[-1]:.2f}")
+    -5.25 -> -0.00
+    >>> np.round(reps.mean_, 1) + 0.0
+    array([ 1. , -2. ,  0.5])
     """
 
     def __init__(
@@ -134,13 +177,20 @@ class EpisodicREPS:
         Parameters
         ----------
         rollout : callable
-            ``rollout(W)`` with ``W`` of shape (B, n_w) returns the returns, shape (B,).
+            ``rollout(W)`` with ``W`` of shape (B, n_w) returns the returns, shape (B,)
+            (higher is better).
         mean_init : ndarray, shape (n_w,)
+            Initial mean of the search distribution.
 
         Returns
         -------
         EpisodicREPS
             ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters, or if ``rollout`` returns a wrong shape or NaN/inf.
         """
         mu = check_array(mean_init, "mean_init", shape=(None,)).copy()
         n_w = len(mu)
@@ -176,7 +226,25 @@ class EpisodicREPS:
         return self
 
     def sample(self, n: int, random_state: int | np.random.Generator | None = None) -> np.ndarray:
-        """Draw ``n`` parameter vectors from the fitted search distribution, shape (n, n_w)."""
+        """Draw parameter vectors from the fitted search distribution.
+
+        Parameters
+        ----------
+        n : int
+            Number of vectors.
+        random_state : int or numpy.random.Generator, optional
+            Seed or generator.
+
+        Returns
+        -------
+        ndarray, shape (n, n_w)
+            Samples of ``N(mean_, cov_)``.
+
+        Raises
+        ------
+        ValueError
+            If the search has not been fitted.
+        """
         if not hasattr(self, "mean_"):
             raise ValueError("EpisodicREPS is not fitted yet: call fit(rollout, mean_init)")
         return check_rng(random_state).multivariate_normal(self.mean_, self.cov_, size=n)

@@ -1,16 +1,21 @@
 """Time-optimal retiming of a joint path within velocity and acceleration limits (toppra).
 
 The waypoints are joined by a C2 cubic spline (clamped: zero path velocity at both ends) over
-the cumulative joint-space distance; toppra (Pham and Pham 2018, TOPP-RA) computes the fastest
-path-velocity profile at ``grid_points`` grid points and the ``ParametrizeConstAccel``
-parametriser turns it into a trajectory. TOPP-RA enforces the acceleration limit only at the grid
-points, so the result is sampled densely and, if a limit is exceeded by more than
-``tolerance``, the limits are scaled down by the violation and the problem solved again (at most
-``max_refinements`` times). Position limits are not part of TOPP-RA: the spline itself is checked
-against them. Failures raise :class:`RetimingError` with the reason.
+the cumulative joint-space distance; toppra (TOPP-RA, [1]_) computes the fastest path-velocity
+profile at ``grid_points`` grid points and the ``ParametrizeConstAccel`` parametriser turns it
+into a trajectory. TOPP-RA enforces the acceleration limit only at the grid points, so the result
+is sampled densely and, if a limit is exceeded by more than ``tolerance``, the limits are scaled
+down by the violation and the problem solved again (at most ``max_refinements`` times). Position
+limits are not part of TOPP-RA: the spline itself is checked against them. Failures raise
+:class:`RetimingError` with the reason (docs/methods.md, section "Time-optimal retiming").
 
-``joint_limits_from_plant`` reads the limits of a Drake ``MultibodyPlant`` by duck typing (this
-package does not import pydrake).
+:func:`joint_limits_from_plant` reads the limits of a Drake ``MultibodyPlant`` by duck typing
+(this package does not import pydrake).
+
+References
+----------
+.. [1] H. Pham, Q.-C. Pham, "A New Approach to Time-Optimal Path Parameterization Based on
+   Reachability Analysis", IEEE Transactions on Robotics 34(3), 2018.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ class RetimedPath:
     trajectory : object
         toppra's parametrised path; ``trajectory(t, order)`` gives q, qd or qdd.
     path_s : ndarray, shape (N,)
-        Path coordinate of each waypoint.
+        Path coordinate of each waypoint (normalised cumulative joint-space distance, 0 to 1).
     scale : float
         Factor (<= 1) the limits were scaled by to keep the dense samples inside them.
     """
@@ -51,13 +56,37 @@ class RetimedPath:
     scale: float
 
     def sample(self, t: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Positions, velocities and accelerations at times ``t`` (shape (T,)) -> each (T, n)."""
+        """Positions, velocities and accelerations at given times.
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Times in seconds, clipped to ``[0, duration]``.
+
+        Returns
+        -------
+        q, qd, qdd : ndarray, shape (T, n)
+            Joint positions (rad), velocities (rad/s) and accelerations (rad/s^2).
+        """
         t = np.clip(check_array(t, "t", ndim=1), 0.0, self.duration)
         return (np.atleast_2d(self.trajectory(t, 0)), np.atleast_2d(self.trajectory(t, 1)),
                 np.atleast_2d(self.trajectory(t, 2)))  # fmt: skip
 
     def sample_uniform(self, dt: float) -> tuple[np.ndarray, ...]:
-        """``t, q, qd, qdd`` on a uniform grid of step ``dt`` including both ends."""
+        """Sample on a uniform time grid that includes both ends.
+
+        Parameters
+        ----------
+        dt : float
+            Largest step in seconds (the grid has ``max(2, ceil(duration / dt) + 1)`` points).
+
+        Returns
+        -------
+        t : ndarray, shape (T,)
+            Times, seconds.
+        q, qd, qdd : ndarray, shape (T, n)
+            As :meth:`sample`.
+        """
         n = max(2, int(np.ceil(self.duration / dt)) + 1)
         t = np.linspace(0.0, self.duration, n)
         return (t, *self.sample(t))
@@ -77,8 +106,16 @@ def joint_limits_from_plant(
 
     Returns
     -------
-    dict with ``position_lower``, ``position_upper``, ``velocity`` and ``acceleration``
-        (symmetric magnitudes for the last two), each shape (n,).
+    dict of str to ndarray
+        ``position_lower``, ``position_upper`` (rad), ``velocity`` (rad/s) and
+        ``acceleration`` (rad/s^2), each shape (n,); the last two are symmetric magnitudes
+        (the smaller of the lower and upper limit's magnitude).
+
+    Raises
+    ------
+    ValueError
+        If the plant has no finite acceleration limit for some joint and
+        ``acceleration_limits`` is not given, or it has the wrong shape.
     """
     v_lo, v_hi = plant.GetVelocityLowerLimits(), plant.GetVelocityUpperLimits()
     a_lo, a_hi = plant.GetAccelerationLowerLimits(), plant.GetAccelerationUpperLimits()
@@ -137,6 +174,38 @@ def retime_joint_path(
     Returns
     -------
     RetimedPath
+        The trajectory, starting and ending at rest.
+
+    Raises
+    ------
+    ValueError
+        On a wrong shape, non-positive limits, too few grid points or repeated waypoints.
+    RetimingError
+        If the spline leaves the position limits, toppra finds no feasible parametrisation, or
+        the limits are still exceeded after ``max_refinements`` refinements.
+
+    References
+    ----------
+    .. [1] H. Pham, Q.-C. Pham, "A New Approach to Time-Optimal Path Parameterization Based on
+       Reachability Analysis", IEEE Transactions on Robotics 34(3), 2018.
+
+    Examples
+    --------
+    Retime three waypoints of a two-joint arm (the first call imports toppra):
+
+    >>> import numpy as np
+    >>> from models.dmp import retime_joint_path
+    >>> waypoints = np.array([[0.0, 0.0], [0.5, 0.2], [1.0, 0.0]])
+    >>> path = retime_joint_path(waypoints, velocity_limits=[1.0, 1.0],
+    ...                          acceleration_limits=[2.0, 2.0], grid_points=200)
+    >>> print(f"{path.duration:.2f} s, scale {path.scale:.2f}")
+    1.53 s, scale 1.00
+    >>> t, q, qd, qdd = path.sample_uniform(0.01)
+    >>> np.round(q[-1], 3) + 0.0, np.round(qd[[0, -1]], 3) + 0.0
+    (array([1., 0.]), array([[0., 0.],
+           [0., 0.]]))
+    >>> bool(np.all(np.abs(qd) <= 1.01) and np.all(np.abs(qdd) <= 2.02))
+    True
     """
     import toppra
     import toppra.algorithm as algo

@@ -5,10 +5,15 @@ arrays in ``w, x, y, z`` order. Two kinds of task frame are used by the DMP sour
 
 - the *object frame*: positions relative to the object pose, so a primitive learned next to one
   box pose replays next to any other box pose, approaching from the same side of the box;
-- the *approach frame* of the thesis (figure 2.4): origin at the start ``s``, ``X`` along the
-  desired approach direction ``a``, ``Y`` perpendicular to ``X`` and pointing from ``s`` towards
-  the goal ``g``, ``Z = X x Y``. A reach expressed in it keeps its approach direction for every
-  start and goal (:func:`approach_frame`).
+- the *approach frame* of the thesis [1]_ (figure 2.4): origin at the start ``s``, ``X`` along
+  the desired approach direction ``a``, ``Y`` perpendicular to ``X`` and pointing from ``s``
+  towards the goal ``g``, ``Z = X x Y``. A reach expressed in it keeps its approach direction
+  for every start and goal (:func:`approach_frame`).
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, chapter 2 (figure 2.4).
 """
 
 from __future__ import annotations
@@ -33,7 +38,18 @@ __all__ = [
 
 
 def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product ``p q`` of quaternions, shapes (..., 4) (broadcast)."""
+    """Hamilton product ``p q`` of quaternions.
+
+    Parameters
+    ----------
+    p, q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z); the leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        The product (the rotation ``q`` followed by ``p`` for unit quaternions).
+    """
     pw, px, py, pz = np.moveaxis(np.asarray(p, dtype=float), -1, 0)
     qw, qx, qy, qz = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
     return np.stack(
@@ -48,14 +64,35 @@ def quat_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
-    """Conjugate (inverse of a unit quaternion), shape (..., 4)."""
+    """Conjugate of quaternions (the inverse of a unit quaternion).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        ``(w, -x, -y, -z)``.
+    """
     return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def quat_log(q: np.ndarray) -> np.ndarray:
-    """Logarithm of unit quaternions, (..., 4) -> (..., 3): half the rotation vector.
+    """Logarithm of unit quaternions: half the rotation vector.
 
     Uses the shorter rotation (``q`` and ``-q`` give the same result).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Unit quaternions (w, x, y, z).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Half the rotation vector (axis times half the angle, rad).
     """
     q = np.asarray(q, dtype=float)
     q = np.where(q[..., :1] < 0.0, -q, q)
@@ -67,7 +104,18 @@ def quat_log(q: np.ndarray) -> np.ndarray:
 
 
 def quat_exp(v: np.ndarray) -> np.ndarray:
-    """Exponential of pure quaternions, (..., 3) -> unit quaternions (..., 4)."""
+    """Exponential of pure quaternions (the inverse of :func:`quat_log`).
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+        Half rotation vectors (rad).
+
+    Returns
+    -------
+    ndarray, shape (..., 4)
+        Unit quaternions (w, x, y, z).
+    """
     v = np.asarray(v, dtype=float)
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     sinc = np.where(n > 1e-12, np.sin(n) / np.maximum(n, 1e-300), 1.0)
@@ -75,7 +123,18 @@ def quat_exp(v: np.ndarray) -> np.ndarray:
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of (not necessarily normalised) quaternions (..., 4)."""
+    """Rotation matrices of quaternions.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions (w, x, y, z), normalised here (must be non-zero).
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        Rotation matrices.
+    """
     q = np.asarray(q, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
@@ -90,7 +149,23 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def quat_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (4,) with ``w >= 0`` of a rotation matrix (3, 3) (Shepperd's method)."""
+    """Unit quaternion of a rotation matrix (Shepperd's method).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation matrix.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        Unit quaternion (w, x, y, z) with ``w >= 0``.
+
+    Raises
+    ------
+    ValueError
+        If ``R`` is not a finite (3, 3) array.
+    """
     R = check_array(R, "R", shape=(3, 3))
     tr = np.trace(R)
     if tr > 0:
@@ -110,7 +185,18 @@ def quat_from_matrix(R: np.ndarray) -> np.ndarray:
 
 
 def pose_inverse(pose: np.ndarray) -> np.ndarray:
-    """Inverse of a pose 7-vector (or (..., 7) array)."""
+    """Inverse of poses.
+
+    Parameters
+    ----------
+    pose : array_like, shape (..., 7)
+        Poses ``[x, y, z, qw, qx, qy, qz]`` (unit quaternions).
+
+    Returns
+    -------
+    ndarray, shape (..., 7)
+        ``X_BA`` for ``X_AB``.
+    """
     pose = np.asarray(pose, dtype=float)
     q_inv = quat_conjugate(pose[..., 3:])
     p_inv = -np.einsum("...ij,...j->...i", quat_to_matrix(q_inv), pose[..., :3])
@@ -118,7 +204,18 @@ def pose_inverse(pose: np.ndarray) -> np.ndarray:
 
 
 def pose_compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Composition ``a * b`` of pose 7-vectors (frames: ``X_AC = X_AB * X_BC``)."""
+    """Composition ``a * b`` of poses (frames: ``X_AC = X_AB * X_BC``).
+
+    Parameters
+    ----------
+    a, b : array_like, shape (..., 7)
+        Poses ``[x, y, z, qw, qx, qy, qz]``; the leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 7)
+        The composed pose (quaternion renormalised).
+    """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     p = a[..., :3] + np.einsum("...ij,...j->...i", quat_to_matrix(a[..., 3:]), b[..., :3])
@@ -127,17 +224,47 @@ def pose_compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def to_frame(points: np.ndarray, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """Express world points (..., 3) in a frame with axes ``R`` (columns) at ``origin``."""
+    """Express world points in a frame with axes ``R`` (columns) at ``origin``.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+        World points.
+    R : ndarray, shape (3, 3)
+        Frame axes as columns, world coordinates.
+    origin : ndarray, shape (3,)
+        Frame origin, world coordinates.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Frame coordinates ``(p - origin) R``.
+    """
     return (np.asarray(points, dtype=float) - origin) @ R
 
 
 def from_frame(points: np.ndarray, R: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`to_frame`: frame coordinates (..., 3) to world points."""
+    """Inverse of :func:`to_frame`: frame coordinates to world points.
+
+    Parameters
+    ----------
+    points : array_like, shape (..., 3)
+        Frame coordinates.
+    R : ndarray, shape (3, 3)
+        Frame axes as columns, world coordinates.
+    origin : ndarray, shape (3,)
+        Frame origin, world coordinates.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        World points ``p R' + origin``.
+    """
     return np.asarray(points, dtype=float) @ R.T + origin
 
 
 def approach_frame(start: object, goal: object, approach: object) -> np.ndarray:
-    """Rotation of the approach frame of figure 2.4 (axes as columns, world coordinates).
+    """Rotation of the thesis' approach frame [1]_ (axes as columns, world coordinates).
 
     Parameters
     ----------
@@ -151,6 +278,26 @@ def approach_frame(start: object, goal: object, approach: object) -> np.ndarray:
     ndarray, shape (3, 3)
         Columns ``X`` (along ``a``), ``Y`` (perpendicular to ``X``, towards ``g`` from ``s``) and
         ``Z = X x Y``. When ``g - s`` is parallel to ``a`` any perpendicular ``Y`` is used.
+
+    Raises
+    ------
+    ValueError
+        If an argument is not a finite (3,) array or ``approach`` is zero.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, figure 2.4.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.dmp import approach_frame
+    >>> R = approach_frame([0.0, 0.0, 0.0], [1.0, 1.0, 0.0], approach=[1.0, 0.0, 0.0])
+    >>> R + 0.0
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]])
     """
     s = check_array(start, "start", shape=(3,))
     g = check_array(goal, "goal", shape=(3,))

@@ -1,19 +1,28 @@
-"""Policy-evaluation baselines of seed 5.3-5.4: LSTD, KTD and DSDP, with NPDP's fit/value API.
+"""Policy-evaluation baselines of the thesis [1]_ (sections 5.3-5.4): LSTD, KTD and DSDP.
 
-All three take ``fit(states (n, d), rewards (n,), next_states (n, d) or (n, m, d),
-terminal=None)`` and ``value(states (k, d)) -> (k,)``; with ``(n, m, d)`` next states the
-next-state features are averaged over the ``m`` samples, and terminal transitions (absorbing,
-value 0) drop the next-state term. Continuous states only (no discrete dimensions).
+All three have NPDP's interface, ``fit(states (n, d), rewards (n,), next_states (n, d) or
+(n, m, d), terminal=None)`` and ``value(states (k, d)) -> (k,)``; with ``(n, m, d)`` next states
+the next-state features are averaged over the ``m`` samples, and terminal transitions
+(absorbing, value 0) drop the next-state term. Continuous states only (no discrete dimensions).
 
 - :class:`LSTD`: least-squares temporal differences with normalised Gaussian RBF features on a
   regular grid, ``theta = (Phi' (Phi - gamma Phi_next) + ridge I)^-1 Phi' r``.
-- :class:`KTD`: kernelised TD in Taylor & Parr's model-based form (ICML 2009): a kernel
-  regression of the reward (regulariser ``Sigma_R``) and of the expected next-state kernel
-  features (``Sigma_P``) give ``(I - gamma (K + Sigma_P)^-1 K') w = (K + Sigma_R)^-1 r``; with
-  ``Sigma_P = Sigma_R = lambda I`` this is ``w = (K + lambda I - gamma K')^-1 r`` (seed 5.3.2
+- :class:`KTD`: kernelised TD in the model-based form of [2]_: a kernel regression of the reward
+  (regulariser ``Sigma_R``) and of the expected next-state kernel features (``Sigma_P``) give
+  ``(I - gamma (K + Sigma_P)^-1 K') w = (K + Sigma_R)^-1 r``; with ``Sigma_P = Sigma_R =
+  lambda I`` this is ``w = (K + lambda I - gamma K')^-1 r`` (the thesis' section 5.3.2 form
   without regularisation: ``(K - gamma K')^-1 r``). ``V(s) = k(s)' w``.
-- :class:`DSDP`: discrete-state DP on a histogram of the state space (seed 5.3.3),
+- :class:`DSDP`: discrete-state DP on a histogram of the state space (thesis section 5.3.3),
   ``v = (I - gamma P)^-1 r`` with empirical bin transition frequencies and mean bin rewards.
+
+See docs/methods.md, section "Baselines".
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, sections 5.3-5.4.
+.. [2] G. Taylor, R. Parr, "Kernelized Value Function Approximation for Reinforcement
+   Learning", ICML 2009.
 """
 
 from __future__ import annotations
@@ -80,7 +89,22 @@ def _per_dim(value, d: int, name: str, *, integer: bool = False) -> np.ndarray:
 
 
 def rbf_features(x: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """Normalised Gaussian RBF features, shape (p, d) -> (p, K); rows sum to one."""
+    """Normalised Gaussian RBF features.
+
+    Parameters
+    ----------
+    x : ndarray, shape (p, d)
+        Points.
+    centres : ndarray, shape (K, d)
+        RBF centres.
+    widths : ndarray, shape (d,)
+        RBF standard deviations, state units.
+
+    Returns
+    -------
+    ndarray, shape (p, K)
+        Features; rows sum to one.
+    """
     logk = -0.5 * np.sum(((x[:, None, :] - centres[None]) / widths) ** 2, axis=2)
     logk -= logk.max(axis=1, keepdims=True)
     k = np.exp(logk)
@@ -95,7 +119,7 @@ class LSTD:
     gamma : float
         Discount in [0, 1).
     n_features : int or sequence of int
-        Grid points per dimension (seed: 15 in 1-D).
+        Grid points per dimension (the thesis [1]_ uses 15 in 1-D).
     width_factor : float
         RBF standard deviation as a multiple of the grid spacing.
     ridge : float
@@ -113,6 +137,26 @@ class LSTD:
         Linear value weights.
     n_features_in_ : int
         State dimension ``d``.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, section 5.3.
+
+    Examples
+    --------
+    The system of the :class:`models.npdp.NPDP` example:
+
+    >>> import numpy as np
+    >>> from models.npdp import LSTD
+    >>> rng = np.random.default_rng(0)
+    >>> states = rng.uniform(0.0, 1.0, (200, 1))
+    >>> next_states = 0.5 + 0.8 * (states - 0.5)  # exact V(s) = 5 + (s - 0.5) / 0.28
+    >>> lstd = LSTD(gamma=0.9, n_features=15).fit(states, states[:, 0], next_states)
+    >>> lstd.centres_.shape
+    (15, 1)
+    >>> np.round(lstd.value(np.array([[0.25], [0.5], [0.75]])), 2)
+    array([4.1 , 5.  , 5.89])
     """
 
     def __init__(self, gamma: float, n_features: int | Sequence[int] = 15, *,
@@ -125,7 +169,29 @@ class LSTD:
         self.bounds = bounds
 
     def fit(self, states, rewards, next_states, terminal=None) -> LSTD:
-        """Fit the linear value weights (shapes as the module docstring)."""
+        """Fit the linear value weights.
+
+        Parameters
+        ----------
+        states : array_like, shape (n, d)
+            Sampled states.
+        rewards : array_like, shape (n,)
+            Reward of each transition.
+        next_states : array_like, shape (n, d) or (n, m, d)
+            One next state per sample, or ``m`` model samples per sample.
+        terminal : array_like of bool, shape (n,) or (n, m), optional
+            True where the transition ends the trial (absorbing, value 0).
+
+        Returns
+        -------
+        LSTD
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters or shapes.
+        """
         states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
         g = _check_gamma(self.gamma)
         n, d = states.shape
@@ -150,7 +216,23 @@ class LSTD:
         return self
 
     def value(self, states) -> np.ndarray:
-        """``V(s)``, shape (k, d) -> (k,)."""
+        """Value ``V(s) = phi(s)' theta`` at query states.
+
+        Parameters
+        ----------
+        states : array_like, shape (k, d)
+            Query states.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Values, in units of the rewards.
+
+        Raises
+        ------
+        RuntimeError
+            If the model is not fitted.
+        """
         if not hasattr(self, "theta_"):
             raise RuntimeError("LSTD is not fitted")
         x = check_array(states, "states", shape=(None, self.n_features_in_))
@@ -158,13 +240,14 @@ class LSTD:
 
 
 class KTD:
-    """Kernelised TD (Taylor & Parr 2009, model-based form) with a Gaussian kernel.
+    """Kernelised TD in the model-based form of [1]_, with a Gaussian kernel.
 
     Parameters
     ----------
     bandwidth : float or array_like, shape (d,)
-        Gaussian kernel standard deviation(s).
+        Gaussian kernel standard deviation(s), state units.
     gamma : float
+        Discount in [0, 1).
     regularization : float
         ``Sigma_R = regularization * I`` (reward regression).
     transition_regularization : float, optional
@@ -179,6 +262,26 @@ class KTD:
     h_ : ndarray, shape (d,)
         Kernel standard deviations, state units.
     n_features_in_ : int
+        State dimension ``d``.
+
+    References
+    ----------
+    .. [1] G. Taylor, R. Parr, "Kernelized Value Function Approximation for Reinforcement
+       Learning", ICML 2009.
+
+    Examples
+    --------
+    The system of the :class:`models.npdp.NPDP` example:
+
+    >>> import numpy as np
+    >>> from models.npdp import KTD
+    >>> rng = np.random.default_rng(0)
+    >>> states = rng.uniform(0.0, 1.0, (200, 1))
+    >>> next_states = 0.5 + 0.8 * (states - 0.5)  # exact V(s) = 5 + (s - 0.5) / 0.28
+    >>> ktd = KTD(bandwidth=0.1, gamma=0.9, regularization=1e-3)
+    >>> ktd = ktd.fit(states, states[:, 0], next_states)
+    >>> np.round(ktd.value(np.array([[0.25], [0.5], [0.75]])), 2)
+    array([4.11, 5.  , 5.89])
     """
 
     def __init__(self, bandwidth: float | Sequence[float], gamma: float, *,
@@ -193,7 +296,23 @@ class KTD:
         return np.exp(-0.5 * np.sum(((a[:, None, :] - b[None]) / self.h_) ** 2, axis=2))
 
     def fit(self, states, rewards, next_states, terminal=None) -> KTD:
-        """Fit the kernel weights (shapes as the module docstring)."""
+        """Fit the kernel weights.
+
+        Parameters
+        ----------
+        states, rewards, next_states, terminal
+            As :meth:`LSTD.fit`.
+
+        Returns
+        -------
+        KTD
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters or shapes.
+        """
         states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
         g = _check_gamma(self.gamma)
         n, d = states.shape
@@ -221,7 +340,23 @@ class KTD:
         return self
 
     def value(self, states) -> np.ndarray:
-        """``V(s) = k(s)' w``, shape (k, d) -> (k,)."""
+        """Value ``V(s) = k(s)' w`` at query states.
+
+        Parameters
+        ----------
+        states : array_like, shape (k, d)
+            Query states.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Values, in units of the rewards.
+
+        Raises
+        ------
+        RuntimeError
+            If the model is not fitted.
+        """
         if not hasattr(self, "weights_"):
             raise RuntimeError("KTD is not fitted")
         x = check_array(states, "states", shape=(None, self.n_features_in_))
@@ -229,7 +364,7 @@ class KTD:
 
 
 class DSDP:
-    """Discrete-state dynamic programming on a regular histogram (seed 5.3.3).
+    """Discrete-state dynamic programming on a regular histogram (thesis section 5.3.3 [1]_).
 
     States outside ``bounds`` fall in the edge bins. A next state (or query) in a bin that holds
     no training state is mapped to the nearest occupied bin (bin-centre distance in units of the
@@ -238,8 +373,9 @@ class DSDP:
     Parameters
     ----------
     gamma : float
+        Discount in [0, 1).
     n_bins : int or sequence of int
-        Bins per dimension (seed: 10).
+        Bins per dimension (the thesis [1]_ uses 10).
     bounds : array_like, shape (2,) or (d, 2), optional
         Histogram range; default the range of the training states.
 
@@ -250,12 +386,35 @@ class DSDP:
     P_ : ndarray, shape (n_occupied, n_occupied)
         Empirical bin transition frequencies (rows sum to one minus the terminal mass).
     bins_ : ndarray of int, shape (d,)
+        Bins per dimension.
     bounds_ : ndarray, shape (d, 2)
+        Histogram range per dimension, state units.
     occupied_bins_ : ndarray of int, shape (n_occupied,)
         Flat indices of the occupied bins.
     lookup_ : ndarray of int, shape (prod(bins_),)
         Nearest occupied bin (index into ``values_``) of every bin.
     n_features_in_ : int
+        State dimension ``d``.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, section 5.3.3.
+
+    Examples
+    --------
+    The system of the :class:`models.npdp.NPDP` example; the histogram is coarse:
+
+    >>> import numpy as np
+    >>> from models.npdp import DSDP
+    >>> rng = np.random.default_rng(0)
+    >>> states = rng.uniform(0.0, 1.0, (200, 1))
+    >>> next_states = 0.5 + 0.8 * (states - 0.5)  # exact V(s) = 5 + (s - 0.5) / 0.28
+    >>> dsdp = DSDP(gamma=0.9, n_bins=10).fit(states, states[:, 0], next_states)
+    >>> dsdp.P_.shape
+    (10, 10)
+    >>> np.round(dsdp.value(np.array([[0.25], [0.5], [0.75]])), 2)
+    array([3.94, 5.55, 6.05])
     """
 
     def __init__(self, gamma: float, n_bins: int | Sequence[int] = 10, *,
@@ -275,7 +434,23 @@ class DSDP:
         return self.lookup_[flat]
 
     def fit(self, states, rewards, next_states, terminal=None) -> DSDP:
-        """Histogram the transitions and solve the tabular Bellman equation."""
+        """Histogram the transitions and solve the tabular Bellman equation.
+
+        Parameters
+        ----------
+        states, rewards, next_states, terminal
+            As :meth:`LSTD.fit`.
+
+        Returns
+        -------
+        DSDP
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters or shapes, or states that span no range in a dimension.
+        """
         states, rewards, ns, w = _check_data(states, rewards, next_states, terminal)
         g = _check_gamma(self.gamma)
         n, d = states.shape
@@ -306,7 +481,23 @@ class DSDP:
         return self
 
     def value(self, states) -> np.ndarray:
-        """Value of each query's (nearest occupied) bin, shape (k, d) -> (k,)."""
+        """Value of each query's bin (the nearest occupied one).
+
+        Parameters
+        ----------
+        states : array_like, shape (k, d)
+            Query states.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Values, in units of the rewards.
+
+        Raises
+        ------
+        RuntimeError
+            If the model is not fitted.
+        """
         if not hasattr(self, "values_"):
             raise RuntimeError("DSDP is not fitted")
         x = check_array(states, "states", shape=(None, self.n_features_in_))

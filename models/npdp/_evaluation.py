@@ -1,4 +1,4 @@
-"""Non-parametric dynamic programming (NPDP, seed 5.3; Kroemer & Peters, NIPS 2011).
+"""Non-parametric dynamic programming (NPDP) policy evaluation [1]_, thesis section 5.3 [2]_.
 
 The system is modelled by a kernel density estimate with a factorised kernel,
 ``p(s, s') = n^-1 sum_i phi(s, s_i) psi(s', s'_i)``; the value function is then the
@@ -8,22 +8,27 @@ Nadaraya-Watson regression ``V(s) = sum_i theta_i phi(s, s_i) / sum_j phi(s, s_j
     P_ij = integral psi(s', s'_i) phi(s', s_j) / sum_k phi(s', s_k) ds'.
 
 ``phi`` is a Gaussian product kernel over the continuous dimensions times a Kronecker delta on
-the discrete dimensions (phase, primitive id; seed 5.5.1). ``psi`` is a Gaussian of bandwidth
-``next_state_bandwidth`` around each next state, or, with ``(n, m, d)`` next states and no
-``next_state_bandwidth``, the empirical distribution of the ``m`` model samples. The integral is
-computed by Gauss-Hermite quadrature (``p_method="quadrature"``), a shared trapezoid grid
-(``"grid"``, see :func:`grid_transition_matrix`), Monte Carlo sampling
-(``"sampling"``) or the cheap closed-form approximation
-``P_ij ~ N(s'_i; s_j, L + L') / sum_k N(s'_i; s_k, L + L')`` (``"approx"``, METHODS.md). Every
-quadrature point's weights are normalised exactly, so the rows of ``P`` sum to one (minus the
-probability of reaching an absorbing terminal state, see ``terminal`` in :meth:`NPDP.fit`).
+the discrete dimensions (phase, primitive id; thesis section 5.5.1). ``psi`` is a Gaussian of
+bandwidth ``next_state_bandwidth`` around each next state, or, with ``(n, m, d)`` next states
+and no ``next_state_bandwidth``, the empirical distribution of the ``m`` model samples. The
+integral is computed by Gauss-Hermite quadrature (``p_method="quadrature"``), a shared trapezoid
+grid (``"grid"``, :func:`models.npdp.grid_transition_matrix`), Monte Carlo sampling
+(``"sampling"``) or a cheap closed-form approximation (``"approx"``). Every quadrature point's
+weights are normalised exactly, so the rows of ``P`` sum to one (minus the probability of
+reaching an absorbing terminal state, see ``terminal`` in :meth:`NPDP.fit`).
 
-For small ``n`` ``P`` is dense and solved directly; for large ``n`` (``solver="sparse"``) the
-kernels are truncated at ``truncate`` bandwidths and ``theta`` comes from matrix-free BiCGSTAB
-(``I - gamma P`` is well conditioned: cond <= (1+gamma)/(1-gamma)). With 1-2 continuous
-dimensions (``p_method="auto"``/``"grid"``) ``P`` stays factored as ``Psi @ W`` on a shared grid
-(:mod:`models.npdp`, memory O(grid nodes x neighbours + n x nodes per psi)); otherwise it is
-a ``scipy.sparse`` CSR matrix from Gauss-Hermite points (memory O(n x neighbours)).
+For small ``n``, ``P`` is dense and solved directly; for large ``n`` (``solver="sparse"``) the
+kernels are truncated at ``truncate`` bandwidths and ``theta`` comes from matrix-free BiCGSTAB.
+With 1-2 continuous dimensions (``p_method="auto"`` or ``"grid"``) ``P`` then stays factored as
+``Psi @ W`` on a shared grid (:mod:`models.npdp._grid`); otherwise it is a ``scipy.sparse`` CSR
+matrix from Gauss-Hermite points. The derivations, the approximation and the memory costs are
+in docs/methods.md, section "Non-parametric dynamic programming".
+
+References
+----------
+.. [1] O. Kroemer, J. Peters, "A Non-Parametric Approach to Dynamic Programming", NIPS 2011.
+.. [2] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, sections 5.3 and 5.5.1.
 """
 
 from __future__ import annotations
@@ -72,7 +77,8 @@ def quadrature_points(
     next_state_bandwidth : ndarray, shape (dc,), or None
         Standard deviations of ``psi`` around each sample; ``None`` = empirical distribution.
     p_method : {"quadrature", "sampling", "approx"}
-        ``"approx"`` uses the samples themselves (the kernel is widened by the caller).
+        Integration rule; ``"approx"`` uses the samples themselves (the kernel is widened by
+        the caller).
     n_quadrature : int
         Gauss-Hermite nodes per continuous dimension, or Monte Carlo samples.
     rng : numpy.random.Generator
@@ -81,8 +87,14 @@ def quadrature_points(
     Returns
     -------
     points : ndarray, shape (n, q, d)
+        Integration points of each ``psi_i`` (``q`` = ``m`` times the points per sample).
     weights : ndarray, shape (q,)
         Non-negative, summing to one.
+
+    Raises
+    ------
+    ValueError
+        If ``"quadrature"`` would need more than 4096 points per sample.
     """
     n, m, d = next_states.shape
     dc = len(continuous_dims)
@@ -113,13 +125,31 @@ def solve_theta(
     P: np.ndarray | sp.csr_matrix | FactoredTransition, rewards: np.ndarray, gamma: float, *,
     tol: float = 1e-10
 ) -> tuple[np.ndarray, int]:
-    """Solve ``(I - gamma P) theta = r``; dense LU or sparse BiCGSTAB.
+    """Solve ``(I - gamma P) theta = r``; dense LU or matrix-free BiCGSTAB.
+
+    Parameters
+    ----------
+    P : ndarray, scipy.sparse matrix or FactoredTransition, shape (n, n)
+        Transition matrix; a dense array is solved by LU, anything else iteratively
+        (GMRES if BiCGSTAB does not converge).
+    rewards : ndarray, shape (n,)
+        Rewards ``r``.
+    gamma : float
+        Discount in [0, 1).
+    tol : float
+        Relative residual tolerance of the iterative solve.
 
     Returns
     -------
     theta : ndarray, shape (n,)
+        The solution, in units of the rewards.
     n_iter : int
         Krylov iterations (0 for the dense solve).
+
+    Raises
+    ------
+    RuntimeError
+        If neither BiCGSTAB nor GMRES converges.
     """
     n = len(rewards)
     if isinstance(P, np.ndarray):
@@ -150,7 +180,7 @@ _FACTORED_MIN_N = 256
 
 
 class NPDP:
-    """Non-parametric dynamic programming policy evaluation (seed 5.3).
+    """Non-parametric dynamic programming policy evaluation [1]_, thesis section 5.3 [2]_.
 
     Parameters
     ----------
@@ -165,15 +195,14 @@ class NPDP:
         Dimensions compared with a Kronecker delta (phase, primitive id).
     p_method : {"auto", "quadrature", "grid", "sampling", "approx"}
         How ``P`` is integrated (module docstring); ``"grid"`` (dense path, 1-3 continuous
-        dimensions) shares one trapezoid grid between all samples and is the fastest;
-        ``"auto"`` uses it for 1-2 continuous dimensions when the grid is small enough, else
-        ``"quadrature"``.
+        dimensions) shares one trapezoid grid between all samples; ``"auto"`` uses it for 1-2
+        continuous dimensions when the grid is small enough, else ``"quadrature"``.
     n_quadrature : int
         Gauss-Hermite nodes per continuous dimension, or Monte Carlo samples.
     solver : {"auto", "dense", "sparse"}
         ``"auto"``: dense up to ``dense_max_n`` samples, sparse beyond; with 1-2 continuous
         dimensions and grid integration the factored sparse path already from 256 samples
-        (it is faster than the dense LU there; ``P_`` is then a ``FactoredTransition``).
+        (``P_`` is then a ``FactoredTransition``).
     dense_max_n : int
         Largest ``n`` solved densely by ``"auto"``.
     truncate : float
@@ -182,11 +211,12 @@ class NPDP:
         What to do with a next state whose discrete values match no training state:
         raise, or treat it as an absorbing terminal state of value 0.
     random_state : int or numpy.random.Generator, optional
-        Seed for ``p_method="sampling"``.
+        Seed or generator of ``p_method="sampling"``.
 
     Attributes
     ----------
     states_ : ndarray, shape (n, d)
+        Training states (the kernel centres).
     theta_ : ndarray, shape (n,)
         Value weights (``theta_i`` is the value of sample i's transition).
     P_ : ndarray, scipy.sparse.csr_matrix or FactoredTransition, shape (n, n)
@@ -197,6 +227,7 @@ class NPDP:
     n_solver_iter_ : int
         Krylov iterations of the sparse solve (0 when dense).
     rewards_ : ndarray, shape (n,)
+        Training rewards.
     space_ : KernelSpace
         The state kernel (continuous bandwidths, discrete codes of ``states_``).
     n_features_in_ : int
@@ -206,6 +237,28 @@ class NPDP:
     -----
     :meth:`load` restores what :meth:`value` needs (``states_``, ``theta_``, ``space_``), not
     ``P_`` or ``rewards_``.
+
+    References
+    ----------
+    .. [1] O. Kroemer, J. Peters, "A Non-Parametric Approach to Dynamic Programming", NIPS 2011.
+    .. [2] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, section 5.3.
+
+    Examples
+    --------
+    Evaluate the policy of a one-dimensional system that contracts towards 0.5 with the reward
+    ``r = s``; the exact value is ``V(s) = 5 + (s - 0.5) / 0.28``:
+
+    >>> import numpy as np
+    >>> from models.npdp import NPDP
+    >>> rng = np.random.default_rng(0)
+    >>> states = rng.uniform(0.0, 1.0, (200, 1))
+    >>> next_states = 0.5 + 0.8 * (states - 0.5)
+    >>> npdp = NPDP(bandwidth=0.05, gamma=0.9).fit(states, states[:, 0], next_states)
+    >>> npdp.solver_, npdp.P_.shape
+    ('dense', (200, 200))
+    >>> np.round(npdp.value(np.array([[0.25], [0.5], [0.75]])), 2)
+    array([4.16, 5.06, 5.92])
     """
 
     def __init__(
@@ -262,7 +315,9 @@ class NPDP:
         Parameters
         ----------
         states : array_like, shape (n, d)
+            Sampled states ``s_i`` (the kernel centres).
         rewards : array_like, shape (n,)
+            Reward ``r_i`` of each transition.
         next_states : array_like, shape (n, d) or (n, m, d)
             One next state per sample, or ``m`` model samples per sample.
         terminal : array_like of bool, shape (n,) or (n, m), optional
@@ -271,7 +326,14 @@ class NPDP:
 
         Returns
         -------
-        self
+        NPDP
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters or shapes, or (with ``unmatched="error"``) a next state
+            whose discrete values match no training state.
         """
         states = check_array(states, "states", ndim=2, min_rows=1)
         n, d = states.shape
@@ -365,7 +427,25 @@ class NPDP:
             raise RuntimeError("NPDP is not fitted: call fit() or load() first")
 
     def weights(self, states: np.ndarray) -> np.ndarray | sp.csr_matrix:
-        """Nadaraya-Watson weights ``phi(s, s_j) / sum_k phi(s, s_k)``, shape (k, n)."""
+        """Nadaraya-Watson weights ``phi(s, s_j) / sum_k phi(s, s_k)`` at query states.
+
+        Parameters
+        ----------
+        states : ndarray, shape (k, d)
+            Query states.
+
+        Returns
+        -------
+        ndarray or scipy.sparse.csr_matrix, shape (k, n)
+            Rows sum to one (sparse and truncated when ``solver_ == "sparse"``).
+
+        Raises
+        ------
+        RuntimeError
+            If the model is not fitted.
+        ValueError
+            On a wrong shape, or a query whose discrete values match no training state.
+        """
         self._check_fitted()
         x = check_array(states, "states", shape=(None, self.n_features_in_))
         if self.solver_ == "sparse":
@@ -374,12 +454,34 @@ class NPDP:
         return normalised_weights(self.space_, x, self.states_, "error", "states")
 
     def value(self, states: np.ndarray) -> np.ndarray:
-        """Value ``V(s)`` at query states, shape (k, d) -> (k,)."""
+        """Value ``V(s)`` at query states.
+
+        Parameters
+        ----------
+        states : ndarray, shape (k, d)
+            Query states.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Values, in units of the rewards.
+        """
         return np.asarray(self.weights(states) @ self.theta_).ravel()
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:
-        """Write the fitted value function (states, theta, kernel) to ``path`` (npz + JSON)."""
+        """Write the fitted value function (states, theta, kernel) to ``path`` (npz + JSON).
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         self._check_fitted()
         arrays = {"states": self.states_, "theta": self.theta_,
                   "bandwidth": self.space_.bandwidth}
@@ -390,7 +492,18 @@ class NPDP:
 
     @classmethod
     def load(cls, path: str | Path) -> NPDP:
-        """Read a value function written by :meth:`save`."""
+        """Read a value function written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            File written by :meth:`save`.
+
+        Returns
+        -------
+        NPDP
+            A model that supports :meth:`weights` and :meth:`value`.
+        """
         arrays, meta = load_model(path, _KIND, _SCHEMA)
         obj = cls(arrays["bandwidth"], meta["gamma"], discrete_dims=meta["discrete_dims"],
                   p_method=meta["p_method"], n_quadrature=meta["n_quadrature"],

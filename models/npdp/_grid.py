@@ -11,6 +11,8 @@ Gaussian integrands) and ``W[g, j]`` the normalised kernel weights at the nodes.
 - :func:`sparse_grid_transition`: ``Psi`` and ``W`` truncated and sparse, kept *factored*
   (:class:`FactoredTransition`): a mat-vec costs ``nnz(Psi) + nnz(W)`` instead of ``nnz(P)``,
   and memory is O(grid nodes x neighbours + n x nodes per psi).
+
+See docs/methods.md, section "Computing P".
 """
 
 from __future__ import annotations
@@ -75,15 +77,26 @@ def grid_transition_matrix(space: KernelSpace, next_states: np.ndarray,
         Weight of each sample in ``psi_i`` (``1/m``, zero for terminal samples).
     next_state_bandwidth : ndarray, shape (dc,)
     centres : ndarray, shape (n, d)
+        Kernel centres (the training states).
     unmatched : {"error", "terminal"}
+        Next states whose discrete values match no centre: raise, or drop them (absorbing).
     spacing : float
         Node spacing as a fraction of ``min(bandwidth, next_state_bandwidth)``.
     max_grid : int
-        Largest allowed number of nodes (raises :class:`GridTooLargeError`).
+        Largest allowed number of nodes.
 
     Returns
     -------
     ndarray, shape (n, n)
+        ``P``; row ``i`` sums to ``point_weights[i]`` summed over the samples that match a
+        centre (one, or less for terminal samples).
+
+    Raises
+    ------
+    GridTooLargeError
+        If the grid would need more than ``max_grid`` nodes.
+    ValueError
+        With ``unmatched="error"``, on a next state that matches no centre.
     """
     n, m, d = next_states.shape
     nsb = next_state_bandwidth
@@ -113,10 +126,19 @@ def grid_transition_matrix(space: KernelSpace, next_states: np.ndarray,
 class FactoredTransition:
     """``P = Psi @ W`` kept factored; behaves like a sparse matrix for ``@`` and ``sum``.
 
-    Attributes
+    Parameters
     ----------
     psi : scipy.sparse.csr_matrix, shape (n, G)
+        ``psi_i`` discretised on the G grid nodes.
     weights : scipy.sparse.csr_matrix, shape (G, n)
+        Normalised kernel weights at the nodes.
+
+    Attributes
+    ----------
+    psi, weights
+        The factors.
+    shape : tuple of int
+        ``(n, n)``.
     """
 
     def __init__(self, psi: sp.csr_matrix, weights: sp.csr_matrix) -> None:
@@ -134,11 +156,31 @@ class FactoredTransition:
         return self.psi @ (self.weights @ x)
 
     def dot(self, x: np.ndarray) -> np.ndarray:
-        """``P @ x``."""
+        """``P @ x``.
+
+        Parameters
+        ----------
+        x : ndarray, shape (n,) or (n, k)
+
+        Returns
+        -------
+        ndarray, shape (n,) or (n, k)
+        """
         return self @ x
 
     def sum(self, axis: int | None = None) -> np.ndarray:
-        """Row sums (``axis=1``), column sums (``axis=0``) or the total."""
+        """Row sums (``axis=1``), column sums (``axis=0``) or the total.
+
+        Parameters
+        ----------
+        axis : {None, 0, 1}
+            Axis to sum over.
+
+        Returns
+        -------
+        ndarray, shape (n,), or float
+            The sums (a float for ``axis=None``).
+        """
         if axis == 1:
             return np.asarray(self.psi @ np.asarray(self.weights.sum(axis=1)).ravel()).ravel()
         if axis == 0:
@@ -146,7 +188,12 @@ class FactoredTransition:
         return float(self.sum(axis=1).sum())
 
     def toarray(self) -> np.ndarray:
-        """Dense ``P`` (small problems only)."""
+        """Dense ``P`` (small problems only).
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+        """
         return (self.psi @ self.weights).toarray()
 
 
@@ -155,10 +202,31 @@ def sparse_grid_transition(space: KernelSpace, next_states: np.ndarray,
                            centres: np.ndarray, unmatched: str, truncate: float, *,
                            spacing: float = 1.0 / 3.0,
                            max_grid: int = 400_000) -> FactoredTransition:
-    """Truncated, factored ``P`` for large ``n`` (arguments as :func:`grid_transition_matrix`).
+    """Truncated, factored ``P`` for large ``n``.
 
     ``psi_i`` is cut at ``truncate`` next-state bandwidths per dimension and the kernel
     weights at ``truncate`` bandwidths (Mahalanobis); both factors are CSR.
+
+    Parameters
+    ----------
+    space, next_states, point_weights, next_state_bandwidth, centres, unmatched, spacing
+        As :func:`grid_transition_matrix`.
+    truncate : float
+        Cut-off in bandwidths.
+    max_grid : int
+        Largest allowed number of nodes per discrete value combination.
+
+    Returns
+    -------
+    FactoredTransition
+        ``P = Psi @ W``, shape (n, n).
+
+    Raises
+    ------
+    GridTooLargeError
+        If the grid would need more than ``max_grid`` nodes.
+    ValueError
+        With ``unmatched="error"``, on a next state that matches no centre.
     """
     n, m, d = next_states.shape
     nsb = next_state_bandwidth

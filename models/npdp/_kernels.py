@@ -34,9 +34,11 @@ class KernelSpace:
     d : int
         State dimension.
     continuous : ndarray of int, shape (dc,)
+        Indices of the continuous dimensions (Gaussian kernel).
     discrete : ndarray of int, shape (dd,)
+        Indices of the discrete dimensions (Kronecker delta), sorted.
     bandwidth : ndarray, shape (dc,)
-        Kernel standard deviations of the continuous dimensions.
+        Kernel standard deviations of the continuous dimensions, state units.
     """
 
     d: int
@@ -49,7 +51,29 @@ class KernelSpace:
     @classmethod
     def build(cls, bandwidth: object, discrete_dims: Sequence[int], d: int,
               name: str) -> KernelSpace:
-        """Validate ``discrete_dims`` against ``d`` and parse ``bandwidth``."""
+        """Validate ``discrete_dims`` against ``d`` and parse ``bandwidth``.
+
+        Parameters
+        ----------
+        bandwidth : float or array_like, shape (dc,) or (d,)
+            Kernel standard deviation(s), > 0 (:meth:`parse_bandwidth`).
+        discrete_dims : sequence of int
+            Distinct indices in [0, d) of the discrete dimensions.
+        d : int
+            State dimension.
+        name : str
+            Argument name of ``bandwidth``, for error messages.
+
+        Returns
+        -------
+        KernelSpace
+            Without discrete codes yet (:meth:`fit_codes`).
+
+        Raises
+        ------
+        ValueError
+            On non-integer, repeated or out-of-range ``discrete_dims`` or a bad bandwidth.
+        """
         try:
             disc = np.asarray(list(discrete_dims), dtype=float)
         except (TypeError, ValueError) as exc:
@@ -68,7 +92,26 @@ class KernelSpace:
         return space
 
     def parse_bandwidth(self, bandwidth: object, name: str) -> np.ndarray:
-        """Scalar, ``(d_continuous,)`` or ``(d,)`` (discrete entries ignored) -> ``(dc,)``."""
+        """Bandwidths of the continuous dimensions.
+
+        Parameters
+        ----------
+        bandwidth : float or array_like, shape (dc,) or (d,)
+            A scalar, one value per continuous dimension, or one per dimension (the discrete
+            entries are ignored); > 0.
+        name : str
+            Argument name, for the error message.
+
+        Returns
+        -------
+        ndarray, shape (dc,)
+            Standard deviations, state units.
+
+        Raises
+        ------
+        ValueError
+            On a non-positive value or a wrong shape.
+        """
         bw = check_positive(bandwidth, name)
         dc = len(self.continuous)
         if bw.ndim == 0:
@@ -81,14 +124,30 @@ class KernelSpace:
                          f"got shape {bw.shape}")
 
     def widened(self, bandwidth: np.ndarray) -> KernelSpace:
-        """A copy with another bandwidth (same discrete codes)."""
+        """A copy with another bandwidth (same discrete codes).
+
+        Parameters
+        ----------
+        bandwidth : ndarray, shape (dc,)
+            New standard deviations.
+
+        Returns
+        -------
+        KernelSpace
+            The copy.
+        """
         return replace(self, bandwidth=np.asarray(bandwidth, dtype=float))
 
     # --------------------------------------------------------------- discrete codes
     def fit_codes(self, centres: np.ndarray) -> None:
-        """Learn the discrete value combinations present in the kernel centres, shape (n, d).
+        """Learn the discrete value combinations present in the kernel centres.
 
         Nothing else is learned, so a saved model rebuilds its codes from its saved centres.
+
+        Parameters
+        ----------
+        centres : ndarray, shape (n, d)
+            Kernel centres (the training states).
         """
         self._values = [np.unique(centres[:, k]) for k in self.discrete]
         self._keys = np.unique(self._raw_keys(centres))
@@ -105,7 +164,19 @@ class KernelSpace:
         return key
 
     def codes(self, x: np.ndarray) -> np.ndarray:
-        """Index of each row's discrete value combination among the centres'; -1 if unseen."""
+        """Index of each row's discrete value combination among the centres'.
+
+        Parameters
+        ----------
+        x : ndarray, shape (p, d)
+            Points.
+
+        Returns
+        -------
+        ndarray of int, shape (p,)
+            Code per row; -1 for a combination no centre has (0 for all rows without discrete
+            dimensions).
+        """
         if len(self.discrete) == 0:
             return np.zeros(len(x), dtype=np.int64)
         raw = self._raw_keys(x)
@@ -115,7 +186,18 @@ class KernelSpace:
         return out
 
     def scaled(self, x: np.ndarray) -> np.ndarray:
-        """Continuous coordinates divided by the bandwidth, shape (p, dc)."""
+        """Continuous coordinates divided by the bandwidth.
+
+        Parameters
+        ----------
+        x : ndarray, shape (p, d)
+            Points.
+
+        Returns
+        -------
+        ndarray, shape (p, dc)
+            Dimensionless coordinates.
+        """
         return x[:, self.continuous] / self.bandwidth
 
 
@@ -164,6 +246,16 @@ def normalised_weights(space: KernelSpace, x: np.ndarray, centres: np.ndarray,
         Argument name for error messages.
     row_scale : ndarray, shape (p,), optional
         Multiply each normalised row by this weight (quadrature weights).
+
+    Returns
+    -------
+    ndarray, shape (p, n)
+        The weights (times ``row_scale``).
+
+    Raises
+    ------
+    ValueError
+        With ``unmatched="error"``, if a row's discrete values match no centre.
     """
     K = _log_kernel(space, x, centres)
     mx = K.max(axis=1)
@@ -172,7 +264,7 @@ def normalised_weights(space: KernelSpace, x: np.ndarray, centres: np.ndarray,
     mx[lost] = 0.0
     mismatch = np.isneginf(K) if len(space.discrete) else None
     K -= mx[:, None]
-    # floor relative to the row maximum: exp never returns subnormals (10-100x slower BLAS)
+    # floor relative to the row maximum: exp never returns subnormals (they slow BLAS down)
     np.maximum(K, _LOG_FLOOR, out=K)
     if mismatch is not None:
         K[mismatch] = -np.inf
@@ -211,6 +303,13 @@ def sparse_normalised_weights(
     Returns
     -------
     scipy.sparse.csr_matrix, shape (p // row_groups, n)
+        Summed, weighted rows; rows with no centre inside the cut get the exact dense weights.
+
+    Raises
+    ------
+    ValueError
+        If ``p`` is not a multiple of ``row_groups``, or (with ``unmatched="error"``) a row's
+        discrete values match no centre.
     """
     p, n = len(x), len(centres)
     if p % row_groups:

@@ -1,8 +1,9 @@
 """Per-phase linear-Gaussian autoregressive dynamics: likelihoods and weighted least squares.
 
 Phase ``k`` predicts ``s_{t+1} = Theta_k x_t + noise``, ``noise ~ N(0, Sigma_k)``, with the
-regressor ``x_t = [s_t, a_t, 1]`` and ``Theta_k = [A_k B_k c_k]`` of shape (ds, ds + da + 1).
-Pure numpy.
+regressor ``x_t = [s_t, a_t, 1]`` (or only some state columns of ``s_t``, see
+``regressor_columns`` of :class:`models.phase.STARHMM`) and ``Theta_k = [A_k B_k c_k]`` of shape
+(ds, D), ``D = ds + da + 1`` with all state columns. Pure numpy.
 """
 
 from __future__ import annotations
@@ -18,13 +19,43 @@ _LOG_2PI = np.log(2.0 * np.pi)
 
 
 def regressors(states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """``[s_t, a_t, 1]`` for t = 0..T-2, shape (T-1, ds + da + 1)."""
+    """Autoregression regressors ``[s_t, a_t, 1]`` for t = 0..T-2.
+
+    Parameters
+    ----------
+    states : ndarray, shape (T, ds)
+    actions : ndarray, shape (T, da)
+        ``actions[t]`` drives ``states[t] -> states[t+1]``; the last one is unused.
+
+    Returns
+    -------
+    ndarray, shape (T-1, ds + da + 1)
+        One regressor per step.
+    """
     m = len(states) - 1
     return np.hstack([states[:-1], actions[:-1], np.ones((m, 1))])
 
 
 def whitening(covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse Cholesky factors (K, ds, ds) and log-determinants (K,) of the covariances."""
+    """Inverse Cholesky factors and log-determinants of covariance matrices.
+
+    Parameters
+    ----------
+    covariances : ndarray, shape (K, ds, ds)
+        Symmetric positive definite.
+
+    Returns
+    -------
+    chol_inv : ndarray, shape (K, ds, ds)
+        ``L_k^-1`` with ``Sigma_k = L_k L_k'``, so ``|L_k^-1 r|^2 = r' Sigma_k^-1 r``.
+    log_det : ndarray, shape (K,)
+        ``log det Sigma_k``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If a covariance is not positive definite.
+    """
     chol = np.linalg.cholesky(covariances)
     return np.linalg.inv(chol), 2.0 * np.log(np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1)
 
@@ -32,7 +63,24 @@ def whitening(covariances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def log_likelihoods_whitened(
     x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, chol_inv: np.ndarray, log_det: np.ndarray
 ) -> np.ndarray:
-    """:func:`log_likelihoods` with precomputed :func:`whitening` (the online filter's path)."""
+    """:func:`log_likelihoods` with a precomputed :func:`whitening` of the covariances.
+
+    Parameters
+    ----------
+    x : ndarray, shape (..., D)
+        Regressors.
+    y : ndarray, shape (..., ds)
+        Next states.
+    dynamics : ndarray, shape (K, ds, D)
+        ``Theta_k`` per phase.
+    chol_inv, log_det : ndarray, shapes (K, ds, ds) and (K,)
+        From :func:`whitening`.
+
+    Returns
+    -------
+    ndarray, shape (..., K)
+        ``log N(y; Theta_k x, Sigma_k)`` in nats.
+    """
     n_phases, ds, dim = dynamics.shape
     mean = (x.reshape(-1, dim) @ dynamics.reshape(n_phases * ds, dim).T).reshape(-1, n_phases, ds)
     resid = y.reshape(-1, 1, ds) - mean
@@ -54,7 +102,9 @@ def log_likelihoods(x: np.ndarray, y: np.ndarray, dynamics: np.ndarray, covarian
     y : ndarray, shape (..., ds)
         Next states ``s_{t+1}``.
     dynamics : ndarray, shape (K, ds, D)
-    covariances : ndarray, shape (K, ds, ds), symmetric positive definite.
+        ``Theta_k`` per phase.
+    covariances : ndarray, shape (K, ds, ds)
+        ``Sigma_k`` per phase, symmetric positive definite.
 
     Returns
     -------
@@ -75,7 +125,9 @@ def fit_weighted(
     Parameters
     ----------
     x : ndarray, shape (M, D)
+        Regressors of the M steps.
     y : ndarray, shape (M, ds)
+        Next states.
     weights : ndarray, shape (M, K)
         Responsibility of phase k for sample m (``gamma_{t+1}(k)``).
     reg : float
@@ -91,7 +143,9 @@ def fit_weighted(
     Returns
     -------
     dynamics : ndarray, shape (K, ds, D)
+        ``Theta_k`` per phase.
     covariances : ndarray, shape (K, ds, ds)
+        Weighted residual covariances plus ``reg I``, symmetrised.
     totals : ndarray, shape (K,)
         Total weight per phase (phases with ~0 weight should keep their old parameters).
     """
@@ -132,11 +186,18 @@ def level_log_likelihoods(
     Parameters
     ----------
     states : ndarray, shape (N, ds)
+        States to score.
     dynamics : ndarray, shape (K, ds, D)
         ``Theta_k``; the last column is the bias ``c_k``.
     covariances : ndarray, shape (K, ds, ds)
+        ``Sigma_k`` per phase.
     columns : ndarray of int, shape (dl,)
-        Zeros (N, K) when empty.
+        The level columns.
+
+    Returns
+    -------
+    ndarray, shape (N, K)
+        Log-densities in nats; zeros when ``columns`` is empty.
     """
     if not len(columns):
         return np.zeros((len(states), dynamics.shape[0]))

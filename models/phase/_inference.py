@@ -1,9 +1,10 @@
 """Log-space inference for input-output HMMs with time-varying transition matrices.
 
-Pure numpy core shared by :class:`models.phase.STARHMM` and the online
-``PhaseEstimator``. Several sequences are processed at once: they are padded to a common
-length and stacked along a leading batch axis, so the (unavoidable) Python loop runs over
-time steps only, not over sequences.
+Pure numpy core of :class:`models.phase.STARHMM` (fitting, filtering, smoothing, Viterbi and
+the transition pruning); :class:`models.phase.OnlinePhaseFilter` runs a precomputed version of
+:func:`filter_step` one step at a time. Several sequences are processed at once: they are padded
+to a common length and stacked along a leading batch axis, so the (unavoidable) Python loop runs
+over time steps only, not over sequences.
 
 Conventions (every function here)
 ---------------------------------
@@ -18,8 +19,8 @@ For a batch of ``N`` sequences of (padded) length ``T`` with ``K`` hidden phases
   ``log_trans`` to the log identity (0 on the diagonal, -inf elsewhere) and ``log_emit`` to 0;
   then the messages are carried unchanged and contribute nothing to the likelihood.
 
-All messages are kept as log-probabilities normalised at every step (log-sum-exp), so a
-100 000-step sequence neither underflows nor drifts.
+All messages are kept as log-probabilities normalised at every step (log-sum-exp), so very
+long sequences neither underflow nor drift (docs/methods.md, section "Inference").
 """
 
 from __future__ import annotations
@@ -38,7 +39,20 @@ __all__ = [
 
 
 def logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
-    """Numerically stable ``log(sum(exp(x), axis))``; all -inf along ``axis`` gives -inf."""
+    """Numerically stable ``log(sum(exp(x), axis))``.
+
+    Parameters
+    ----------
+    x : ndarray
+        Log-values; ``-inf`` entries are allowed.
+    axis : int
+        Axis to reduce.
+
+    Returns
+    -------
+    ndarray
+        ``x`` reduced over ``axis``; ``-inf`` where every entry along ``axis`` is ``-inf``.
+    """
     m = np.max(x, axis=axis, keepdims=True)
     m = np.where(np.isfinite(m), m, 0.0)
     with np.errstate(divide="ignore"):
@@ -47,7 +61,18 @@ def logsumexp(x: np.ndarray, axis: int) -> np.ndarray:
 
 
 def pad_identity(n_phases: int) -> np.ndarray:
-    """Log identity transition matrix (K, K) used on padded steps."""
+    """Log identity transition matrix, used on padded steps.
+
+    Parameters
+    ----------
+    n_phases : int
+        K.
+
+    Returns
+    -------
+    ndarray, shape (K, K)
+        0 on the diagonal, ``-inf`` elsewhere.
+    """
     eye = np.full((n_phases, n_phases), -np.inf)
     np.fill_diagonal(eye, 0.0)
     return eye
@@ -88,8 +113,11 @@ def forward(
     Parameters
     ----------
     log_pi : ndarray, shape (K,) or (N, K)
+        Log initial phase distribution (module docstring).
     log_trans : ndarray, shape (N, T-1, K, K)
+        Log transition matrices per step.
     log_emit : ndarray, shape (N, T-1, K)
+        Log emission of ``s_{t+1}`` per step and phase.
 
     Returns
     -------
@@ -113,6 +141,13 @@ def forward(
 def backward(log_trans: np.ndarray, log_emit: np.ndarray) -> np.ndarray:
     """Backward messages, normalised at every step (only ratios over phases matter).
 
+    Parameters
+    ----------
+    log_trans : ndarray, shape (N, T-1, K, K)
+        Log transition matrices per step.
+    log_emit : ndarray, shape (N, T-1, K)
+        Log emission of ``s_{t+1}`` per step and phase.
+
     Returns
     -------
     log_beta : ndarray, shape (N, T, K)
@@ -131,6 +166,11 @@ def posteriors(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Forward-backward smoothing.
 
+    Parameters
+    ----------
+    log_pi, log_trans, log_emit
+        As :func:`forward`.
+
     Returns
     -------
     gamma : ndarray, shape (N, T, K)
@@ -139,6 +179,7 @@ def posteriors(
         p(z_t = i, z_{t+1} = j | whole sequence); each (i, j) block sums to 1 (padded steps
         hold the carried-over diagonal; mask them with the sequence lengths).
     log_lik : ndarray, shape (N,)
+        Log-likelihood of each sequence, nats (as :func:`forward`).
     """
     log_alpha, log_lik = forward(log_pi, log_trans, log_emit)
     log_beta = backward(log_trans, log_emit)
@@ -158,9 +199,15 @@ def viterbi(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Most likely phase sequences (max-product in log space).
 
+    Parameters
+    ----------
+    log_pi, log_trans, log_emit
+        As :func:`forward`.
+
     Returns
     -------
     paths : ndarray of int, shape (N, T)
+        Best phase sequence per sequence (padded steps repeat the last phase).
     log_prob : ndarray, shape (N,)
         Log joint probability of each best path with the observations.
     """

@@ -1,7 +1,8 @@
-"""Initial phase labels for EM on phase models (k-means, contact patterns, contact kernel,
-segments, random).
+"""Initial phase labels for EM on phase models.
 
-Each function returns one (T,) int label array per sequence, values in [0, K). Pure numpy/scipy.
+The methods of :data:`INIT_METHODS`: k-means on the steps, contact patterns, kernel k-medoids
+of contact distributions, equal segments and random blocks. Each function returns one (T,) int
+label array per sequence, values in [0, K). Pure numpy/scipy.
 """
 
 from __future__ import annotations
@@ -19,7 +20,35 @@ INIT_METHODS = ("kmeans", "contacts", "kernel", "segments", "random")
 
 def initial_labels(init, seqs: list, k: int, rng: np.random.Generator, restart: int,
                    contact_columns=None) -> list[np.ndarray]:
-    """Labels for one EM restart; ``init`` is a method name or one label array per sequence."""
+    """Initial phase labels for one EM restart.
+
+    Parameters
+    ----------
+    init : str or list of ndarray
+        One of :data:`INIT_METHODS`, or one (T,) int label array per sequence.
+    seqs : list of tuple
+        Checked ``(states, actions[, features])`` sequences.
+    k : int
+        Number of phases K.
+    rng : numpy.random.Generator
+        Random numbers of the stochastic methods and of the perturbations.
+    restart : int
+        Restart index; restarts > 0 perturb the deterministic initialisations (given labels,
+        ``"contacts"``, ``"segments"``) with :func:`perturb_labels`.
+    contact_columns : sequence of int, optional
+        Feature columns of ``"contacts"`` and ``"kernel"`` (see :class:`models.phase.STARHMM`).
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence, values in [0, K).
+
+    Raises
+    ------
+    ValueError
+        If given labels have the wrong number or lengths or lie outside [0, K), or the contact
+        columns are out of range.
+    """
     feats = [q[2] if len(q) == 3 else q[0] for q in seqs]
     if not isinstance(init, str):
         labels = [check_array(lab, "init labels", ndim=1, dtype=int) for lab in init]
@@ -51,9 +80,34 @@ def contact_kernel_labels(features: list[np.ndarray], starts: list[int], k: int,
 
     Each step's contact state is the set of 15-number contact distributions starting at the
     feature columns ``starts``; two steps are compared with the product over pairs of the
-    normalised contact-distribution kernel (``models.contact_kernel``, PSD, 1 for identical
+    normalised contact-distribution kernel (:mod:`models.contact_kernel`, PSD, 1 for identical
     states). Medoids are found on a random subsample of ``n_sub`` steps (distance
     ``2 - 2 k``, k-means++-style seeding), then every step joins its most similar medoid.
+
+    Parameters
+    ----------
+    features : list of ndarray, shape (T, df)
+        Features of each sequence.
+    starts : list of int
+        First column of each 15-number contact distribution.
+    k : int
+        Number of phases K.
+    rng : numpy.random.Generator
+        Subsample and seeding.
+    n_sub : int
+        Steps used to find the medoids.
+    n_iter : int
+        Largest number of k-medoids iterations.
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence.
+
+    Raises
+    ------
+    ValueError
+        If a contact distribution does not fit in the feature columns.
     """
     from models.contact_kernel import contact_gram_from_vectors
 
@@ -89,8 +143,23 @@ def contact_kernel_labels(features: list[np.ndarray], starts: list[int], k: int,
 
 
 def kmeans_labels(states: list[np.ndarray], k: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """k-means (k-means++ seeding) on standardised ``[s_t, s_{t+1} - s_t]``; label of step t+1,
-    the first step copies the second."""
+    """k-means (k-means++ seeding) on standardised ``[s_t, s_{t+1} - s_t]``.
+
+    Parameters
+    ----------
+    states : list of ndarray, shape (T, ds)
+        States of each sequence.
+    k : int
+        Number of phases K.
+    rng : numpy.random.Generator
+        Seeding of the k-means.
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence: the cluster of the step ``t -> t+1`` labels step
+        ``t+1``; the first step copies the second.
+    """
     data = np.vstack([np.hstack([s[:-1], np.diff(s, axis=0)]) for s in states])
     scale = data.std(axis=0)
     data = data / np.where(scale > 0, scale, 1.0)
@@ -100,8 +169,30 @@ def kmeans_labels(states: list[np.ndarray], k: int, rng: np.random.Generator) ->
 
 
 def contact_pattern_labels(features: list[np.ndarray], columns: list[int], k: int):
-    """Label each step by its contact-flag pattern ``features[:, columns] > 0.5``; the K most
-    frequent patterns are phases, rarer ones join the nearest frequent one (Hamming)."""
+    """Label each step by its contact-flag pattern ``features[:, columns] > 0.5``.
+
+    The K most frequent patterns are the phases (most frequent first); rarer ones join the
+    nearest frequent one (Hamming distance).
+
+    Parameters
+    ----------
+    features : list of ndarray, shape (T, df)
+        Features of each sequence.
+    columns : list of int
+        Feature columns holding contact-active flags.
+    k : int
+        Number of phases K.
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence.
+
+    Raises
+    ------
+    ValueError
+        If a column is out of range.
+    """
     pats = []
     for f in features:
         if max(columns) >= f.shape[1] or min(columns) < -f.shape[1]:
@@ -113,12 +204,40 @@ def contact_pattern_labels(features: list[np.ndarray], columns: list[int], k: in
 
 
 def segment_labels(lengths: list[int], k: int) -> list[np.ndarray]:
-    """K equal consecutive segments per sequence (suits left-to-right phase chains)."""
+    """K equal consecutive segments per sequence (suits left-to-right phase chains).
+
+    Parameters
+    ----------
+    lengths : list of int
+        Length T of each sequence.
+    k : int
+        Number of phases K.
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence, non-decreasing from 0 to K-1.
+    """
     return [np.minimum(np.arange(n) * k // n, k - 1) for n in lengths]
 
 
 def random_block_labels(lengths: list[int], k: int, rng: np.random.Generator):
-    """About 2K random blocks per sequence with random labels."""
+    """About 2K random blocks per sequence with random labels.
+
+    Parameters
+    ----------
+    lengths : list of int
+        Length T (>= 2) of each sequence.
+    k : int
+        Number of phases K.
+    rng : numpy.random.Generator
+        Block boundaries and labels.
+
+    Returns
+    -------
+    list of ndarray of int
+        One (T,) label array per sequence.
+    """
     out = []
     for n in lengths:
         cuts = np.sort(rng.choice(np.arange(1, n), size=min(k * 2, n - 1), replace=False))
@@ -130,7 +249,22 @@ def random_block_labels(lengths: list[int], k: int, rng: np.random.Generator):
 
 
 def perturb_labels(labels: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Relabel three random blocks of n/15 steps each (restart diversity)."""
+    """Relabel three random blocks of ``T // 15`` steps (at least one) each (restart diversity).
+
+    Parameters
+    ----------
+    labels : ndarray of int, shape (T,)
+        Labels of one sequence (not modified).
+    k : int
+        Number of phases K.
+    rng : numpy.random.Generator
+        Block positions and new labels.
+
+    Returns
+    -------
+    ndarray of int, shape (T,)
+        The perturbed copy.
+    """
     out = labels.copy()
     n = len(out)
     for _ in range(3):

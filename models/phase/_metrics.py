@@ -30,6 +30,23 @@ def match_phases(true: np.ndarray, pred: np.ndarray, n_true: int, n_pred: int) -
     ndarray of int, shape (n_pred,)
         ``mapping[p]`` is the true label of learned phase p (-1 if unmatched when
         n_pred > n_true).
+
+    Raises
+    ------
+    ValueError
+        If ``true`` and ``pred`` are not integer vectors of the same length.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.phase import match_phases, matched_accuracy
+    >>> true = np.array([0, 0, 1, 1, 2, 2])
+    >>> pred = np.array([2, 2, 0, 0, 1, 0])
+    >>> mapping = match_phases(true, pred, 3, 3)
+    >>> mapping
+    array([1, 2, 0])
+    >>> print(f"{matched_accuracy(true, pred, mapping):.3f}")
+    0.833
     """
     true = check_array(true, "true", ndim=1, dtype=int)
     pred = check_array(pred, "pred", ndim=1, dtype=int)
@@ -44,7 +61,20 @@ def match_phases(true: np.ndarray, pred: np.ndarray, n_true: int, n_pred: int) -
 
 
 def matched_accuracy(true: np.ndarray, pred: np.ndarray, mapping: np.ndarray) -> float:
-    """Fraction of steps whose mapped learned label equals the true label."""
+    """Fraction of steps whose mapped learned label equals the true label.
+
+    Parameters
+    ----------
+    true, pred : array_like of int, shape (T,)
+        True and learned labels.
+    mapping : array_like of int, shape (n_pred,)
+        From :func:`match_phases`.
+
+    Returns
+    -------
+    float
+        Accuracy in [0, 1].
+    """
     true = np.asarray(true, dtype=int)
     return float(np.mean(np.asarray(mapping)[np.asarray(pred, dtype=int)] == true))
 

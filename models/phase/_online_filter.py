@@ -2,8 +2,9 @@
 
 Everything that does not change between steps is precomputed: the block-diagonal whitening of
 all phases' residuals is folded into two matrices, so one step is two small matrix-vector
-products, one transition matrix and a log-sum-exp (~40 us in Python). The result equals a row
-of :meth:`models.phase.STARHMM.filter` to rounding. Pure numpy; read-only after construction.
+products, one transition matrix and a log-sum-exp (docs/methods.md, section "Online filter").
+The result equals a row of :meth:`models.phase.STARHMM.filter` to rounding. Pure numpy;
+read-only after construction.
 """
 
 from __future__ import annotations
@@ -27,6 +28,46 @@ class OnlinePhaseFilter:
     ----------
     model : STARHMM
         A fitted model (or :class:`models.phase.ARHMM`).
+
+    Attributes
+    ----------
+    n_phases, n_states, n_actions, n_features : int
+        Sizes K, ds, da and df of the model (``n_features`` is 0 without separate features).
+    uses_features : bool
+        Whether :meth:`step` needs ``prev_features``.
+    log_startprob : ndarray, shape (K,)
+        ``log p(z_0)``, the usual prior for :meth:`first`.
+
+    Raises
+    ------
+    ValueError
+        If ``model`` is not fitted.
+
+    Examples
+    --------
+    Filter a sequence step by step and compare with the batch filter:
+
+    >>> import numpy as np
+    >>> from models.phase import STARHMM, OnlinePhaseFilter
+    >>> rng = np.random.default_rng(0)
+    >>> def push(n_steps=30):
+    ...     # 1-D push: the state follows the action until a wall at s = 1 blocks it
+    ...     actions = rng.uniform(0.02, 0.08, (n_steps, 1))
+    ...     s = [rng.uniform(0.0, 0.2)]
+    ...     for a in actions[:-1, 0]:
+    ...         s.append((s[-1] + a if s[-1] < 1.0 else s[-1]) + rng.normal(0.0, 0.005))
+    ...     return np.array(s)[:, None], actions
+    >>> sequences = [push() for _ in range(5)]
+    >>> model = STARHMM(2, n_restarts=1, random_state=0).fit(sequences)
+    >>> states, actions = sequences[0]
+    >>> online = OnlinePhaseFilter(model)
+    >>> belief = online.first(online.log_startprob, states[0])
+    >>> for t in range(len(states) - 1):
+    ...     belief = online.step(belief, states[t], actions[t], None, states[t + 1])
+    >>> np.round(np.exp(belief), 3) + 0.0
+    array([0., 1.])
+    >>> bool(np.allclose(np.exp(belief), model.filter(states, actions)[-1]))
+    True
     """
 
     def __init__(self, model: STARHMM) -> None:
@@ -64,9 +105,28 @@ class OnlinePhaseFilter:
         self._initial_log_likelihood = model.initial_log_likelihood
 
     def first(self, log_prior: np.ndarray, state: np.ndarray) -> np.ndarray:
-        """Normalised log belief at t = 0 from the prior (K,) and the first state (ds,): the
-        prior times the first state's emission through the model's level columns (row 0 of
-        :meth:`STARHMM.filter`)."""
+        """Normalised log belief at t = 0.
+
+        The prior times the first state's emission through the model's level columns (row 0
+        of :meth:`models.phase.STARHMM.filter` when ``log_prior`` is ``log_startprob``).
+
+        Parameters
+        ----------
+        log_prior : ndarray, shape (K,)
+            Log prior over the phases (need not be normalised).
+        state : ndarray, shape (ds,)
+            The first state.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Normalised log belief.
+
+        Raises
+        ------
+        ValueError
+            If the first state is impossible under every phase.
+        """
         post = log_prior + self._initial_log_likelihood(np.asarray(state, float)[None, :])[0]
         top = post.max()
         if not np.isfinite(top):
@@ -74,7 +134,18 @@ class OnlinePhaseFilter:
         return post - (np.log(np.exp(post - top).sum()) + top)
 
     def log_transitions(self, phi: np.ndarray) -> np.ndarray:
-        """Log transition matrix (K, K) for transition features ``phi`` (P,) (bias last)."""
+        """Log transition matrix for one step.
+
+        Parameters
+        ----------
+        phi : ndarray, shape (P,)
+            Standardised transition features, bias last.
+
+        Returns
+        -------
+        ndarray, shape (K, K)
+            ``log p(z_{t+1} = j | z_t = i, phi)``; rows are normalised.
+        """
         k = self.n_phases
         act = self._exit_w @ phi
         log_exit = np.where(self._can_exit, -np.logaddexp(0.0, -act), -np.inf)
@@ -96,7 +167,26 @@ class OnlinePhaseFilter:
         prev_features: np.ndarray | None,
         state: np.ndarray,
     ) -> np.ndarray:
-        """Normalised log belief at t+1 from the one at t, shape (K,)."""
+        """Normalised log belief at t+1 from the one at t.
+
+        Parameters
+        ----------
+        log_belief : ndarray, shape (K,)
+            Normalised log belief at t.
+        prev_state : ndarray, shape (ds,)
+            State at t.
+        prev_action : ndarray, shape (da,)
+            Action at t (drives ``prev_state -> state``).
+        prev_features : ndarray, shape (df,) or None
+            Features at t; None uses ``prev_state`` (models fit without features).
+        state : ndarray, shape (ds,)
+            State at t+1.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Normalised log belief at t+1.
+        """
         x = np.concatenate((prev_state[self.regressor_columns], prev_action, self._one))
         white = (self._m_state @ state - self._m_x @ x).reshape(self.n_phases, -1)
         log_emit = self._emit_const - 0.5 * np.einsum("kd,kd->k", white, white)

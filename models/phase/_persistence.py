@@ -25,7 +25,25 @@ _FITTED = ("n_states_in_", "n_actions_in_", "n_features_in_", "uses_features_",
 
 
 def save_phase_model(model, path: str | Path) -> Path:
-    """Write a fitted :class:`models.phase.STARHMM` (or ARHMM) to ``path`` (``.npz``)."""
+    """Write a fitted :class:`models.phase.STARHMM` (or ARHMM) to ``path``.
+
+    Parameters
+    ----------
+    model : STARHMM
+        A fitted model. Its feature map, if any, is recorded as ``module:qualname``.
+    path : str or Path
+        Target file (npz + JSON metadata, :mod:`models.persistence`).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        If the model is not fitted.
+    """
     if not hasattr(model, "dynamics_"):
         raise ValueError(f"this {type(model).__name__} is not fitted yet: call fit first")
     fmap = model.feature_map
@@ -47,8 +65,29 @@ def save_phase_model(model, path: str | Path) -> Path:
 
 
 def load_phase_model(cls, path: str | Path, feature_map: Callable | None = None):
-    """Read a model written by :func:`save_phase_model` as an instance of ``cls`` (STARHMM
-    reads both classes; ARHMM only ARHMM files); ``feature_map`` overrides the recorded one."""
+    """Read a model written by :func:`save_phase_model` as an instance of ``cls``.
+
+    Parameters
+    ----------
+    cls : type
+        :class:`models.phase.STARHMM` (reads both classes) or :class:`models.phase.ARHMM`
+        (reads ARHMM files only).
+    path : str or Path
+        File written by :func:`save_phase_model`.
+    feature_map : callable, optional
+        Overrides the recorded feature map.
+
+    Returns
+    -------
+    STARHMM
+        The fitted model (``history_`` is empty).
+
+    Raises
+    ------
+    ValueError
+        On a wrong kind or schema, an ARHMM asked for a STARHMM file, or a recorded feature map
+        that cannot be re-imported.
+    """
     arrays, meta = load_model(path, KIND, SCHEMA)
     if feature_map is None and meta["feature_map"] is not None:
         feature_map = _import_callable(meta["feature_map"])
@@ -75,7 +114,18 @@ def load_phase_model(cls, path: str | Path, feature_map: Callable | None = None)
 
 
 def json_safe(obj: object) -> object:
-    """numpy scalars and containers to plain JSON types."""
+    """Convert numpy scalars, also inside dicts, lists and tuples, to plain JSON types.
+
+    Parameters
+    ----------
+    obj : object
+        A value, dict, list or tuple.
+
+    Returns
+    -------
+    object
+        The same structure with numpy scalars replaced by Python ones (tuples become lists).
+    """
     if isinstance(obj, dict):
         return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):

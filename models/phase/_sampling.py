@@ -28,7 +28,27 @@ def rollout(
     features_fn: Callable[[np.ndarray], np.ndarray] | None = None,
     deterministic: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample phases and states from a fitted STARHMM; see :meth:`STARHMM.sample`."""
+    """Sample phases and states from a fitted STARHMM.
+
+    Parameters
+    ----------
+    model : STARHMM
+        A fitted model.
+    initial_state, phase, controller, n_steps, rng, features_fn, deterministic
+        As :meth:`models.phase.STARHMM.sample`.
+
+    Returns
+    -------
+    states : ndarray, shape (n_steps, ds)
+    phases : ndarray of int, shape (n_steps,)
+    actions : ndarray, shape (n_steps - 1, da)
+        As :meth:`models.phase.STARHMM.sample`.
+
+    Raises
+    ------
+    ValueError
+        On bad arguments, or if the sampled state diverges (unstable learned dynamics).
+    """
     if not hasattr(model, "dynamics_"):
         raise ValueError("this STARHMM is not fitted yet: call fit first")
     ds, da, k = model.n_states_in_, model.n_actions_in_, model.n_phases

@@ -12,7 +12,25 @@ __all__ = ["check_sequence", "check_sequences", "check_state_columns"]
 
 
 def check_sequence(seq: object, idx: int) -> tuple[np.ndarray, ...]:
-    """One ``(states (T, ds), actions (T, da)[, features (T, df)])`` tuple, T >= 2, finite."""
+    """Validate one ``(states (T, ds), actions (T, da)[, features (T, df)])`` sequence.
+
+    Parameters
+    ----------
+    seq : object
+        The tuple or list to check: T >= 2 rows, finite values.
+    idx : int
+        Its index, for the error messages.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(states, actions)`` or ``(states, actions, features)`` as float arrays.
+
+    Raises
+    ------
+    ValueError
+        Naming ``sequences[idx]`` and the expected shape.
+    """
     if not isinstance(seq, (tuple, list)) or len(seq) not in (2, 3):
         raise ValueError(
             f"sequences[{idx}] must be a tuple (states, actions) or (states, actions, features)"
@@ -39,9 +57,15 @@ def check_sequences(
     Parameters
     ----------
     sequences : list of tuple
+        ``(states, actions[, features])`` sequences (:func:`check_sequence`).
     expected : tuple of int, optional
         Required ``(ds, da[, df])`` (a fitted model's sizes); otherwise the sequences must
         only agree with each other.
+
+    Returns
+    -------
+    list of tuple of ndarray
+        The checked sequences.
 
     Raises
     ------
@@ -69,8 +93,29 @@ def check_sequences(
 
 def check_state_columns(columns: Sequence[int] | None, ds: int, name: str,
                         default_all: bool = True) -> np.ndarray:
-    """Distinct state column indices in [0, ds) as an int array; None gives all columns
-    (``default_all``) or none."""
+    """Validate a list of distinct state column indices in [0, ds).
+
+    Parameters
+    ----------
+    columns : sequence of int or None
+        The indices; None gives all columns (``default_all``) or none.
+    ds : int
+        Number of state columns.
+    name : str
+        Argument name, for the error message.
+    default_all : bool
+        What None means; with True an empty list is an error too.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+        The column indices.
+
+    Raises
+    ------
+    ValueError
+        On repeated or out-of-range indices (or an empty list when ``default_all``).
+    """
     if columns is None:
         return np.arange(ds) if default_all else np.zeros(0, dtype=np.int64)
     cols = np.asarray(columns, dtype=np.int64).ravel()

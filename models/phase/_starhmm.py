@@ -1,16 +1,16 @@
 """STARHMM: the state-based-transition autoregressive hidden Markov model (the phase model).
 
-Kroemer et al. (ICRA 2014, ICRA 2015), thesis chapter 4. A task is divided into hidden
-phases ``z_t in {0..K-1}``; within phase ``k`` the observed state evolves by linear-Gaussian
-autoregressive dynamics driven by the action,
+The multi-phase model of [1]_ (thesis chapter 4, [3]_) with the exit/entry transitions of [2]_.
+A task is divided into hidden phases ``z_t in {0..K-1}``; within phase ``k`` the observed state
+evolves by linear-Gaussian autoregressive dynamics driven by the action,
 
     p(s_{t+1} | s_t, a_t, z_{t+1}=k) = N(A_k s_t + B_k a_t + c_k, Sigma_k),
 
-and the phase changes by the exit/entry transitions of :mod:`models.phase`,
+and the phase changes by the exit/entry transitions of :mod:`models.phase._transitions`,
 conditioned on the transition features of the current step ``phi(f_t)`` (time index ``t``:
 the transition into ``z_{t+1}`` depends on the state *before* the step; the new phase then
 explains ``s_{t+1}`` through its dynamics). The first state of a sequence is conditioned on
-(not modelled); ``z_0`` follows ``startprob_``.
+(not modelled, except through the level columns); ``z_0`` follows ``startprob_``.
 
 Data layout: a sequence is ``(states (T, ds), actions (T, da))`` or ``(states, actions,
 features (T, df))``; ``actions[t]`` drives ``states[t] -> states[t+1]`` (the last action is
@@ -18,11 +18,22 @@ unused); features default to the states. ``feature_map`` (a callable ``(T, df) -
 turns the features into transition features, which are standardised with the training mean
 and scale and get a bias column appended.
 
-Fitting is EM in log space (:mod:`models.phase`): forward-backward batched over
-sequences; weighted least squares for ``[A B c]``; residual covariance plus ``reg * I``;
-weighted L2-regularised logistic/softmax regressions for the transitions (a generalised
-M-step, warm-started L-BFGS). :class:`ARHMM` is the same model with state-independent
-transitions (bias-only features), the baseline.
+Fitting is EM in log space: forward-backward batched over sequences
+(:mod:`models.phase._inference`), weighted least squares for ``[A B c]`` and the residual
+covariance plus ``reg * I`` (:mod:`models.phase._ar_dynamics`), and weighted L2-regularised
+logistic and softmax regressions for the transitions (a generalised M-step, warm-started
+L-BFGS). :class:`ARHMM` is the same model with state-independent transitions (bias-only
+features), the baseline. The derivations are in docs/methods.md, section "Multi-phase model
+(STARHMM)".
+
+References
+----------
+.. [1] O. Kroemer, H. van Hoof, G. Neumann, J. Peters, "Learning to Predict Phases of
+   Manipulation Tasks as Hidden States", ICRA 2014.
+.. [2] O. Kroemer, C. Daniel, G. Neumann, H. van Hoof, J. Peters, "Towards Learning
+   Hierarchical Skills for Multi-Phase Manipulation Tasks", ICRA 2015.
+.. [3] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, chapter 4.
 """
 
 from __future__ import annotations
@@ -47,7 +58,7 @@ _INITS = pinit.INIT_METHODS
 
 
 class STARHMM:
-    """State-based-transition autoregressive HMM.
+    """State-based-transition autoregressive HMM [1]_, fitted by EM.
 
     Parameters
     ----------
@@ -61,7 +72,7 @@ class STARHMM:
     n_restarts : int
         EM runs from perturbed initialisations; the best log-likelihood is kept.
     max_iter : int
-        EM iterations per run.
+        EM iterations per run (>= 1).
     tol : float
         Stop when the log-likelihood gain per transition falls below ``tol`` (nats).
     reg : float
@@ -73,12 +84,12 @@ class STARHMM:
     transition_actions : bool
         Also condition the transition t -> t+1 on the action ``a_t`` (appended to the
         transition features; an input-output HMM extension: a commanded lift is visible in
-        ``a_t`` one step before it shows in the state). False is the thesis form.
+        ``a_t`` one step before it shows in the state). False is the thesis' form [2]_.
     min_transition_count : float
         If > 0, after EM converges the moves i -> j made fewer times than this by the
-        training data's Viterbi paths are removed from the mask and EM continues (``max_iter`` more
-        iterations at most): the learned transition graph, like the thesis' phase graph of
-        the transitions observed in demonstrations. ``transition_mask_`` holds the result.
+        training data's Viterbi paths are removed from the mask and EM continues (``max_iter``
+        more iterations at most): the learned transition graph, like the thesis' phase graph of
+        the transitions observed in demonstrations [2]_. ``transition_mask_`` holds the result.
     init : {"kmeans", "contacts", "kernel", "segments", "random"} or list of ndarray
         Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
         (``features[:, contact_columns] > 0.5``, most frequent first); kernel k-medoids of the
@@ -88,7 +99,7 @@ class STARHMM:
     contact_columns : sequence of int, optional
         ``init="contacts"``: feature columns holding contact-active flags;
         ``init="kernel"``: first columns of the 15-number contact distributions in the
-        features (docs/ports.md layout).
+        features (the layout of docs/ports.md).
     regressor_columns : sequence of int, optional
         State columns fed to the autoregression (default all). Leaving out step-like
         signals such as contact flags makes the phase predict them by its offset ``c_k``
@@ -107,6 +118,7 @@ class STARHMM:
         contact patterns into one phase by widening its variance (and a chattering flag does
         not rule a phase out either). Default None: learned like the other columns.
     random_state : int or numpy.random.Generator, optional
+        Seed or generator of the initialisations.
     callback : callable, optional
         ``callback(restart, iteration, log_likelihood)`` after every E-step.
 
@@ -115,17 +127,68 @@ class STARHMM:
     dynamics_ : ndarray, shape (K, ds, dr + da + 1)
         ``[A_k B_k c_k]`` per phase (dr = number of ``regressor_columns``, ds by default).
     regressor_columns_ : ndarray of int, shape (dr,)
+        State columns fed to the autoregression.
     level_columns_ : ndarray of int, shape (dl,)
+        State columns predicted by the level alone.
     covariances_ : ndarray, shape (K, ds, ds)
+        Noise covariance per phase, squared state units.
     startprob_ : ndarray, shape (K,)
+        Initial phase distribution ``p(z_0)``.
     transitions_ : EntryExitTransitions
+        Exit and entry regression weights and the allowed-transition mask.
+    transition_mask_ : ndarray of bool, shape (K, K)
+        Allowed transitions after fitting (and pruning).
     feature_mean_, feature_scale_ : ndarray, shape (dphi,)
+        Standardisation of the raw transition features.
+    n_states_in_, n_actions_in_, n_features_in_ : int
+        Sizes ``ds``, ``da`` and ``df`` of the training sequences (``df = ds`` without
+        features).
+    uses_features_ : bool
+        Whether the training sequences had separate features.
     log_likelihood_ : float
-        Training log-likelihood of the kept run.
+        Training log-likelihood of the kept run, nats.
     n_iter_ : int
+        EM iterations of the kept run.
     converged_ : bool
+        Whether the kept run stopped on ``tol``.
     history_ : list of float
         Log-likelihood per iteration of the kept run.
+
+    See Also
+    --------
+    ARHMM : the baseline with state-independent transitions.
+    models.phase.OnlinePhaseFilter : the forward filter one step at a time.
+
+    References
+    ----------
+    .. [1] O. Kroemer, H. van Hoof, G. Neumann, J. Peters, "Learning to Predict Phases of
+       Manipulation Tasks as Hidden States", ICRA 2014.
+    .. [2] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015, chapter 4.
+
+    Examples
+    --------
+    Two phases, free motion and blocked by a wall, learned from five short pushes:
+
+    >>> import numpy as np
+    >>> from models.phase import STARHMM
+    >>> rng = np.random.default_rng(0)
+    >>> def push(n_steps=30):
+    ...     # 1-D push: the state follows the action until a wall at s = 1 blocks it
+    ...     actions = rng.uniform(0.02, 0.08, (n_steps, 1))
+    ...     s = [rng.uniform(0.0, 0.2)]
+    ...     for a in actions[:-1, 0]:
+    ...         s.append((s[-1] + a if s[-1] < 1.0 else s[-1]) + rng.normal(0.0, 0.005))
+    ...     return np.array(s)[:, None], actions
+    >>> sequences = [push() for _ in range(5)]
+    >>> model = STARHMM(2, n_restarts=1, random_state=0).fit(sequences)
+    >>> np.round(model.B_[:, 0, 0], 2) + 0.0  # gain of the action per phase: free, blocked
+    array([1., 0.])
+    >>> states, actions = sequences[0]
+    >>> print("".join(str(z) for z in model.predict(states, actions)))
+    000000000000000000111111111111
+    >>> np.round(model.filter(states, actions)[-1], 3) + 0.0  # causal belief at the last step
+    array([0., 1.])
     """
 
     def __init__(
@@ -263,6 +326,17 @@ class STARHMM:
         Parameters
         ----------
         initial_states : ndarray, shape (N, ds)
+            First states of N sequences.
+
+        Returns
+        -------
+        ndarray, shape (N, K)
+            ``log p(s_0 | z_0 = k)`` on the level columns, nats.
+
+        Raises
+        ------
+        ValueError
+            If ``initial_states`` does not have ``n_states_in_`` columns.
         """
         s0 = check_array(initial_states, "initial_states", ndim=2)
         if s0.shape[1] != self.n_states_in_:
@@ -308,7 +382,7 @@ class STARHMM:
         self._m_step(batch, gamma, xi)
 
     def fit(self, sequences: Sequence[tuple[np.ndarray, ...]]) -> STARHMM:
-        """Fit by EM.
+        """Fit by EM (``n_restarts`` runs; the one with the best log-likelihood is kept).
 
         Parameters
         ----------
@@ -318,7 +392,14 @@ class STARHMM:
 
         Returns
         -------
-        self
+        STARHMM
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters, a bad transition mask or column list, or sequences of a
+            wrong layout or shape (naming the sequence).
         """
         self._check_params()
         seqs = self._check_sequences(sequences, fitting=True)
@@ -403,26 +484,79 @@ class STARHMM:
         return self._batch(self._check_sequences([seq], fitting=False))
 
     def filter(self, states, actions, features=None) -> np.ndarray:
-        """Causal phase beliefs p(z_t | s_0..t, a_0..t-1), shape (T, K); rows sum to 1.
-        One step at a time: :class:`models.phase.OnlinePhaseFilter`."""
+        """Causal phase beliefs ``p(z_t | s_0..t, a_0..t-1)`` (the forward filter).
+
+        One step at a time: :class:`models.phase.OnlinePhaseFilter`.
+
+        Parameters
+        ----------
+        states : ndarray, shape (T, ds)
+        actions : ndarray, shape (T, da)
+        features : ndarray, shape (T, df), optional
+            Required if the model was fit with features.
+
+        Returns
+        -------
+        ndarray, shape (T, K)
+            Beliefs; rows sum to 1.
+
+        Raises
+        ------
+        ValueError
+            If the model is not fitted or the shapes do not match the training data.
+        """
         b = self._single(states, actions, features)
         log_alpha, _ = inf.forward(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return np.exp(log_alpha[0])
 
     def predict_proba(self, states, actions, features=None) -> np.ndarray:
-        """Smoothed phase posteriors p(z_t | whole sequence), shape (T, K)."""
+        """Smoothed phase posteriors ``p(z_t | whole sequence)`` (forward-backward).
+
+        Parameters
+        ----------
+        states, actions, features
+            As :meth:`filter`.
+
+        Returns
+        -------
+        ndarray, shape (T, K)
+            Posteriors; rows sum to 1.
+        """
         b = self._single(states, actions, features)
         gamma, _, _ = inf.posteriors(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return gamma[0]
 
     def predict(self, states, actions, features=None) -> np.ndarray:
-        """Most likely phase sequence (Viterbi), shape (T,) of int."""
+        """Most likely phase sequence (Viterbi).
+
+        Parameters
+        ----------
+        states, actions, features
+            As :meth:`filter`.
+
+        Returns
+        -------
+        ndarray of int, shape (T,)
+            Phase indices.
+        """
         b = self._single(states, actions, features)
         paths, _ = inf.viterbi(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return paths[0]
 
     def score(self, states, actions, features=None) -> float:
-        """Log-likelihood log p(s_1..T-1 | s_0, actions[, features]) in nats."""
+        """Log-likelihood of a sequence.
+
+        Parameters
+        ----------
+        states, actions, features
+            As :meth:`filter`.
+
+        Returns
+        -------
+        float
+            ``log p(s_1..T-1 | s_0, actions[, features])`` in nats (plus ``log p(s_0)`` on
+            the level columns, if any).
+        """
         b = self._single(states, actions, features)
         _, ll = inf.forward(self._log_pi(b), self._log_trans(b), self._log_emit(b))
         return float(ll[0])
@@ -444,6 +578,7 @@ class STARHMM:
         Parameters
         ----------
         initial_state : ndarray, shape (ds,)
+            First state.
         phase : int or None
             Initial phase; None samples it from ``startprob_``.
         controller : callable or ndarray
@@ -451,6 +586,7 @@ class STARHMM:
         n_steps : int
             Number of states returned (>= 1).
         rng : int or Generator, optional
+            Seed or generator of the sampled phases and noise.
         features_fn : callable, optional
             ``features_fn(state) -> (df,)`` features; required if the model was fit with
             separate features.
@@ -460,8 +596,11 @@ class STARHMM:
         Returns
         -------
         states : ndarray, shape (n_steps, ds)
+            Sampled states, starting with ``initial_state``.
         phases : ndarray of int, shape (n_steps,)
+            Sampled phases.
         actions : ndarray, shape (n_steps - 1, da)
+            The actions applied.
 
         Raises
         ------
@@ -475,12 +614,38 @@ class STARHMM:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:
-        """Write the fitted model to ``path`` (npz + JSON; the feature map by name)."""
+        """Write the fitted model to ``path`` (npz + JSON; the feature map by name).
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
         return save_phase_model(self, path)
 
     @classmethod
     def load(cls, path: str | Path, feature_map: Callable | None = None) -> STARHMM:
-        """Read a model written by :meth:`save`; ``feature_map`` overrides the recorded one."""
+        """Read a model written by :meth:`save`.
+
+        Parameters
+        ----------
+        path : str or Path
+            File written by :meth:`save`.
+        feature_map : callable, optional
+            Overrides the recorded feature map (needed when it cannot be re-imported).
+
+        Returns
+        -------
+        STARHMM
+            A fitted instance of the class ``load`` is called on. ``STARHMM.load`` also reads
+            an ARHMM file (as a STARHMM with ``state_dependent=False``); ``ARHMM.load`` reads
+            ARHMM files only.
+        """
         return load_phase_model(cls, path, feature_map)
 
     # convenience views
@@ -502,7 +667,51 @@ class STARHMM:
 
 
 class ARHMM(STARHMM):
-    """The plain autoregressive HMM: a STARHMM with state-independent transitions."""
+    """The plain autoregressive HMM: a STARHMM with state-independent transitions.
+
+    The baseline of [1]_: the transition features are the bias alone, so the exit and entry
+    probabilities are constants per phase.
+
+    Parameters
+    ----------
+    n_phases : int
+        Number of phases K (>= 1).
+    **kwargs
+        The other parameters of :class:`STARHMM`, except ``state_dependent``.
+
+    Raises
+    ------
+    ValueError
+        If ``state_dependent`` is passed.
+
+    References
+    ----------
+    .. [1] O. Kroemer, H. van Hoof, G. Neumann, J. Peters, "Learning to Predict Phases of
+       Manipulation Tasks as Hidden States", ICRA 2014.
+
+    Examples
+    --------
+    The pushes of the :class:`STARHMM` example; the exit probabilities do not depend on the
+    state:
+
+    >>> import numpy as np
+    >>> from models.phase import ARHMM
+    >>> rng = np.random.default_rng(0)
+    >>> def push(n_steps=30):
+    ...     # 1-D push: the state follows the action until a wall at s = 1 blocks it
+    ...     actions = rng.uniform(0.02, 0.08, (n_steps, 1))
+    ...     s = [rng.uniform(0.0, 0.2)]
+    ...     for a in actions[:-1, 0]:
+    ...         s.append((s[-1] + a if s[-1] < 1.0 else s[-1]) + rng.normal(0.0, 0.005))
+    ...     return np.array(s)[:, None], actions
+    >>> sequences = [push() for _ in range(5)]
+    >>> model = ARHMM(2, n_restarts=1, random_state=0).fit(sequences)
+    >>> states, actions = sequences[0]
+    >>> print("".join(str(z) for z in model.predict(states, actions)))
+    000000000000000000111111111111
+    >>> np.round(model.transitions_.exit_probability(np.ones(1)), 3)  # per phase, any state
+    array([0.062, 0.02 ])
+    """
 
     def __init__(self, n_phases: int, **kwargs) -> None:
         if "state_dependent" in kwargs:

@@ -1,4 +1,4 @@
-"""State-based phase transitions with exit and entry conditions (Kroemer et al., ICRA 2015).
+"""State-based phase transitions with exit and entry conditions, after [1]_.
 
 The transition from phase ``i`` at step ``t`` to phase ``j`` at ``t+1`` conditions on the
 transition features of the *current* step, ``phi_t = phi(f_t)`` (time index ``t``, i.e. before
@@ -14,7 +14,12 @@ state-independent (the plain ARHMM).
 The M-step fits ``u_i`` by weighted L2-regularised logistic regression and ``v_i`` by weighted
 L2-regularised softmax regression on the expected transition counts ``xi``, using
 ``scipy.optimize.minimize(method="L-BFGS-B")`` with analytic gradients (the bias is not
-penalised). Pure numpy/scipy.
+penalised; docs/methods.md, section "EM"). Pure numpy/scipy.
+
+References
+----------
+.. [1] O. Kroemer, C. Daniel, G. Neumann, H. van Hoof, J. Peters, "Towards Learning
+   Hierarchical Skills for Multi-Phase Manipulation Tasks", ICRA 2015.
 """
 
 from __future__ import annotations
@@ -41,10 +46,12 @@ def check_transition_mask(mask: object, n_phases: int) -> np.ndarray:
         ``mask[i, j]`` allows the move i -> j (i != j). The diagonal must be True (staying is
         always possible in the exit/entry form). ``None`` allows every transition.
     n_phases : int
+        K.
 
     Returns
     -------
     ndarray of bool, shape (K, K)
+        The mask.
 
     Raises
     ------
@@ -106,7 +113,22 @@ class EntryExitTransitions:
 
     @classmethod
     def initial(cls, mask: np.ndarray, n_features: int, exit_prob: float = 0.05):
-        """Constant transitions: exit with ``exit_prob``, uniform entry. ``n_features`` = P."""
+        """Constant transitions: exit with ``exit_prob``, uniform entry.
+
+        Parameters
+        ----------
+        mask : ndarray of bool, shape (K, K)
+            Allowed transitions (copied).
+        n_features : int
+            Number P of transition features, bias included.
+        exit_prob : float
+            Exit probability of every phase, in (0, 1).
+
+        Returns
+        -------
+        EntryExitTransitions
+            Weights that are zero except the exit biases.
+        """
         n_phases = mask.shape[0]
         exit_w = np.zeros((n_phases, n_features))
         exit_w[:, -1] = np.log(exit_prob / (1.0 - exit_prob))
@@ -114,6 +136,7 @@ class EntryExitTransitions:
 
     @property
     def n_phases(self) -> int:
+        """Number of phases K."""
         return self.mask.shape[0]
 
     @property
@@ -149,7 +172,18 @@ class EntryExitTransitions:
         return out
 
     def exit_probability(self, phi: np.ndarray) -> np.ndarray:
-        """beta_i(phi) for every phase, shape (..., K) (0 for absorbing phases)."""
+        """Exit probabilities ``beta_i(phi)`` of every phase.
+
+        Parameters
+        ----------
+        phi : ndarray, shape (..., P)
+            Transition features, bias last.
+
+        Returns
+        -------
+        ndarray, shape (..., K)
+            Probabilities in [0, 1]; 0 for absorbing phases.
+        """
         can_exit = self.off_mask.any(axis=1)
         return np.where(can_exit, _sigmoid(phi @ self.exit_weights.T), 0.0)
 

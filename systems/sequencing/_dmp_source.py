@@ -14,13 +14,21 @@ every ``control_period`` seconds (plus the same update at initialisation):
 - When the trigger changes and the index names a primitive, that primitive starts *from the
   measured pose* of its hands, with the current desired velocity as initial velocity (so a
   re-trigger mid-run, of the same or another primitive, is continuous in velocity). Its goal
-  is fixed in its frame: ``"object"`` (relative to ``object.pose``, read at every update, so the
-  goal follows the object) or ``"world"``. Orientation is either held at the measured orientation
-  at the start, or played by one orientation DMP per hand (in the same frame).
+  is fixed in its frame (:data:`models.dmp.FRAMES`): ``"object"`` (relative to ``object.pose``,
+  read at every update, so the goal follows the object), ``"object_start"`` (relative to
+  ``object.pose`` read once at the trigger and latched: the goal stays where it was when the
+  object moves, e.g. under a push), ``"hand_start"`` (each hand's measured position at the
+  trigger, latched, with world axes: a displacement) or ``"world"``. ``object.pose`` is read only
+  by the object frames. Orientation is either held at the measured orientation at the start, or
+  played by one orientation DMP per hand, relative to the object orientation (current or
+  latched) for the object frames and to the hand's latched start orientation for
+  ``"hand_start"``.
 - A running primitive is integrated with :func:`models.dmp.dmp_step`; hands the primitive does
   not move hold their desired pose. ``primitive.done`` is 0 while a primitive runs and 1 otherwise
   (before the first trigger, after a primitive's movement time ``tau * duration`` and after a
-  stop); after the end every hand holds its last desired pose with zero velocity.
+  stop); after the end every hand holds its last desired pose with zero velocity. For a fixed
+  object pose the commanded positions and velocities are :meth:`models.dmp.Primitive.rollout`
+  mapped to the world (:meth:`models.dmp.Primitive.frame_pose`).
 - A trigger with a negative index stops the running primitive (hold). An index beyond the
   library raises ``ValueError`` during the simulation.
 
@@ -28,6 +36,14 @@ Outputs are computed from the state only (no direct feedthrough), so the source 
 with the station's measured poses without an algebraic loop. Unconnected inputs: ``object.pose``
 reads as the identity (object frame = world frame), ``primitive.index`` as -1 and
 ``primitive.trigger`` as 0; the ``<hand>.pose`` inputs are required.
+
+State. One discrete state vector (:attr:`DmpTrajectorySource.state_names` names its entries), read
+and written through named views: a header (:class:`pydrake.common.containers.namedview` with the
+fields ``initialised, running, index, trigger, t, x``), the latched ``object_start`` pose, one
+block per hand (desired position, orientation, angular and translational velocity and
+acceleration, the latched start pose and the orientation DMP's ``q`` and ``eta``) and the
+running primitive's position DMP state ``y, z, y0`` (3 per moved hand, in the primitive's hand
+order).
 """
 
 from __future__ import annotations
@@ -36,6 +52,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from models.dmp import (
@@ -54,9 +71,7 @@ from models.validation import check_array, check_positive
 
 __all__ = ["DmpTrajectorySource"]
 
-_H_INIT, _H_RUN, _H_INDEX, _H_TRIGGER, _H_T, _H_X = range(6)
-_HEADER = 6
-_HAND = 19  # per hand: pose (7), velocity (6: angular, linear), acceleration (6)
+_IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
 
 
 def _rotation(q: np.ndarray) -> np.ndarray:
@@ -67,6 +82,94 @@ def _rotation(q: np.ndarray) -> np.ndarray:
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ])  # fmt: skip
+
+
+_Header = namedview("DmpSourceHeader", ("initialised", "running", "index", "trigger", "t", "x"))
+
+
+class _Blocks:
+    """Named consecutive slices of a flat vector (and named spans over several of them)."""
+
+    def __init__(self, blocks: Sequence[tuple[str, int]],
+                 spans: Mapping[str, tuple[str, str]] | None = None) -> None:  # fmt: skip
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, size in blocks:
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+        for name, (first, last) in (spans or {}).items():
+            self.slices[name] = slice(self.slices[first].start, self.slices[last].stop)
+        self.block_names = tuple((name, size) for name, size in blocks)
+
+    def view(self, vector: np.ndarray) -> _BlockView:
+        return _BlockView(self.slices, vector)
+
+
+class _BlockView:
+    """Attribute access to the named slices of a vector; the views alias it (writes go through)."""
+
+    __slots__ = ("_slices", "_vector")
+
+    def __init__(self, slices: dict[str, slice], vector: np.ndarray) -> None:
+        object.__setattr__(self, "_slices", slices)
+        object.__setattr__(self, "_vector", vector)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        try:
+            return self._vector[self._slices[name]]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def __setattr__(self, name: str, value: object) -> None:
+        self._vector[self._slices[name]] = value
+
+
+# per hand, world frame unless noted; the three spans are the output ports
+_HAND = _Blocks(
+    (("position", 3), ("orientation", 4), ("angular_velocity", 3), ("velocity", 3),
+     ("angular_acceleration", 3), ("acceleration", 3),
+     ("start_position", 3), ("start_orientation", 4),  # measured pose latched at the start
+     ("q", 4), ("eta", 3)),  # orientation DMP state, relative to the frame's orientation
+    {"pose_desired": ("position", "orientation"),
+     "velocity_desired": ("angular_velocity", "velocity"),
+     "acceleration_desired": ("angular_acceleration", "acceleration"),
+     "motion": ("angular_velocity", "acceleration")},
+)  # fmt: skip
+
+
+class _State:
+    """Named views of the source's discrete state vector (they alias it)."""
+
+    def __init__(self, layout: _StateLayout, vector: np.ndarray) -> None:
+        self.vector = vector
+        self.header = _Header(vector[layout.header])
+        self.object_start = vector[layout.object_start]
+        self.hands = [_HAND.view(vector[o : o + _HAND.size]) for o in layout.hand_offsets]
+        self.dmp = layout.dmp.view(vector[layout.dmp_offset :])
+
+
+class _StateLayout:
+    """Where the header, the latched object pose, the hand blocks and the DMP state live."""
+
+    def __init__(self, hands: Sequence[str]) -> None:
+        n_header = len(_Header.get_fields())
+        self.header = slice(0, n_header)
+        self.object_start = slice(n_header, n_header + 7)
+        self.hand_offsets = [n_header + 7 + _HAND.size * i for i in range(len(hands))]
+        self.dmp_offset = n_header + 7 + _HAND.size * len(hands)
+        n = 3 * len(hands)
+        self.dmp = _Blocks((("y", n), ("z", n), ("y0", n)))
+        self.size = self.dmp_offset + self.dmp.size
+        names = list(_Header.get_fields()) + [f"object_start[{k}]" for k in range(7)]
+        for h in hands:
+            names += [f"{h}.{b}[{k}]" for b, size in _HAND.block_names for k in range(size)]
+        names += [f"dmp.{b}[{k}]" for b, size in self.dmp.block_names for k in range(size)]
+        self.names = tuple(names)
+
+    def hand_slice(self, i: int, name: str) -> slice:
+        sl = _HAND.slices[name]
+        return slice(self.hand_offsets[i] + sl.start, self.hand_offsets[i] + sl.stop)
 
 
 class DmpTrajectorySource(LeafSystem):
@@ -84,6 +187,30 @@ class DmpTrajectorySource(LeafSystem):
         System name.
     initial_poses : dict of str to ndarray, shape (7,), optional
         Desired poses output before the initialisation event reads the measured ones.
+
+    Examples
+    --------
+    A displacement primitive played from a fixed measured pose:
+
+    >>> import numpy as np
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from models.dmp import Demonstration, Primitive, minimum_jerk
+    >>> t = np.linspace(0.0, 0.5, 51)
+    >>> p = minimum_jerk(t, [0.0, 0.0, 0.0], [0.0, 0.0, 0.1], 0.5)
+    >>> demo = Demonstration(t, {"right_hand": np.column_stack([p, np.tile([1.0, 0, 0, 0],
+    ...                                                                    (51, 1))])})
+    >>> up = Primitive.learn("up", demo, frame="hand_start", n_basis=10)
+    >>> source = DmpTrajectorySource([up], ("right_hand",))
+    >>> simulator = Simulator(source)
+    >>> context = simulator.get_mutable_context()
+    >>> _ = source.GetInputPort("right_hand.pose").FixValue(context, [0.3, 0, 0.5, 1, 0, 0, 0])
+    >>> _ = source.GetInputPort("primitive.index").FixValue(context, [0.0])
+    >>> _ = source.GetInputPort("primitive.trigger").FixValue(context, [1.0])
+    >>> _ = simulator.AdvanceTo(0.7)
+    >>> np.round(source.GetOutputPort("right_hand.pose_desired").Eval(context)[:3], 3)
+    array([0.3, 0. , 0.6])
+    >>> source.GetOutputPort("primitive.done").Eval(context)
+    array([1.])
     """
 
     def __init__(
@@ -111,30 +238,25 @@ class DmpTrajectorySource(LeafSystem):
                 raise ValueError(f"primitive {p.name!r} moves hands {sorted(missing)} that are "
                                  f"not in hand_names {self._hands}")  # fmt: skip
         self.set_name(name)
-        H = len(self._hands)
-        self._n_max = 3 * H
-        # state layout: header | per hand pose, velocity and acceleration desired (19) |
-        # y, z, y0 (3 per hand each) | per hand orientation q (4), eta (3)
-        self._o_hand = _HEADER
-        self._o_y = self._o_hand + _HAND * H
-        self._o_z = self._o_y + self._n_max
-        self._o_y0 = self._o_z + self._n_max
-        self._o_q = self._o_y0 + self._n_max
-        size = self._o_q + 7 * H
-        initial = np.zeros(size)
-        initial[_H_INDEX] = -1.0
-        initial[_H_X] = 1.0
+        # the state's index of each primitive's hands
+        self._hand_index = [[self._hands.index(h) for h in p.hands] for p in self._primitives]
+        self._layout = _StateLayout(self._hands)
+        initial = np.zeros(self._layout.size)
+        st = _State(self._layout, initial)
+        st.header.index = -1
+        st.header.x = 1.0
+        st.object_start[:] = _IDENTITY_POSE
         unknown = set(initial_poses or {}) - set(self._hands)
         if unknown:
             raise ValueError(f"initial_poses names hands {sorted(unknown)} not in hand_names")
-        for i, h in enumerate(self._hands):
-            o = self._o_hand + _HAND * i
+        for h, hand in zip(self._hands, st.hands, strict=True):
             if initial_poses and h in initial_poses:
                 pose = check_array(initial_poses[h], f"initial_poses[{h!r}]", shape=(7,))
-                initial[o : o + 7] = np.concatenate([pose[:3], pose[3:] / np.linalg.norm(pose[3:])])
+                hand.pose_desired = np.concatenate([pose[:3], pose[3:] / np.linalg.norm(pose[3:])])
             else:
-                initial[o + 3] = 1.0  # identity until the initialisation reads the measured pose
-            initial[self._o_q + 7 * i] = 1.0
+                hand.orientation = [1.0, 0.0, 0.0, 0.0]  # until the initialisation reads it
+            hand.start_orientation = [1.0, 0.0, 0.0, 0.0]
+            hand.q = [1.0, 0.0, 0.0, 0.0]
         self._state_index = self.DeclareDiscreteState(initial)
 
         self._in_index = self.DeclareVectorInputPort("primitive.index", 1)
@@ -142,11 +264,10 @@ class DmpTrajectorySource(LeafSystem):
         self._in_object = self.DeclareVectorInputPort("object.pose", 7)
         self._in_hands = [self.DeclareVectorInputPort(f"{h}.pose", 7) for h in self._hands]
         for i, h in enumerate(self._hands):
-            o = self._o_hand + _HAND * i
-            self._declare_slice_output(f"{h}.pose_desired", o, 7)
-            self._declare_slice_output(f"{h}.velocity_desired", o + 7, 6)
-            self._declare_slice_output(f"{h}.acceleration_desired", o + 13, 6)
-        self._declare_slice_output("primitive.phase", _H_X, 1)
+            for port in ("pose_desired", "velocity_desired", "acceleration_desired"):
+                self._declare_slice_output(f"{h}.{port}", self._layout.hand_slice(i, port))
+        x_field = _Header.get_fields().index("x")
+        self._declare_slice_output("primitive.phase", slice(x_field, x_field + 1))
         self.DeclareVectorOutputPort("primitive.done", 1, self._calc_done,
                                      {self.discrete_state_ticket(self._state_index)})  # fmt: skip
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
@@ -162,6 +283,11 @@ class DmpTrajectorySource(LeafSystem):
     def control_period(self) -> float:
         """Update period in seconds."""
         return self._period
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Name of each entry of the discrete state vector, e.g. ``"right_hand.position[2]"``."""
+        return self._layout.names
 
     def primitive_index(self, name: str) -> int:
         """Index of the primitive called ``name`` (the value for ``primitive.index``)."""
@@ -213,21 +339,20 @@ class DmpTrajectorySource(LeafSystem):
         """Build a source from a library written by :meth:`save`."""
         return cls(load_primitives(path), hand_names, control_period, name, initial_poses)
 
-    def _declare_slice_output(self, port_name: str, start: int, size: int) -> None:
+    def _declare_slice_output(self, port_name: str, entries: slice) -> None:
         def calc(context, output: BasicVector) -> None:
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[
-                start : start + size])  # fmt: skip
+            output.SetFromVector(context.get_discrete_state(self._state_index).value()[entries])
 
-        self.DeclareVectorOutputPort(port_name, size, calc,
+        self.DeclareVectorOutputPort(port_name, entries.stop - entries.start, calc,
                                      {self.discrete_state_ticket(self._state_index)})  # fmt: skip
 
     def _calc_done(self, context, output: BasicVector) -> None:
-        running = context.get_discrete_state(self._state_index).value()[_H_RUN]
-        output.SetAtIndex(0, 0.0 if running > 0.5 else 1.0)
+        header = _Header(context.get_discrete_state(self._state_index).value()[self._layout.header])
+        output.SetAtIndex(0, 0.0 if header.running else 1.0)
 
     def _object_pose(self, context) -> np.ndarray:
         if not self._in_object.HasValue(context):
-            return np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+            return _IDENTITY_POSE.copy()
         X = np.array(self._in_object.Eval(context), dtype=float)
         norm = np.sqrt(X[3:] @ X[3:])
         if not (np.all(np.isfinite(X)) and norm > 1e-9):
@@ -236,30 +361,39 @@ class DmpTrajectorySource(LeafSystem):
         X[3:] /= norm
         return X
 
-    def _frame(self, context, prim: Primitive) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
-        """Object pose (None for a world-frame primitive), rotation and origin of its frame."""
+    def _frame(self, context, st: _State, prim: Primitive, hands: list[int]) -> tuple:
+        """The primitive's frame now, per moved hand.
+
+        Returns the position frame's axes ``R`` (3, 3) and origins (k, 3), and per hand the
+        orientation frame's quaternion (None: the world) and rotation matrix.
+        """
+        k = len(hands)
         if prim.frame == "world":
-            return None, np.eye(3), np.zeros(3)
-        X_WO = self._object_pose(context)
-        return X_WO, _rotation(X_WO[3:]), X_WO[:3]
+            return np.eye(3), np.zeros((k, 3)), [None] * k, [np.eye(3)] * k
+        if prim.frame == "hand_start":
+            q_F = [st.hands[i].start_orientation.copy() for i in hands]
+            origin = np.array([st.hands[i].start_position for i in hands])
+            return np.eye(3), origin, q_F, [_rotation(q) for q in q_F]
+        X_WO = self._object_pose(context) if prim.frame == "object" else st.object_start.copy()
+        R = _rotation(X_WO[3:])
+        return R, np.tile(X_WO[:3], (k, 1)), [X_WO[3:]] * k, [R] * k
 
     # ------------------------------------------------------------------- update
-    def _hold_measured(self, context, s: np.ndarray) -> list:
+    def _hold_measured(self, context, st: _State) -> list:
         measured = []
-        for i in range(len(self._hands)):
+        for i, hand in enumerate(st.hands):
             measured.append(self._measured(context, i))
-            o = self._o_hand + _HAND * i
-            s[o : o + 7] = measured[i]
-            s[o + 7 : o + _HAND] = 0.0
-        s[_H_INIT] = 1.0
+            hand.pose_desired = measured[i]
+            hand.motion = 0.0
+        st.header.initialised = True
         return measured
 
     def _initialize(self, context, discrete_state) -> None:
         """At initialisation: hold the measured poses (triggers are read by the periodic update)."""
-        s = context.get_discrete_state(self._state_index).value().copy()
-        if s[_H_INIT] < 0.5:
-            self._hold_measured(context, s)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(s)
+        st = _State(self._layout, context.get_discrete_state(self._state_index).value().copy())
+        if not st.header.initialised:
+            self._hold_measured(context, st)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(st.vector)
 
     def _update(self, context, discrete_state) -> None:
         """Periodic update: react to a trigger change (start/stop), else advance the primitive.
@@ -267,13 +401,13 @@ class DmpTrajectorySource(LeafSystem):
         A primitive started at update k outputs its start pose until update k + 1, so the
         output at ``t_k + m * control_period`` is the DMP state after m steps.
         """
-        s = context.get_discrete_state(self._state_index).value().copy()
+        st = _State(self._layout, context.get_discrete_state(self._state_index).value().copy())
         measured = [None] * len(self._hands)
-        if s[_H_INIT] < 0.5:  # first update: hold the measured poses
-            measured = self._hold_measured(context, s)
+        if not st.header.initialised:  # first update: hold the measured poses
+            measured = self._hold_measured(context, st)
         trigger = self._in_trigger.Eval(context)[0] if self._in_trigger.HasValue(context) else 0.0
-        if trigger != s[_H_TRIGGER]:
-            s[_H_TRIGGER] = trigger
+        if trigger != st.header.trigger:
+            st.header.trigger = trigger
             index = int(round(self._in_index.Eval(context)[0])) if self._in_index.HasValue(
                 context) else -1  # fmt: skip
             if index >= len(self._primitives):
@@ -282,12 +416,12 @@ class DmpTrajectorySource(LeafSystem):
                     f"holds {len(self._primitives)} primitives {list(self.primitive_names)}"
                 )
             if index < 0:
-                self._stop(s)
+                self._stop(st)
             else:
-                self._start(context, s, index, measured)
-        elif s[_H_RUN] > 0.5:
-            self._advance(context, s)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(s)
+                self._start(context, st, index, measured)
+        elif st.header.running:
+            self._advance(context, st)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(st.vector)
 
     def _measured(self, context, i: int) -> np.ndarray:
         port = self._in_hands[i]
@@ -300,81 +434,89 @@ class DmpTrajectorySource(LeafSystem):
         pose[3:] /= norm
         return pose
 
-    def _stop(self, s: np.ndarray) -> None:
-        s[_H_RUN] = 0.0
-        for i in range(len(self._hands)):
-            o = self._o_hand + _HAND * i
-            s[o + 7 : o + _HAND] = 0.0
+    @staticmethod
+    def _stop(st: _State) -> None:
+        st.header.running = False
+        for hand in st.hands:
+            hand.motion = 0.0
 
-    def _start(self, context, s: np.ndarray, index: int, measured: list) -> None:
+    def _start(self, context, st: _State, index: int, measured: list) -> None:
         prim = self._primitives[index]
-        X_WO, R, origin = self._frame(context, prim)
-        n = prim.dmp.n_dims
-        T = prim.duration
-        for j, h in enumerate(prim.hands):
-            i = self._hands.index(h)
+        hands = self._hand_index[index]
+        running = bool(st.header.running)
+        if prim.frame == "object_start":  # latch the object pose
+            st.object_start[:] = self._object_pose(context)
+        for i in hands:
+            hand = st.hands[i]
             pose = measured[i] if measured[i] is not None else self._measured(context, i)
-            o = self._o_hand + _HAND * i
-            v_W = s[o + 10 : o + 13] if s[_H_RUN] > 0.5 else np.zeros(3)
-            s[self._o_y + 3 * j : self._o_y + 3 * j + 3] = to_frame(pose[:3], R, origin)
-            s[self._o_z + 3 * j : self._o_z + 3 * j + 3] = T * (v_W @ R)
-            q_start = pose[3:]
-            if prim.frame == "object":
-                q_start = quat_multiply(quat_conjugate(X_WO[3:]), q_start)
-            oq = self._o_q + 7 * i
-            s[oq : oq + 4] = q_start
-            w_W = s[o + 7 : o + 10] if s[_H_RUN] > 0.5 else np.zeros(3)
-            s[oq + 4 : oq + 7] = T * (w_W @ R) if h in prim.orientation else 0.0
-            s[o : o + 7] = pose  # output the start pose until the next update
+            hand.start_position = pose[:3]
+            hand.start_orientation = pose[3:]
+        R, origin, q_F, R_q = self._frame(context, st, prim, hands)
+        T = prim.duration
+        n = prim.dmp.n_dims
+        dmp = st.dmp
+        for j, (h, i) in enumerate(zip(prim.hands, hands, strict=True)):
+            hand = st.hands[i]
+            dims = slice(3 * j, 3 * j + 3)
+            v_W = hand.velocity if running else np.zeros(3)
+            dmp.y[dims] = to_frame(hand.start_position, R, origin[j])
+            dmp.z[dims] = T * (v_W @ R)
+            q_start = hand.start_orientation.copy()
+            hand.q = q_start if q_F[j] is None else quat_multiply(quat_conjugate(q_F[j]), q_start)
+            w_W = hand.angular_velocity if running else np.zeros(3)
+            hand.eta = T * (w_W @ R_q[j]) if h in prim.orientation else 0.0
+            hand.position = hand.start_position  # output the start pose until the next update
+            hand.orientation = q_start
             if h not in prim.orientation:  # hold the measured orientation (world frame)
-                s[o + 7 : o + 10] = 0.0
-                s[o + 13 : o + 16] = 0.0
-        s[self._o_y0 : self._o_y0 + n] = s[self._o_y : self._o_y + n]
-        s[_H_RUN] = 1.0
-        s[_H_INDEX] = index
-        s[_H_T] = 0.0
-        s[_H_X] = 1.0
+                hand.angular_velocity = 0.0
+                hand.angular_acceleration = 0.0
+        dmp.y0[:n] = dmp.y[:n]
+        st.header.running = True
+        st.header.index = index
+        st.header.t = 0.0
+        st.header.x = 1.0
 
-    def _advance(self, context, s: np.ndarray) -> None:
-        prim = self._primitives[int(s[_H_INDEX])]
+    def _advance(self, context, st: _State) -> None:
+        index = int(st.header.index)
+        prim = self._primitives[index]
+        hands = self._hand_index[index]
         dmp = prim.dmp
         n = dmp.n_dims
         T = prim.duration
         dt = self._period
-        y0 = s[self._o_y0 : self._o_y0 + n]
+        x = st.header.x
+        y0 = st.dmp.y0[:n]
         amp = dmp.amplitude(y0, dmp.goal_)
         y, z, x_new, yd, ydd = dmp_step(
-            s[self._o_y : self._o_y + n], s[self._o_z : self._o_z + n], s[_H_X], dmp.goal_, amp,
-            dmp.weights_, dmp.centers_, dmp.widths_, dmp.gains_, T, dt, y0, dmp.attractor,
+            st.dmp.y[:n], st.dmp.z[:n], x, dmp.goal_, amp, dmp.weights_, dmp.centers_,
+            dmp.widths_, dmp.gains_, T, dt, y0, dmp.attractor,
         )  # fmt: skip
-        s[self._o_y : self._o_y + n] = y
-        s[self._o_z : self._o_z + n] = z
-        X_WO, R, origin = self._frame(context, prim)
+        st.dmp.y[:n] = y
+        st.dmp.z[:n] = z
+        R, origin, q_F, R_q = self._frame(context, st, prim, hands)
         p_W = from_frame(y.reshape(-1, 3), R, origin)
         v_W = yd.reshape(-1, 3) @ R.T
         a_W = ydd.reshape(-1, 3) @ R.T
-        for j, h in enumerate(prim.hands):
-            i = self._hands.index(h)
-            o = self._o_hand + _HAND * i
-            s[o : o + 3] = p_W[j]
-            s[o + 10 : o + 13] = v_W[j]
-            s[o + 16 : o + 19] = a_W[j]
+        for j, (h, i) in enumerate(zip(prim.hands, hands, strict=True)):
+            hand = st.hands[i]
+            hand.position = p_W[j]
+            hand.velocity = v_W[j]
+            hand.acceleration = a_W[j]
             odmp = prim.orientation.get(h)
             if odmp is None:
                 continue
-            oq = self._o_q + 7 * i
             q, eta, _, omega = orientation_step(
-                s[oq : oq + 4], s[oq + 4 : oq + 7], s[_H_X], odmp.goal_, odmp.weights_,
-                odmp.centers_, odmp.widths_, odmp.gains_, prim.tau * odmp.duration_, dt,
+                hand.q.copy(), hand.eta.copy(), x, odmp.goal_, odmp.weights_, odmp.centers_,
+                odmp.widths_, odmp.gains_, prim.tau * odmp.duration_, dt,
             )  # fmt: skip
-            s[oq : oq + 4] = q
-            s[oq + 4 : oq + 7] = eta
-            q_W = quat_multiply(X_WO[3:], q) if prim.frame == "object" else q
-            s[o + 3 : o + 7] = q_W if q_W[0] >= 0 else -q_W
-            omega_W = R @ omega
-            s[o + 13 : o + 16] = (omega_W - s[o + 7 : o + 10]) / dt  # backward difference
-            s[o + 7 : o + 10] = omega_W
-        s[_H_X] = x_new
-        s[_H_T] += dt
-        if s[_H_T] >= T - 1e-9:
-            self._stop(s)
+            hand.q = q
+            hand.eta = eta
+            q_W = q if q_F[j] is None else quat_multiply(q_F[j], q)
+            hand.orientation = q_W if q_W[0] >= 0 else -q_W
+            omega_W = R_q[j] @ omega
+            hand.angular_acceleration = (omega_W - hand.angular_velocity) / dt  # backward diff.
+            hand.angular_velocity = omega_W
+        st.header.x = x_new
+        st.header.t += dt
+        if st.header.t >= T - 1e-9:
+            self._stop(st)

@@ -5,7 +5,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import DiscreteTimeDelay, LogVectorOutput
 
 from models.npdp import NPDPPolicyIteration
 from systems.sequencing import NpdpSequencer
@@ -101,20 +101,31 @@ class ToyChain(LeafSystem):
         out.SetFromVector(self._v(context))
 
 
-def build(policy_or_path, x0=0, period=0.01, **kwargs):
+def build(policy_or_path, x0=0, period=0.01, log_period=DT, belief_lag_steps=0, **kwargs):
+    """The sequencer in closed loop with the toy chain; the belief optionally lags the phase by
+    ``belief_lag_steps`` toy steps (as a phase estimator's would)."""
     b = DiagramBuilder()
     seq = b.AddSystem(NpdpSequencer(policy_or_path, n_features=1, n_phases=2, period=period,
                                     **kwargs))
     toy = b.AddSystem(ToyChain(x0))
     b.Connect(seq.GetOutputPort("primitive.index"), toy.GetInputPort("primitive.index"))
     b.Connect(seq.GetOutputPort("primitive.trigger"), toy.GetInputPort("primitive.trigger"))
-    for port in ("features", "phase.belief", "primitive.done"):
+    for port in ("features", "primitive.done"):
         b.Connect(toy.GetOutputPort(port), seq.GetInputPort(port))
-    idx_log = LogVectorOutput(seq.GetOutputPort("primitive.index"), b, publish_period=DT)
-    trig_log = LogVectorOutput(seq.GetOutputPort("primitive.trigger"), b, publish_period=DT)
+    if belief_lag_steps:
+        lag = b.AddSystem(DiscreteTimeDelay(DT, belief_lag_steps, 2))
+        lag.set_name("belief_lag")
+        b.Connect(toy.GetOutputPort("phase.belief"), lag.get_input_port())
+        b.Connect(lag.get_output_port(), seq.GetInputPort("phase.belief"))
+    else:
+        b.Connect(toy.GetOutputPort("phase.belief"), seq.GetInputPort("phase.belief"))
+    idx_log = LogVectorOutput(seq.GetOutputPort("primitive.index"), b, publish_period=log_period)
+    trig_log = LogVectorOutput(seq.GetOutputPort("primitive.trigger"), b,
+                               publish_period=log_period)
     toy_log = LogVectorOutput(toy.GetOutputPort("toy.state"), b, publish_period=DT)
+    fin_log = LogVectorOutput(seq.GetOutputPort("trial.finished"), b, publish_period=DT)
     diagram = b.Build()
-    return diagram, seq, toy, idx_log, trig_log, toy_log
+    return diagram, seq, toy, idx_log, trig_log, toy_log, fin_log
 
 
 def decisions(idx_log, trig_log, context):
@@ -134,7 +145,7 @@ def policy_file(tmp_path_factory):
     (5, [LEFT, LEFT, LEFT, GRASP] + [RIGHT] * 4 + [FINISH]),
 ])
 def test_sequencer_runs_the_optimal_sequence(policy_file, x0, expected):
-    diagram, seq, toy, idx_log, trig_log, toy_log = build(policy_file, x0=x0)
+    diagram, seq, toy, idx_log, trig_log, toy_log, fin_log = build(policy_file, x0=x0)
     sim = Simulator(diagram)
     ctx = sim.get_mutable_context()
     # before any event the index is -1 and the trigger 0
@@ -152,13 +163,21 @@ def test_sequencer_runs_the_optimal_sequence(policy_file, x0, expected):
     assert_allclose(np.sum(seq.GetOutputPort("primitive.probabilities").Eval(seq_ctx)), 1.0)
     v = toy_log.FindLog(ctx).data()[:, -1]
     assert_allclose(v[:2], [GOAL, 1])  # the task was done at the goal, in phase 1
+    assert st.phase == 1
+    # trial.finished rises at the first tick after the terminal primitive completed
+    finished = fin_log.FindLog(ctx).data()[0]
+    toy_times = toy_log.FindLog(ctx).sample_times()
+    t_done = toy_times[np.argmax(toy_log.FindLog(ctx).data()[8] == len(expected))]
+    t_fin = fin_log.FindLog(ctx).sample_times()[np.argmax(finished == 1.0)]
+    assert set(np.unique(finished)) == {0.0, 1.0} and np.all(np.diff(finished) >= 0)
+    assert t_done <= t_fin <= t_done + 0.01 + 1e-9
     # every primitive ran to completion; none was replaced while running
     assert v[7] == len(expected) and v[8] == len(expected) and v[9] == 0
 
 
 def test_never_redecides_mid_primitive(policy_file):
     """With a decision tick 20x faster than a primitive, decisions still wait for done."""
-    diagram, seq, toy, idx_log, trig_log, toy_log = build(policy_file, x0=1, period=DT)
+    diagram, seq, toy, idx_log, trig_log, toy_log, _ = build(policy_file, x0=1, period=DT)
     sim = Simulator(diagram)
     sim.AdvanceTo(0.9)
     ctx = sim.get_context()
@@ -205,3 +224,81 @@ def test_bad_construction(policy_file, kwargs, match):
     params = {"n_features": 1, "n_phases": 2, **kwargs}
     with pytest.raises(ValueError, match=match):
         NpdpSequencer(policy_file, **params)
+
+
+OPTIMAL_FROM_0 = [RIGHT, RIGHT, GRASP] + [RIGHT] * 4 + [FINISH]
+
+
+def test_settle_time_waits_for_a_lagging_phase_belief(policy_file):
+    """The belief lags the phase by 30 ms: deciding at once re-grasps on the stale phase 0;
+    with settle_time = 50 ms every decision sees the outcome of the primitive that just ended."""
+    for settle, expected in ((0.0, [RIGHT, RIGHT, GRASP, GRASP] + OPTIMAL_FROM_0[3:]),
+                             (0.05, OPTIMAL_FROM_0)):  # fmt: skip
+        diagram, seq, toy, idx_log, trig_log, toy_log, fin_log = build(
+            policy_file, belief_lag_steps=6, settle_time=settle)
+        sim = Simulator(diagram)
+        sim.AdvanceTo((DURATION + settle + 0.02) * (len(expected) + 2))
+        ctx = sim.get_context()
+        got, _ = decisions(idx_log, trig_log, ctx)
+        assert got == expected, settle
+        assert fin_log.FindLog(ctx).data()[0, -1] == 1.0
+    # decision times: the first at t = settle_time, then settle_time after each completion
+    trig = trig_log.FindLog(ctx)
+    t_decide = trig.sample_times()[np.flatnonzero(np.diff(np.concatenate([[0.0],
+                                                                          trig.data()[0]])))]
+    toy = toy_log.FindLog(ctx)
+    completed = toy.data()[8]
+    t_complete = toy.sample_times()[np.flatnonzero(np.diff(completed)) + 1]
+    # (a logged sample at t holds the value before the updates at t: one log period late)
+    assert_allclose(t_decide[0], 0.05 + DT, atol=1e-9)
+    assert len(t_complete) == len(expected)
+    waited = t_decide[1:] - t_complete[:-1]
+    assert np.all(waited >= 0.05 - 1e-9) and np.all(waited <= 0.05 + 0.01 + 1e-9)
+
+
+def test_index_log_at_10_ms_shows_every_decision(policy_file):
+    diagram, seq, toy, idx_log, trig_log, toy_log, _ = build(policy_file, log_period=0.01,
+                                                             settle_time=0.02)
+    sim = Simulator(diagram)
+    sim.AdvanceTo(2.5)
+    ctx = sim.get_context()
+    got, trig = decisions(idx_log, trig_log, ctx)
+    assert got == OPTIMAL_FROM_0
+    assert trig[-1] == len(OPTIMAL_FROM_0)
+    idx = idx_log.FindLog(ctx).data()[0]
+    runs = idx[np.concatenate([[True], np.diff(idx) != 0])].astype(int).tolist()
+    assert runs == [-1, RIGHT, GRASP, RIGHT, FINISH]  # each change of index is sampled
+
+
+def test_most_likely_phase_without_prototypes_falls_back(policy_file):
+    """The policy knows phases 0 and 1; a three-phase belief most confident in phase 2 uses the
+    most likely phase the policy has prototypes for."""
+    seq = NpdpSequencer(policy_file, n_features=1, n_phases=3)
+    assert seq.decision_phase([0.1, 0.3, 0.6]) == 1
+    assert seq.decision_phase([0.35, 0.05, 0.6]) == 0
+    assert seq.decision_phase([0.5, 0.5, 0.0]) == 0  # a tie: the lower phase, as argmax
+    assert_array_equal(seq.action_probabilities([2.0], [0.1, 0.3, 0.6]),
+                       seq.action_probabilities([2.0], [0.0, 1.0, 0.0]))
+    assert np.argmax(seq.action_probabilities([2.0], [0.1, 0.3, 0.6])) == RIGHT
+    assert np.argmax(seq.action_probabilities([2.0], [0.35, 0.05, 0.6])) == GRASP
+
+    def sampler(state, action, rng):
+        return np.array([[float(np.clip(state[0] + (action == RIGHT) - (action == LEFT), 0,
+                                        N_POS - 1)), 1.0]])  # fmt: skip
+
+    only_1 = NPDPPolicyIteration(0.2, GAMMA, discrete_dims=[1], n_samples=1).fit(
+        np.array([[x, 1.0] for x in range(N_POS)]), NAMES, sampler,
+        lambda s, a: PRIZE if (a == FINISH and s[0] == GOAL) else -1.0,
+        terminal_actions=["finish"])
+    seq = NpdpSequencer(only_1, n_features=1, n_phases=1)
+    with pytest.raises(ValueError, match=r"no prototype in any of the 1 phases.*\[1\]"):
+        seq.action_probabilities([2.0], [1.0])
+    assert NpdpSequencer(only_1, n_features=1, n_phases=2).decision_phase([0.9, 0.1]) == 1
+
+
+def test_bad_settle_time(policy_file):
+    for bad in (-0.1, np.inf, np.nan):
+        with pytest.raises(ValueError, match="settle_time"):
+            NpdpSequencer(policy_file, n_features=1, n_phases=2, settle_time=bad)
+    seq = NpdpSequencer(policy_file, n_features=1, n_phases=2, settle_time=0.2)
+    assert seq.settle_time == 0.2
