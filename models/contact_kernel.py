@@ -1,31 +1,26 @@
 """Contact distributions as Gaussians, and kernels between them (pure numpy).
 
-A *contact distribution* (Kroemer & Peters, IROS 2014; thesis ch. 3) summarises a set of contacts by
-the weighted mean and covariance of the contact points, expressed in an interaction frame (e.g. the
-object's). Here the points are the centroids of the hydroelastic contact polygons, weighted by
-pressure x area (a point contact counts as one point weighted by its normal force). The 15-number
-vector layout of ``docs/ports.md`` is::
+A *contact distribution* [1]_ [2]_ summarises a set of contacts by the weighted mean and
+covariance of the contact points, expressed in an interaction frame (e.g. the object's). Here the
+points are the centroids of the hydroelastic contact polygons, weighted by pressure x area (a
+point contact counts as one point weighted by its normal force). The 15-number vector layout of
+``docs/ports.md`` is::
 
     [active, normal_force_N, area_m2, mean_x, mean_y, mean_z, cov (3x3 row-major, 9)]
 
-Kernels compare two distributions by the overlap of their Gaussians, each widened by a regularising
-covariance ``S0`` (the similarity between individual contacts; metres squared):
+The kernels (:data:`KERNEL_KINDS`) compare two distributions by the overlap of their Gaussians,
+each widened by a regularising covariance ``S0`` (metres squared): ``"expected_likelihood"``
+``N(m1; m2, S1 + S2 + 2 S0)`` (1/m^3), its ``"normalized"`` form ``k12 / sqrt(k11 k22)`` in
+(0, 1], and ``"bhattacharyya"`` ``exp(-D_B)`` in (0, 1]. "No contact" is one extra state,
+orthogonal to every contact, so every Gram matrix stays positive semi-definite. The formulas and
+the treatment of empty contacts are in "Contact-distribution kernels" of ``docs/methods.md``.
 
-- ``"expected_likelihood"``: ``k = int N(x; m1, S1 + S0) N(x; m2, S2 + S0) dx``
-  ``= N(m1; m2, S1 + S2 + 2 S0)`` (units 1/m^3);
-- ``"normalized"``: ``k12 / sqrt(k11 k22)`` of the expected-likelihood kernel, in (0, 1], 1 iff the
-  two (regularised) Gaussians are identical;
-- ``"bhattacharyya"``: ``exp(-D_B)`` of the regularised Gaussians ``N(m_i, S_i + S0)``, with
-  ``D_B = 1/8 dm' S^-1 dm + 1/2 ln(|S| / sqrt(|S1'||S2'|))``, ``S = (S1' + S2') / 2``; in (0, 1].
-
-All three are positive semi-definite (inner products of densities, or of square roots of densities).
-
-Inactive (empty) distributions are handled explicitly by treating "no contact" as one extra,
-orthogonal state: the kernel between two empty contacts is ``1`` for ``"normalized"`` and
-``"bhattacharyya"``
-(and ``N(0; 0, 2 S0)``, the value of two coincident point contacts, for ``"expected_likelihood"``);
-between an empty and an active contact it is ``0``. This keeps every Gram matrix PSD (block sum of a
-PSD block and a constant non-negative block).
+References
+----------
+.. [1] O. Kroemer and J. Peters, "Predicting Object Interactions from Contact Distributions",
+   IEEE/RSJ International Conference on Intelligent Robots and Systems (IROS), 2014.
+.. [2] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, chapter 3.
 """
 
 from __future__ import annotations
@@ -48,7 +43,9 @@ __all__ = [
     "weighted_moments",
 ]
 
+#: Length of a contact distribution vector.
 CONTACT_DISTRIBUTION_SIZE = 15
+#: The kernels of :func:`contact_gram`.
 KERNEL_KINDS = ("expected_likelihood", "normalized", "bhattacharyya")
 KernelKind = Literal["expected_likelihood", "normalized", "bhattacharyya"]
 DEFAULT_REG_COV = 2.5e-5  # (5 mm)^2: contacts closer than ~5 mm count as similar
@@ -77,6 +74,14 @@ def weighted_moments(points: object, weights: object) -> tuple[np.ndarray, np.nd
     ------
     ValueError
         On bad shapes, negative weights, or a zero total weight.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.contact_kernel import weighted_moments
+    >>> mean, cov = weighted_moments([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]], [1.0, 3.0])
+    >>> np.round(mean * 1e3, 6), round(cov[0, 0] * 1e6, 6)  # mm, mm^2
+    (array([15.,  0.,  0.]), 75.0)
     """
     pts = check_array(points, "points", shape=(None, 3), min_rows=1)
     w = check_array(weights, "weights", shape=(pts.shape[0],))
@@ -118,6 +123,17 @@ def distribution_vector(
     -------
     ndarray, shape (15,)
         ``[active, normal_force, area, mean (3), cov (9)]``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.contact_kernel import distribution_vector
+    >>> points = np.array([[0.0, 0.0, 0.0], [0.02, 0.0, 0.0]])
+    >>> v = distribution_vector(points, np.array([1.0, 3.0]), normal_force=4.0, area=1e-4)
+    >>> v.shape, v[:2], round(v[3] * 1e3, 6)  # active, force in N, mean x in mm
+    ((15,), array([1., 4.]), 15.0)
+    >>> distribution_vector(np.zeros((0, 3)), np.zeros(0), 0.0, 0.0).any()  # no contact
+    False
     """
     out = np.zeros(CONTACT_DISTRIBUTION_SIZE)
     n = len(points)
@@ -151,6 +167,18 @@ class ContactDistribution:
         Weighted mean contact point, metres, in the pair's frame.
     cov : ndarray, shape (3, 3)
         Weighted covariance of the contact points, square metres.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.contact_kernel import ContactDistribution
+    >>> d = ContactDistribution(True, normal_force=4.0, area=1e-4, mean=np.array([0.01, 0, 0]),
+    ...                         cov=1e-4 * np.eye(3))
+    >>> v = d.to_vector()
+    >>> v.shape, ContactDistribution.from_vector(v).normal_force
+    ((15,), 4.0)
+    >>> ContactDistribution().to_vector().any()  # inactive: all zeros
+    False
     """
 
     active: bool = False
@@ -161,7 +189,7 @@ class ContactDistribution:
 
     @classmethod
     def from_vector(cls, v: object) -> ContactDistribution:
-        """Read a (15,) vector laid out as in ``docs/ports.md``."""
+        """Read a (15,) vector laid out as in ``docs/ports.md`` (active when ``v[0] > 0.5``)."""
         v = check_array(v, "v", shape=(CONTACT_DISTRIBUTION_SIZE,))
         return cls(
             active=bool(v[0] > 0.5),
@@ -276,8 +304,10 @@ def contact_gram(
     means2, covs2 : array_like, shapes (m, 3) and (m, 3, 3), optional
         The second set; defaults to the first (a square, symmetric Gram matrix).
     active, active2 : array_like of bool, shapes (n,) and (m,), optional
-        Which distributions are in contact (default all); see the module docstring for the
-        kernel value involving empty contacts.
+        Which distributions are in contact (default all). Between two empty contacts the kernel
+        is 1 (``"normalized"``, ``"bhattacharyya"``) or ``N(0; 0, 2 S0)`` (the value of two
+        coincident point contacts, ``"expected_likelihood"``); between an empty and an active
+        contact it is 0.
     kind : {"expected_likelihood", "normalized", "bhattacharyya"}
         The kernel.
     reg_cov : float or array_like, shape (3,) or (3, 3)
@@ -292,6 +322,28 @@ def contact_gram(
     ------
     ValueError
         On a bad shape, an unknown ``kind`` or a non-SPD ``reg_cov``.
+
+    References
+    ----------
+    .. [1] O. Kroemer and J. Peters, "Predicting Object Interactions from Contact Distributions",
+       IEEE/RSJ International Conference on Intelligent Robots and Systems (IROS), 2014.
+
+    Examples
+    --------
+    Three contacts 1 cm apart and 10 cm apart, each spread over 1 cm (standard deviation):
+
+    >>> import numpy as np
+    >>> from models.contact_kernel import contact_gram
+    >>> means = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    >>> covs = np.tile(1e-4 * np.eye(3), (3, 1, 1))
+    >>> contact_gram(means, covs)
+    array([[1.    , 0.8187, 0.    ],
+           [0.8187, 1.    , 0.    ],
+           [0.    , 0.    , 1.    ]])
+    >>> contact_gram(means, covs, means[:1], covs[:1], active=[1, 1, 0], kind="bhattacharyya")
+    array([[1.    ],
+           [0.9048],
+           [0.    ]])
     """
     kind = _check_kind(kind)
     s0 = _check_reg_cov(reg_cov)
@@ -328,7 +380,31 @@ def contact_gram_from_vectors(
     kind: KernelKind = "normalized",
     reg_cov: object = DEFAULT_REG_COV,
 ) -> np.ndarray:
-    """:func:`contact_gram` of stacked 15-vectors ``V`` (n, 15) and ``V2`` (m, 15)."""
+    """:func:`contact_gram` of stacked 15-vectors.
+
+    Parameters
+    ----------
+    V : array_like, shape (n, 15)
+        Contact distribution vectors (layout of ``docs/ports.md``).
+    V2 : array_like, shape (m, 15), optional
+        The second set; defaults to ``V``.
+    kind, reg_cov
+        As in :func:`contact_gram`.
+
+    Returns
+    -------
+    ndarray, shape (n, m)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.contact_kernel import ContactDistribution, contact_gram_from_vectors
+    >>> touching = ContactDistribution(True, 4.0, 1e-4, np.zeros(3), 1e-4 * np.eye(3))
+    >>> V = np.stack([touching.to_vector(), ContactDistribution().to_vector()])
+    >>> contact_gram_from_vectors(V)  # an empty contact only matches an empty contact
+    array([[1., 0.],
+           [0., 1.]])
+    """
     V = check_array(V, "V", shape=(None, CONTACT_DISTRIBUTION_SIZE))
     args = [V[:, 3:6], V[:, 6:].reshape(-1, 3, 3)]
     kwargs = {"active": V[:, 0], "kind": kind, "reg_cov": reg_cov}
@@ -352,9 +428,29 @@ def contact_kernel(
     kind: KernelKind = "normalized",
     reg_cov: object = DEFAULT_REG_COV,
 ) -> float:
-    """Kernel between two contact distributions (a :class:`ContactDistribution` or a 15-vector).
+    """Kernel between two contact distributions.
 
-    See the module docstring for the kinds and the treatment of empty contacts.
+    Parameters
+    ----------
+    d1, d2 : ContactDistribution or array_like of shape (15,)
+    kind : {"expected_likelihood", "normalized", "bhattacharyya"}
+    reg_cov : float or array_like, shape (3,) or (3, 3)
+        As in :func:`contact_gram`, which also describes the value for empty contacts.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.contact_kernel import ContactDistribution, contact_kernel
+    >>> a = ContactDistribution(True, 4.0, 1e-4, np.zeros(3), 1e-4 * np.eye(3))
+    >>> b = ContactDistribution(True, 4.0, 1e-4, np.array([0.01, 0.0, 0.0]), 1e-4 * np.eye(3))
+    >>> round(contact_kernel(a, b), 4), round(contact_kernel(a, b, kind="bhattacharyya"), 4)
+    (0.8187, 0.9048)
+    >>> contact_kernel(a, ContactDistribution())
+    0.0
     """
     v1 = _as_vector(d1, "d1")
     v2 = _as_vector(d2, "d2")

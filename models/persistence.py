@@ -44,6 +44,23 @@ def save_model(
     -------
     Path
         The file written.
+
+    Raises
+    ------
+    ValueError
+        ``arrays`` holds the reserved key ``"__metadata__"`` or an object array.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from models.persistence import load_model, save_model
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = save_model(Path(tmp) / "demo", "Demo", 1, {"w": np.eye(2)}, {"q": 2})
+    ...     arrays, meta = load_model(path, "Demo", 1)
+    >>> path.name, arrays["w"].shape, meta
+    ('demo.npz', (2, 2), {'kind': 'Demo', 'schema_version': 1, 'q': 2})
     """
     path = Path(path)
     if path.suffix != ".npz":
@@ -65,6 +82,22 @@ def load_model(
     path: str | Path, kind: str, schema_version: int
 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """Read a file written by :func:`save_model`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; ``.npz`` is appended when ``path`` itself does not exist.
+    kind : str
+        Expected model kind.
+    schema_version : int
+        Expected version of the array layout.
+
+    Returns
+    -------
+    arrays : dict of str to ndarray
+        Every stored array but the metadata.
+    metadata : dict
+        The JSON metadata, including ``kind`` and ``schema_version``.
 
     Raises
     ------

@@ -47,6 +47,16 @@ def check_array(
     ------
     ValueError
         Naming ``name`` and the expected shape.
+
+    Examples
+    --------
+    >>> from models.validation import check_array
+    >>> check_array([[1, 2, 3]], "X", shape=(None, 3))
+    array([[1., 2., 3.]])
+    >>> check_array([1.0, 2.0], "X", shape=(None, 3))
+    Traceback (most recent call last):
+    ...
+    ValueError: X must have shape (n, 3), got (2,)
     """
     try:
         arr = np.asarray(x, dtype=dtype)
@@ -73,7 +83,37 @@ def check_array(
 
 
 def check_positive(value: object, name: str, *, allow_zero: bool = False) -> np.ndarray:
-    """Check that a scalar or array is (strictly) positive and finite; return it as an array."""
+    """Check that a scalar or array is (strictly) positive and finite.
+
+    Parameters
+    ----------
+    value : array_like
+        The value to check.
+    name : str
+        The argument name, used in error messages.
+    allow_zero : bool
+        Accept zero entries.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``value`` as a float array.
+
+    Raises
+    ------
+    ValueError
+        A negative (or zero), NaN or infinite entry.
+
+    Examples
+    --------
+    >>> from models.validation import check_positive
+    >>> float(check_positive(0.5, "dt"))
+    0.5
+    >>> check_positive(0.0, "dt")
+    Traceback (most recent call last):
+    ...
+    ValueError: dt must be > 0, got 0.0
+    """
     arr = check_array(value, name)
     bad = arr < 0 if allow_zero else arr <= 0
     if np.any(bad):
@@ -83,7 +123,30 @@ def check_positive(value: object, name: str, *, allow_zero: bool = False) -> np.
 
 
 def check_same_length(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) -> None:
-    """Raise if two arrays do not have the same number of rows."""
+    """Check that two arrays have the same number of rows.
+
+    Parameters
+    ----------
+    name_a : str
+    a : array_like
+    name_b : str
+    b : array_like
+        The arrays and their argument names, used in the error message.
+
+    Raises
+    ------
+    ValueError
+        ``len(a) != len(b)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.validation import check_same_length
+    >>> check_same_length("X", np.zeros((3, 2)), "y", np.zeros(2))
+    Traceback (most recent call last):
+    ...
+    ValueError: X and y must have the same length, got 3 and 2
+    """
     if len(a) != len(b):
         raise ValueError(
             f"{name_a} and {name_b} must have the same length, got {len(a)} and {len(b)}"
@@ -91,7 +154,28 @@ def check_same_length(name_a: str, a: np.ndarray, name_b: str, b: np.ndarray) ->
 
 
 def check_rng(seed: int | np.random.Generator | None) -> np.random.Generator:
-    """Return a ``numpy.random.Generator`` from a seed, a generator, or ``None``."""
+    """Return a ``numpy.random.Generator`` from a seed, a generator, or ``None``.
+
+    Parameters
+    ----------
+    seed : int, numpy.random.Generator or None
+        A generator is returned as is (its state is shared); an integer seeds a new one; ``None``
+        gives a new, unpredictably seeded one.
+
+    Returns
+    -------
+    numpy.random.Generator
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.validation import check_rng
+    >>> rng = np.random.default_rng(0)
+    >>> check_rng(rng) is rng
+    True
+    >>> bool(check_rng(3).random() == np.random.default_rng(3).random())
+    True
+    """
     if isinstance(seed, np.random.Generator):
         return seed
     return np.random.default_rng(seed)

@@ -1,13 +1,10 @@
 """Maximum covariance analysis: MCA, uMCA, WMCA, kernel and multi-modal variants."""
 
 from models.mca._core import (
-    annealing_schedule,
     check_n_components,
-    check_weakly_paired,
     group_sums,
     mca_directions,
     row_space_basis,
-    weakly_paired_directions,
 )
 from models.mca._kernel import (
     KernelMCA,
@@ -24,6 +21,11 @@ from models.mca._linear import (
 )
 from models.mca._multimodal import (
     MultiModalMCA,
+)
+from models.mca._weak_pairing import (
+    annealing_schedule,
+    check_weakly_paired,
+    weakly_paired_directions,
 )
 
 __all__ = [

@@ -1,34 +1,28 @@
-"""Maximum covariance analysis for weakly paired modalities (Kroemer thesis, sections 6.2-6.3).
+"""Maximum covariance analysis of two modalities: MCA, uMCA and WMCA [1]_.
 
 - :class:`MCA` (Algorithm 3): fully paired samples, ``max tr(W' X' Y W')`` by an SVD.
 - :class:`MeanMCA` (uMCA, Algorithm 4): MCA on the group means; ``partial_fit`` streams the means.
 - :class:`WeaklyPairedMCA` (WMCA, Algorithm 5): alternates MCA on ``X' Pi Y`` with a per-group
-  linear assignment for the pairing matrix ``Pi``, under deterministic annealing
-  ``Pi <- eta Pi_bar + (1 - eta) Pi`` with ``eta`` falling from 1 towards 0. As Algorithm 5
-  ("while eta > 0: run alternating maximisation; reduce eta"), the ten-step schedule is
-  ``eta = 1, 0.9, ..., 0.1`` and the projections are those of the last level (``eta = 0.1``);
-  ``anneal_to_zero=True`` instead spaces the levels from 1 to 0 inclusive and returns the
-  projections of the hard pairing (``eta = 0``).
+  linear assignment for the pairing matrix ``Pi``, under deterministic annealing.
 
-Samples are rows (the thesis writes them as columns). Kernel versions are in
-:mod:`models.mca`, the m-modality extension (section 6.3.4) in
-:mod:`models.mca`. The numerical core is functions operating on centred arrays
-in :mod:`models.mca` (:func:`mca_directions`, :func:`weakly_paired_directions`); the classes
-validate, centre and store.
+Samples are rows (the thesis writes them as columns). The kernel versions are in
+:mod:`models.mca._kernel`, the m-modality extension in :mod:`models.mca._multimodal`; the
+numerical core (:func:`~models.mca.mca_directions`, :func:`~models.mca.weakly_paired_directions`)
+works on centred arrays and the classes validate, centre and store. The derivations are in
+"Maximum covariance analysis (MCA, uMCA, WMCA)" of ``docs/methods.md``.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, sections 6.2-6.3.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from models.mca._core import (
-    annealing_schedule,
-    check_n_components,
-    check_weakly_paired,
-    group_sums,
-    mca_directions,
-    weakly_paired_directions,
-)
+from models.mca._core import check_n_components, group_sums, mca_directions
+from models.mca._weak_pairing import _WeaklyPairedBase, check_weakly_paired
 from models.persistence import load_model, save_model
 from models.validation import check_array
 
@@ -47,7 +41,18 @@ class _LinearProjection:
             raise ValueError(f"{type(self).__name__} is not fitted: call fit first")
 
     def transform(self, X: np.ndarray, Y: np.ndarray | None = None):
-        """Project ``X`` (n, d) to (n, q); with ``Y`` (n', d') also return Y's (n', q)."""
+        """Project samples with the learned weights.
+
+        Parameters
+        ----------
+        X : array_like, shape (m, d)
+        Y : array_like, shape (m', d'), optional
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, q)
+            ``(X - x_mean_) @ x_weights_``; with ``Y``, a tuple with Y's (m', q) projection too.
+        """
         self._check_fitted()
         X = check_array(X, "X", shape=(None, self.x_weights_.shape[0]))
         xs = (X - self.x_mean_) @ self.x_weights_
@@ -60,7 +65,7 @@ class _LinearProjection:
         return {}
 
     def save(self, path: str) -> None:
-        """Write the projection (npz + JSON, :func:`models.persistence.save_model`)."""
+        """Write the fitted projection to ``path`` as npz + JSON (:mod:`models.persistence`)."""
         self._check_fitted()
         arrays = {"x_weights": self.x_weights_, "y_weights": self.y_weights_,
                   "x_mean": self.x_mean_, "y_mean": self.y_mean_, **self._extra_arrays()}
@@ -69,6 +74,7 @@ class _LinearProjection:
 
     @classmethod
     def load(cls, path: str):
+        """Read a projection written by :meth:`save`; it can ``transform`` at once."""
         arrays, meta = load_model(path, cls._KIND, cls._SCHEMA)
         obj = cls(n_components=meta["n_components"])
         for k, v in arrays.items():
@@ -77,7 +83,10 @@ class _LinearProjection:
 
 
 class MCA(_LinearProjection):
-    """Maximum covariance analysis of fully paired data (Algorithm 3).
+    """Maximum covariance analysis of fully paired data (Algorithm 3 of [1]_).
+
+    Finds orthonormal ``W``, ``W'`` maximising ``tr(W' X' Y W')`` for centred, row-paired ``X``
+    and ``Y``: the top singular vectors of the cross-covariance.
 
     Parameters
     ----------
@@ -92,6 +101,30 @@ class MCA(_LinearProjection):
     x_mean_, y_mean_ : numpy.ndarray, shapes (d,), (d',)
     singular_values_ : numpy.ndarray, shape (q,)
         Covariances of the projected pairs (times n).
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.2 (Algorithm 3).
+
+    Examples
+    --------
+    Two views of a shared two-dimensional signal:
+
+    >>> import numpy as np
+    >>> from models.mca import MCA
+    >>> rng = np.random.default_rng(0)
+    >>> z = rng.standard_normal((40, 2))
+    >>> X = z @ rng.standard_normal((2, 5)) + 0.1 * rng.standard_normal((40, 5))
+    >>> Y = z @ rng.standard_normal((2, 3)) + 0.1 * rng.standard_normal((40, 3))
+    >>> mca = MCA(n_components=2).fit(X, Y)
+    >>> xs, ys = mca.transform(X, Y)
+    >>> mca.x_weights_.shape, mca.y_weights_.shape, xs.shape
+    ((5, 2), (3, 2), (40, 2))
+    >>> bool(np.allclose((xs * ys).sum(axis=0), mca.singular_values_))
+    True
+    >>> np.round(mca.singular_values_, 1)
+    array([128.7,  99.7])
     """
 
     _KIND = "MCA"
@@ -100,7 +133,7 @@ class MCA(_LinearProjection):
         self.n_components = n_components
 
     def fit(self, X: np.ndarray, Y: np.ndarray) -> MCA:
-        """Fit on paired rows ``X`` (n, d) and ``Y`` (n, d')."""
+        """Fit on paired rows ``X`` (n, d) and ``Y`` (n, d'); return ``self``."""
         X = check_array(X, "X", ndim=2, min_rows=1)
         Y = check_array(Y, "Y", ndim=2, min_rows=1)
         if X.shape[0] != Y.shape[0]:
@@ -118,7 +151,7 @@ class MCA(_LinearProjection):
 
 
 class MeanMCA(_LinearProjection):
-    """uMCA: MCA on weakly paired groups' means (Algorithm 4), with streaming ``partial_fit``.
+    """uMCA: MCA on weakly paired groups' means (Algorithm 4 of [1]_), with ``partial_fit``.
 
     The data are centred by their overall means; each group is represented by the mean of its
     centred samples in each modality, and the group means are paired. Every group weighs the same.
@@ -141,6 +174,32 @@ class MeanMCA(_LinearProjection):
     pending_groups_ : numpy.ndarray
         Groups seen in one modality only (left out of the projection; ``partial_fit`` only).
     singular_values_ : numpy.ndarray, shape (q,)
+        Covariances of the projected group means (times the number of complete groups).
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.3 (Algorithm 4).
+
+    Examples
+    --------
+    Ten groups of four samples each; streaming two batches gives the batch result:
+
+    >>> import numpy as np
+    >>> from models.mca import MeanMCA
+    >>> rng = np.random.default_rng(0)
+    >>> groups = np.repeat(np.arange(10), 4)
+    >>> z = rng.standard_normal((10, 2))[groups]  # a shared signal per group
+    >>> X = z @ rng.standard_normal((2, 5)) + 0.3 * rng.standard_normal((40, 5))
+    >>> Y = z @ rng.standard_normal((2, 3)) + 0.3 * rng.standard_normal((40, 3))
+    >>> umca = MeanMCA(n_components=2).fit(X, Y, groups, groups)
+    >>> umca.x_weights_.shape, umca.x_group_means_.shape
+    ((5, 2), (10, 5))
+    >>> stream = MeanMCA(n_components=2)
+    >>> stream = stream.partial_fit(X[:20], Y[:20], groups[:20], groups[:20])
+    >>> stream = stream.partial_fit(X[20:], Y[20:], groups[20:], groups[20:])
+    >>> bool(np.allclose(stream.x_weights_, umca.x_weights_))
+    True
     """
 
     _KIND = "MeanMCA"
@@ -150,7 +209,10 @@ class MeanMCA(_LinearProjection):
 
     def fit(self, X: np.ndarray, Y: np.ndarray, x_groups: np.ndarray,
             y_groups: np.ndarray) -> MeanMCA:
-        """Fit from scratch on ``X`` (n, d), ``Y`` (n', d') with group labels (n,), (n',)."""
+        """Fit from scratch on ``X`` (n, d), ``Y`` (n', d') with group labels (n,), (n',).
+
+        Every group needs samples in both modalities. Returns ``self``.
+        """
         check_array(X, "X", ndim=2, min_rows=1)
         check_array(Y, "Y", ndim=2, min_rows=1)
         for name in ("groups_", "x_group_means_", "x_weights_"):
@@ -166,7 +228,26 @@ class MeanMCA(_LinearProjection):
         batch), so the memory is O(g (d + d')) whatever the number of samples. While streaming, a
         group seen so far in one modality only is *pending* (``pending_groups_``): it is kept but
         left out of the projection until the other modality's samples arrive (``fit`` instead
-        raises for such a group). Raises if fewer than ``n_components`` groups are complete.
+        raises for such a group).
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        Y : array_like, shape (n', d')
+            Either may have zero rows; ``d`` and ``d'`` must match earlier batches.
+        x_groups : array_like, shape (n,)
+        y_groups : array_like, shape (n',)
+
+        Returns
+        -------
+        MeanMCA
+            ``self``.
+
+        Raises
+        ------
+        ValueError
+            Fewer than ``n_components`` groups have samples in both modalities, or the shapes do
+            not match.
         """
         return self._update(X, Y, x_groups, y_groups, strict=False)
 
@@ -232,69 +313,98 @@ class MeanMCA(_LinearProjection):
                 "x_group_counts": self.x_group_counts_, "y_group_counts": self.y_group_counts_}
 
 
-class WeaklyPairedMCA(_LinearProjection):
-    """WMCA with deterministic annealing (Algorithm 5).
+class WeaklyPairedMCA(_WeaklyPairedBase, _LinearProjection):
+    """WMCA: maximum covariance analysis of weakly paired data with annealing (Algorithm 5).
+
+    Samples pair only within their group; the pairing matrix ``Pi`` is inferred by alternating
+    MCA on ``X' Pi Y`` with a linear assignment per group, while ``Pi = eta Pi_bar + (1 - eta)
+    Pi_a`` is annealed from the uniform within-group pairing ``Pi_bar`` (``eta = 1``) towards the
+    hard assignment ``Pi_a``. As Algorithm 5 of [1]_ ("while eta > 0"), the default ten levels are
+    ``eta = 1, 0.9, ..., 0.1`` and the projections are those of the last level. See "Maximum
+    covariance analysis (MCA, uMCA, WMCA)" in ``docs/methods.md``.
 
     Parameters
     ----------
     n_components : int
         Output dimensionality q, ``q <= min(n, n', d, d')``.
     n_annealing_steps : int
-        Number of ``eta`` levels (seed: ten, ``eta = 1, 0.9, ..., 0.1``; see
-        :func:`annealing_schedule`).
+        Number of ``eta`` levels (:func:`~models.mca.annealing_schedule`).
     anneal_to_zero : bool
         Space the levels from 1 to 0 inclusive and return the projections of the hard pairing
-        (not the seed's Algorithm 5, which stops once ``eta`` reaches 0).
+        (Algorithm 5 of [1]_ instead stops before ``eta`` reaches 0).
     max_iter : int
-        Maximum alternating rounds per annealing level.
+        Maximum alternating rounds per annealing level, ``>= 1``.
     tol : float
-        Relative objective gain under which a level stops.
+        Relative objective gain under which a level stops, ``>= 0``.
 
     Attributes
     ----------
     x_weights_, y_weights_ : numpy.ndarray, shapes (d, q), (d', q)
-    x_mean_, y_mean_ : numpy.ndarray
+        Orthonormal projection matrices W and W'.
+    x_mean_, y_mean_ : numpy.ndarray, shapes (d,), (d',)
     x_pairs_, y_pairs_ : numpy.ndarray of int, shape (n_pairs,)
-        Inferred strong pairings: row ``x_pairs_[k]`` of X with row ``y_pairs_[k]`` of Y.
+        Inferred strong pairings: row ``x_pairs_[k]`` of X with row ``y_pairs_[k]`` of Y;
+        ``n_pairs = sum_h min(n_h, n'_h)``.
     objective_ : float
-        ``tr(W' X' Pi Y W')`` at the last annealing level, ``Pi = eta Pi_bar + (1 - eta) Pi_a``
-        (the hard pairing's objective when ``anneal_to_zero``).
-    objective_trace_ : numpy.ndarray
+        ``tr(W' X' Pi Y W')`` at the last annealing level (the hard pairing's objective when
+        ``anneal_to_zero``).
+    objective_trace_ : numpy.ndarray, shape (2 * total rounds,)
         The objective after every half step (step 1 and step 2) of the alternating maximisation.
-    eta_trace_ : numpy.ndarray
+    eta_trace_ : numpy.ndarray, shape (2 * total rounds,)
         The annealing level of each entry of ``objective_trace_``; within a level the trace never
         decreases.
-    n_iter_ : numpy.ndarray of int
+    n_iter_ : numpy.ndarray of int, shape (n_annealing_steps,)
         Alternating rounds per level.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.3 (Algorithm 5).
+
+    Examples
+    --------
+    Ten groups of four samples; within each group the rows of ``Y`` are shuffled:
+
+    >>> import numpy as np
+    >>> from models.mca import WeaklyPairedMCA
+    >>> rng = np.random.default_rng(0)
+    >>> z = rng.standard_normal((40, 2))
+    >>> X = z @ rng.standard_normal((2, 5)) + 0.1 * rng.standard_normal((40, 5))
+    >>> Y = z @ rng.standard_normal((2, 3)) + 0.1 * rng.standard_normal((40, 3))
+    >>> groups = np.repeat(np.arange(10), 4)
+    >>> perm = np.concatenate([rng.permutation(np.flatnonzero(groups == h)) for h in range(10)])
+    >>> wmca = WeaklyPairedMCA(n_components=2).fit(X, Y[perm], groups, groups[perm])
+    >>> wmca.x_weights_.shape, wmca.y_weights_.shape, wmca.x_pairs_.shape
+    ((5, 2), (3, 2), (40,))
+    >>> partner = np.argsort(perm)  # row i of X belongs with row partner[i] of Y[perm]
+    >>> float(np.mean(partner[wmca.x_pairs_] == wmca.y_pairs_))
+    1.0
     """
 
     _KIND = "WeaklyPairedMCA"
 
-    def __init__(self, n_components: int = 2, n_annealing_steps: int = 10,
-                 anneal_to_zero: bool = False, max_iter: int = 100, tol: float = 1e-10) -> None:
-        self.n_components = n_components
-        self.n_annealing_steps = n_annealing_steps
-        self.anneal_to_zero = anneal_to_zero
-        self.max_iter = max_iter
-        self.tol = tol
-
     def fit(self, X: np.ndarray, Y: np.ndarray, x_groups: np.ndarray,
             y_groups: np.ndarray) -> WeaklyPairedMCA:
-        """Fit on ``X`` (n, d), ``Y`` (n', d') with group labels (n,), (n',)."""
+        """Fit on weakly paired samples.
+
+        Parameters
+        ----------
+        X : array_like, shape (n, d)
+        Y : array_like, shape (n', d')
+        x_groups : array_like, shape (n,)
+        y_groups : array_like, shape (n',)
+            Group label of each sample; every group needs samples in both modalities.
+
+        Returns
+        -------
+        WeaklyPairedMCA
+            ``self``.
+        """
         X, Y, ix, iy, _ = check_weakly_paired(X, Y, x_groups, y_groups)
-        q = check_n_components(
-            self.n_components, min(X.shape[0], Y.shape[0], X.shape[1], Y.shape[1]),
-            "WMCA: q <= min(n, n', d, d')",
-        )
-        schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
         self.x_mean_, self.y_mean_ = X.mean(axis=0), Y.mean(axis=0)
-        res = weakly_paired_directions(X - self.x_mean_, Y - self.y_mean_, ix, iy, q, schedule,
-                                       int(self.max_iter), float(self.tol))
+        res = self._fit_two_views(X - self.x_mean_, Y - self.y_mean_, ix, iy,
+                                  min(*X.shape, *Y.shape), "WMCA: q <= min(n, n', d, d')")
         self.x_weights_, self.y_weights_ = res["U"], res["V"]
-        self.x_pairs_, self.y_pairs_ = res["x_pairs"], res["y_pairs"]
-        self.objective_ = res["objective"]
-        self.objective_trace_, self.eta_trace_ = res["objective_trace"], res["eta_trace"]
-        self.n_iter_ = res["n_iter"]
         return self
 
     def _extra_arrays(self) -> dict[str, np.ndarray]:

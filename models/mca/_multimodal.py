@@ -1,11 +1,16 @@
-"""Maximum covariance analysis for m >= 2 modalities (Kroemer thesis, section 6.3.4).
+"""Maximum covariance analysis for m >= 2 modalities [1]_.
 
 The objective is the sum of all pairwise covariances between the modalities,
 ``max tr(sum_{i != j} W_i' X_i' Pi_ij X_j W_j)``; for fixed pairings it is one symmetric eigenvalue
 problem. With weak pairings (``pairing="weak"``) the pairings of every pair of modalities are
 found by per-group linear assignments, alternating with the eigenvalue step under the same
-deterministic annealing as :class:`models.mca.WeaklyPairedMCA` (0.5 m (m - 1) assignment
-problems per group and round).
+deterministic annealing as :class:`~models.mca.WeaklyPairedMCA`. The derivation is in "Maximum
+covariance analysis (MCA, uMCA, WMCA)" of ``docs/methods.md``.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, section 6.3.4.
 """
 
 from __future__ import annotations
@@ -13,17 +18,20 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
-from models.mca._core import annealing_schedule, check_n_components, group_sums, row_space_basis
+from models.mca._core import check_n_components, group_sums, row_space_basis
+from models.mca._weak_pairing import _alternate, _group_members, _GroupPairing, _WeaklyPairedBase
 from models.validation import check_array
 
 __all__ = ["MultiModalMCA"]
 
 
 def _stacked_eig(blocks: dict, sizes: list[int], q: int) -> tuple[list[np.ndarray], np.ndarray]:
-    """Top-q eigenvectors of the symmetric block matrix with off-diagonal blocks ``blocks[i, j]``
-    (i < j; the (j, i) block is the transpose), split per modality."""
+    """Top-q eigenpairs of the symmetric block matrix with off-diagonal blocks ``blocks[i, j]``.
+
+    ``i < j``; the (j, i) block is the transpose and the diagonal blocks are zero. The
+    eigenvectors are split per modality.
+    """
     off = np.concatenate([[0], np.cumsum(sizes)])
     big = np.zeros((off[-1], off[-1]))
     for (i, j), c in blocks.items():
@@ -34,48 +42,77 @@ def _stacked_eig(blocks: dict, sizes: list[int], q: int) -> tuple[list[np.ndarra
     return [vecs[off[i]:off[i + 1], order] for i in range(len(sizes))], vals[order]
 
 
-class MultiModalMCA:
-    """MCA, uMCA or WMCA for m >= 2 modalities (section 6.3.4).
+class MultiModalMCA(_WeaklyPairedBase):
+    """MCA, uMCA or WMCA for m >= 2 modalities.
 
     Maximises ``sum_{i != j} tr(W_i' C_ij W_j)`` over the stacked ``W = [W_1; ...; W_m]`` with
-    ``W' W = I``. ``C_ij`` is the cross-covariance between modalities i and j: from row-paired
+    ``W' W = I``, ``C_ij`` the cross-covariance between modalities i and j: from row-paired
     samples (``pairing="full"``, MCA), from the group means (``"mean"``, uMCA) or ``X_i' Pi_ij X_j``
-    with pairings ``Pi_ij`` inferred inside the groups (``"weak"``, WMCA with annealing). The
-    stacked solution is the top-q eigenvectors of the block matrix of the ``C_ij`` (zero diagonal
-    blocks); each block is scaled by sqrt(m), so for m = 2 the blocks are exactly MCA's orthonormal
-    ``W`` and ``W'``. For m > 2 the blocks are orthogonal but not exactly unit-norm (a property of
-    the stacked constraint).
+    with pairings ``Pi_ij`` inferred inside the groups (``"weak"``, WMCA with annealing). Each
+    block of the stacked solution is scaled by sqrt(m): for m = 2 the blocks are MCA's orthonormal
+    ``W`` and ``W'``; for m > 2 they are orthogonal but not exactly unit-norm.
 
     Parameters
     ----------
     n_components : int
+        Output dimensionality q, at most the number of pairs (rows, groups or the smallest
+        modality's samples) and every ``d_i``.
     pairing : {"mean", "full", "weak"}
+        How the modalities' samples correspond.
     n_annealing_steps, anneal_to_zero, max_iter, tol
-        Annealing of ``"weak"``, as in :class:`models.mca.WeaklyPairedMCA`.
+        Annealing of ``"weak"``, as in :class:`~models.mca.WeaklyPairedMCA`.
 
     Attributes
     ----------
     weights_ : list of numpy.ndarray, shapes (d_i, q)
     means_ : list of numpy.ndarray, shapes (d_i,)
     eigenvalues_ : numpy.ndarray, shape (q,)
+        Top eigenvalues of the block matrix of the ``C_ij``.
     pairs_ : dict mapping (i, j), i < j, to (rows of X_i, rows of X_j)
         ``"weak"`` only: the inferred strong pairings.
-    objective_trace_, eta_trace_ : numpy.ndarray
+    objective_trace_, eta_trace_ : numpy.ndarray, shape (2 * total rounds,)
         ``"weak"`` only: the objective after every half step and its annealing level (never
         decreasing within a level).
+    n_iter_ : numpy.ndarray of int, shape (n_annealing_steps,)
+        ``"weak"`` only: alternating rounds per level.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.3.4.
+
+    Examples
+    --------
+    Three modalities in ten groups of three samples; the third one's rows are shuffled within
+    each group:
+
+    >>> import numpy as np
+    >>> from models.mca import MultiModalMCA
+    >>> rng = np.random.default_rng(0)
+    >>> z = rng.standard_normal((30, 2))
+    >>> groups = np.repeat(np.arange(10), 3)
+    >>> Xs = [z @ rng.standard_normal((2, d)) + 0.1 * rng.standard_normal((30, d))
+    ...       for d in (4, 3, 5)]
+    >>> perm = np.concatenate([rng.permutation(np.flatnonzero(groups == h)) for h in range(10)])
+    >>> Xs[2] = Xs[2][perm]
+    >>> mm = MultiModalMCA(n_components=2, pairing="weak").fit(Xs, [groups, groups, groups[perm]])
+    >>> [w.shape for w in mm.weights_], sorted(mm.pairs_)
+    ([(4, 2), (3, 2), (5, 2)], [(0, 1), (0, 2), (1, 2)])
+    >>> rows, cols = mm.pairs_[0, 2]
+    >>> float(np.mean(np.argsort(perm)[rows] == cols))
+    1.0
+    >>> [p.shape for p in mm.transform([Xs[0], None, Xs[2]]) if p is not None]
+    [(30, 2), (30, 2)]
     """
 
     def __init__(self, n_components: int = 2, pairing: str = "mean", n_annealing_steps: int = 10,
                  anneal_to_zero: bool = False, max_iter: int = 100, tol: float = 1e-10) -> None:
-        self.n_components = n_components
+        super().__init__(n_components, n_annealing_steps, anneal_to_zero, max_iter, tol)
         self.pairing = pairing
-        self.n_annealing_steps = n_annealing_steps
-        self.anneal_to_zero = anneal_to_zero
-        self.max_iter = max_iter
-        self.tol = tol
 
     @staticmethod
     def _group_index(Xs: list[np.ndarray], groups) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Check one label array per modality with the same groups; ``(labels, indices)``."""
         if groups is None or len(groups) != len(Xs):
             raise ValueError("pairing 'mean' and 'weak' need groups: one label array per modality")
         labels = None
@@ -92,7 +129,21 @@ class MultiModalMCA:
 
     def fit(self, Xs: Sequence[np.ndarray], groups: Sequence[np.ndarray] | None = None
             ) -> MultiModalMCA:
-        """Fit on ``Xs[i]`` of shape (n_i, d_i); ``groups[i]`` (n_i,) for ``"mean"``/``"weak"``."""
+        """Fit on the modalities ``Xs``.
+
+        Parameters
+        ----------
+        Xs : sequence of array_like, shapes (n_i, d_i)
+            At least two modalities; ``"full"`` needs equal ``n_i``.
+        groups : sequence of array_like, shapes (n_i,), optional
+            The group labels of each modality (``"mean"`` and ``"weak"``); every group needs
+            samples in every modality.
+
+        Returns
+        -------
+        MultiModalMCA
+            ``self``.
+        """
         if len(Xs) < 2:
             raise ValueError(f"Xs must hold at least 2 modalities, got {len(Xs)}")
         if self.pairing not in ("mean", "full", "weak"):
@@ -129,53 +180,43 @@ class MultiModalMCA:
         return self
 
     def _anneal(self, z: tuple[np.ndarray, ...], idx: list[np.ndarray], g: int,
-                pairs: list[tuple[int, int]], sizes: list[int], q: int):
-        schedule = annealing_schedule(self.n_annealing_steps, bool(self.anneal_to_zero))
-        members = [[np.flatnonzero(ix == h) for h in range(g)] for ix in idx]
+                pairs: list[tuple[int, int]], sizes: list[int], q: int
+                ) -> tuple[list[np.ndarray], np.ndarray]:
+        """Weak pairings of every pair of modalities, annealed (Algorithm 5 of the thesis)."""
+        schedule, max_iter, tol = self._annealing()
+        members = [_group_members(ix, g) for ix in idx]
         sums = [group_sums(zi, ix, g) for zi, ix in zip(z, idx, strict=True)]
-        c_bar, c_assign, assign = {}, {}, {}
-        for i, j in pairs:
-            w = 1.0 / np.array([min(len(a), len(b))
-                                for a, b in zip(members[i], members[j], strict=True)])
-            c_bar[i, j] = (sums[i] * w[:, None]).T @ sums[j]
-            c_assign[i, j] = np.zeros_like(c_bar[i, j])
-        trace, etas = [], []
+        pairing = {(i, j): _GroupPairing(z[i], z[j], members[i], members[j], sums[i], sums[j])
+                   for i, j in pairs}
 
-        def total(eta: float, ws: list[np.ndarray]) -> float:
-            return 2.0 * sum(float(np.einsum("ij,ij->", ws[i], (eta * c_bar[i, j] + (1 - eta)
-                                                              * c_assign[i, j]) @ ws[j]))
-                             for i, j in pairs)
+        def step_directions(eta: float) -> tuple[list[np.ndarray], float]:
+            ws, vals = _stacked_eig({p: pairing[p].covariance(eta) for p in pairs}, sizes, q)
+            return ws, float(vals.sum())
 
-        for eta in map(float, schedule):
-            prev = -np.inf
-            for _ in range(int(self.max_iter)):
-                blocks = {p: eta * c_bar[p] + (1 - eta) * c_assign[p] for p in pairs}
-                ws, vals = _stacked_eig(blocks, sizes, q)
-                trace.append(float(vals.sum()))
-                etas.append(eta)
-                proj = [zi @ wi for zi, wi in zip(z, ws, strict=True)]
-                for i, j in pairs:
-                    r_all, c_all = [], []
-                    for a, b in zip(members[i], members[j], strict=True):
-                        r, c = linear_sum_assignment(proj[i][a] @ proj[j][b].T, maximize=True)
-                        r_all.append(a[r])
-                        c_all.append(b[c])
-                    assign[i, j] = (np.concatenate(r_all), np.concatenate(c_all))
-                    c_assign[i, j] = z[i][assign[i, j][0]].T @ z[j][assign[i, j][1]]
-                val = total(eta, ws)
-                trace.append(val)
-                etas.append(eta)
-                if val - prev <= self.tol * max(abs(val), 1e-300):
-                    break
-                prev = val
-        self.pairs_ = assign
-        self.objective_trace_, self.eta_trace_ = np.array(trace), np.array(etas)
+        def step_pairings(eta: float, ws: list[np.ndarray]) -> float:
+            proj = [zi @ wi for zi, wi in zip(z, ws, strict=True)]
+            for i, j in pairs:
+                pairing[i, j].assign(proj[i], proj[j])
+            return 2.0 * sum(pairing[i, j].objective(eta, ws[i], ws[j]) for i, j in pairs)
+
+        self.objective_trace_, self.eta_trace_, self.n_iter_ = _alternate(
+            schedule, max_iter, tol, step_directions, step_pairings)
+        self.pairs_ = {p: (pairing[p].rows, pairing[p].cols) for p in pairs}
         eta_last = float(schedule[-1])  # final step 1 on the last level's pairing
-        return _stacked_eig({p: eta_last * c_bar[p] + (1 - eta_last) * c_assign[p]
-                             for p in pairs}, sizes, q)
+        return _stacked_eig({p: pairing[p].covariance(eta_last) for p in pairs}, sizes, q)
 
     def transform(self, Xs: Sequence[np.ndarray]) -> list[np.ndarray]:
-        """Project each modality: list of (n_i, q) arrays (``None`` entries are skipped)."""
+        """Project each modality with its weights.
+
+        Parameters
+        ----------
+        Xs : sequence of (array_like of shape (m_i, d_i) or None)
+            One entry per fitted modality; ``None`` entries are skipped.
+
+        Returns
+        -------
+        list of (numpy.ndarray of shape (m_i, q) or None)
+        """
         if not hasattr(self, "weights_"):
             raise ValueError("MultiModalMCA is not fitted: call fit first")
         out = []

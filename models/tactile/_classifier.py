@@ -1,12 +1,18 @@
-"""Material classification from touch alone (Kroemer thesis, Algorithm 6).
+"""Material classification from touch alone, with projections learned from vision [1]_.
 
-Pipeline: tactile bag of cepstrum words -> standardisation -> learned projection ``W`` (naive:
-identity; PCA; uMCA or WMCA against visual strip features) -> 1-nearest-neighbour classifier, or
-k-means clustering when no labels are given. :class:`MaterialClassifier` learns and persists the
-whole pipeline (npz + JSON); the functions :func:`loo_nn_accuracy`, :func:`kmeans_labels` and
-:func:`conditional_entropy` are the evaluation core of the experiments of section 6.4.3;
-:func:`fold_accuracy` cross-validates the whole pipeline over folds of strokes (e.g. one stroke
-line of every surface left out), the way its hyper-parameters are chosen.
+Pipeline (Algorithm 6 of [1]_): tactile bag of cepstrum words -> standardisation -> learned
+projection ``W`` (naive: identity; PCA; uMCA or WMCA against visual strip features) ->
+1-nearest-neighbour classifier, or k-means clustering when no labels are given.
+:class:`MaterialClassifier` learns and persists the whole pipeline (npz + JSON); the functions
+:func:`loo_nn_accuracy`, :func:`kmeans_labels` and :func:`conditional_entropy` are the evaluation
+core of the experiments of section 6.4.3 of [1]_; :func:`fold_accuracy` cross-validates the whole
+pipeline over folds of strokes (e.g. one stroke line of every surface left out), the way its
+hyper-parameters are chosen.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, section 6.4.
 """
 
 from __future__ import annotations
@@ -38,14 +44,52 @@ METHODS = ("naive", "pca", "umca", "wmca")
 
 
 def pairwise_sq_dists(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Squared Euclidean distances, shape (n_a, n_b), never negative."""
+    """Squared Euclidean distances between the rows of two arrays.
+
+    Parameters
+    ----------
+    A : numpy.ndarray, shape (n_a, d)
+    B : numpy.ndarray, shape (n_b, d)
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_a, n_b)
+        ``|a_i - b_j|^2``, clipped at zero against rounding.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import pairwise_sq_dists
+    >>> pairwise_sq_dists(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[1.0, 0.0]]))
+    array([[1.],
+           [1.]])
+    """
     return np.maximum((A * A).sum(1)[:, None] - 2.0 * A @ B.T + (B * B).sum(1)[None, :], 0.0)
 
 
 def loo_nn_accuracy(Z: np.ndarray, labels: np.ndarray) -> float:
-    """Leave-one-out 1-nearest-neighbour accuracy of samples ``Z`` (n, q) with ``labels`` (n,).
+    """Leave-one-out 1-nearest-neighbour accuracy.
 
     Each sample is classified by its nearest *other* sample (ties: the lowest index).
+
+    Parameters
+    ----------
+    Z : array_like, shape (n, q)
+        Samples, ``n >= 2``.
+    labels : array_like, shape (n,)
+
+    Returns
+    -------
+    float
+        Fraction of samples whose nearest other sample has the same label, in [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import loo_nn_accuracy
+    >>> Z = np.array([[0.0], [0.1], [1.0], [1.1]])
+    >>> loo_nn_accuracy(Z, [0, 0, 1, 1]), loo_nn_accuracy(Z, [0, 1, 0, 1])
+    (1.0, 0.0)
     """
     Z = check_array(Z, "Z", ndim=2, min_rows=2)
     labels = np.asarray(labels)
@@ -58,7 +102,33 @@ def loo_nn_accuracy(Z: np.ndarray, labels: np.ndarray) -> float:
 
 def kmeans_labels(Z: np.ndarray, n_clusters: int, *, n_init: int = 5, n_iter: int = 50,
                   random_state: int | np.random.Generator | None = None) -> np.ndarray:
-    """k-means cluster index of each row of ``Z`` (n, q); best of ``n_init`` k-means++ runs."""
+    """k-means cluster index of each row; the best (lowest cost) of ``n_init`` k-means++ runs.
+
+    Parameters
+    ----------
+    Z : array_like, shape (n, q)
+    n_clusters : int
+        Number of clusters, ``<= n``.
+    n_init : int
+        Number of runs.
+    n_iter : int
+        Maximum Lloyd iterations per run.
+    random_state : int or Generator, optional
+        Random generator (or its seed) of the initialisations.
+
+    Returns
+    -------
+    numpy.ndarray of int, shape (n,)
+        Cluster of each row, in ``0 .. n_clusters - 1``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import kmeans_labels
+    >>> labels = kmeans_labels(np.array([[0.0], [0.1], [1.0], [1.1]]), 2, random_state=0)
+    >>> bool(labels[0] == labels[1] != labels[2] == labels[3])
+    True
+    """
     Z = check_array(Z, "Z", ndim=2, min_rows=1)
     rng = check_rng(random_state)
     best, best_cost = None, np.inf
@@ -73,9 +143,30 @@ def kmeans_labels(Z: np.ndarray, n_clusters: int, *, n_init: int = 5, n_iter: in
 
 
 def conditional_entropy(labels_true: np.ndarray, clusters: np.ndarray, base: float = 2.0) -> float:
-    """``H(label | cluster)``: the information about the true label a cluster leaves unexplained.
+    """Conditional entropy ``H(label | cluster)`` of the true labels given the clusters.
 
-    0 when every cluster is pure. In bits by default (the seed does not state its base).
+    The information about the true label a cluster leaves unexplained: 0 when every cluster is
+    pure.
+
+    Parameters
+    ----------
+    labels_true : array_like, shape (n,)
+    clusters : array_like, shape (n,)
+    base : float
+        Base of the logarithm: 2 gives bits (the thesis does not state its base).
+
+    Returns
+    -------
+    float
+        ``H >= 0``; at most ``log_base`` of the number of labels.
+
+    Examples
+    --------
+    >>> from models.tactile import conditional_entropy
+    >>> conditional_entropy([0, 0, 1, 1], [5, 5, 6, 6])  # pure clusters
+    0.0
+    >>> conditional_entropy([0, 1, 0, 1], [5, 5, 6, 6])  # one bit left unexplained
+    1.0
     """
     lt, cl = np.asarray(labels_true), np.asarray(clusters)
     if lt.shape != cl.shape or lt.ndim != 1:
@@ -89,11 +180,33 @@ def conditional_entropy(labels_true: np.ndarray, clusters: np.ndarray, base: flo
     pc = joint.sum(axis=1, keepdims=True)
     with np.errstate(divide="ignore", invalid="ignore"):
         terms = np.where(joint > 0, joint * np.log(joint / pc), 0.0)
-    return float(-terms.sum() / np.log(base))
+    return float(0.0 - terms.sum() / np.log(base))  # 0.0 - x: no -0.0 for pure clusters
 
 
 def pca_weights(X: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
-    """Mean (d,) and top-``q`` principal directions (d, q) of ``X`` (n, d), ``q <= min(n, d)``."""
+    """Mean and top-``q`` principal directions of ``X``.
+
+    Parameters
+    ----------
+    X : array_like, shape (n, d)
+    q : int
+        Number of directions, ``1 <= q <= min(n, d)``.
+
+    Returns
+    -------
+    mean : numpy.ndarray, shape (d,)
+    weights : numpy.ndarray, shape (d, q)
+        Orthonormal directions of decreasing variance.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import pca_weights
+    >>> mean, weights = pca_weights(np.array([[0.0, 0.0], [2.0, 0.1], [4.0, 0.0]]), 1)
+    >>> mean, np.abs(weights)
+    (array([2.    , 0.0333]), array([[1.],
+           [0.]]))
+    """
     X = check_array(X, "X", ndim=2, min_rows=1)
     if not 1 <= q <= min(X.shape):
         raise ValueError(f"n_components must be in [1, {min(X.shape)}] for PCA, got {q}")
@@ -103,7 +216,7 @@ def pca_weights(X: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class MaterialClassifier:
-    """Learned touch-only material classifier: codebook, standardiser, projection, 1-NN.
+    """Learned touch-only material classifier: codebook, standardiser, projection, 1-NN [1]_.
 
     Parameters
     ----------
@@ -114,12 +227,13 @@ class MaterialClassifier:
     n_components : int
         Output dimensionality q (ignored by ``"naive"``; uMCA uses ``min(q, g)``).
     n_words : int
-        Codebook size (seed: 1000).
+        Codebook size (1000 in the thesis).
     segment_duration, overlap, n_coefficients, log_compress
-        See :class:`models.tactile.TactileBagOfFeatures`.
+        See :class:`~models.tactile.TactileBagOfFeatures`.
     n_strips : int
-        Strips per image (seed: 32).
+        Strips per image (32 in the thesis).
     random_state : int or Generator, optional
+        Random generator (or its seed) of the codebook initialisation.
 
     Attributes
     ----------
@@ -134,6 +248,31 @@ class MaterialClassifier:
         Index into ``classes_``.
     temperature_ : float
         Distance scale of the scores (median leave-one-out nearest-neighbour distance).
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4 (Algorithm 6).
+
+    Examples
+    --------
+    Three "materials" stroked three times each, told apart by their vibration frequency:
+
+    >>> import numpy as np
+    >>> from models.tactile import MaterialClassifier
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(1000) / 1000.0
+    >>> def strokes(freqs):
+    ...     return np.array([np.sin(2 * np.pi * f * t) + 0.2 * rng.standard_normal(t.size)
+    ...                      for f in freqs])
+    >>> signals = strokes(np.repeat([50.0, 120.0, 200.0], 3))
+    >>> labels = np.repeat(["felt", "wood", "tile"], 3)
+    >>> clf = MaterialClassifier(fs=1000.0, method="pca", n_components=2, n_words=6,
+    ...                          random_state=0).fit(signals, labels)
+    >>> clf.classes_, clf.train_embedding_.shape
+    (array(['felt', 'tile', 'wood'], dtype='<U4'), (9, 2))
+    >>> clf.predict(strokes([120.0, 50.0, 200.0]))
+    array(['wood', 'felt', 'tile'], dtype='<U4')
     """
 
     _KIND = "MaterialClassifier"
@@ -172,6 +311,11 @@ class MaterialClassifier:
             Weak-pairing group of each image.
         stroke_groups : array_like, shape (n_strokes,), optional
             Weak-pairing group of each stroke (default: ``labels``).
+
+        Returns
+        -------
+        MaterialClassifier
+            ``self``.
         """
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
@@ -266,6 +410,7 @@ class MaterialClassifier:
 
     @classmethod
     def load(cls, path: str) -> MaterialClassifier:
+        """Read a classifier written by :meth:`save`; it can ``predict`` at once."""
         arrays, meta = load_model(path, cls._KIND, cls._SCHEMA)
         b = meta["bag"]
         obj = cls(fs=b["fs"], method=meta["method"], n_components=meta["n_components"],
@@ -303,12 +448,26 @@ def fold_accuracy(fs: float, params: dict, signals: np.ndarray, labels: np.ndarr
     images, image_groups : optional
         As in :meth:`MaterialClassifier.fit`.
     seeds : sequence of int
-        ``random_state`` of each repetition (codebook seeding).
+        ``random_state`` of each repetition (codebook initialisation).
 
     Returns
     -------
     numpy.ndarray, shape (len(seeds),)
         Fraction of strokes predicted right, per seed.
+
+    Examples
+    --------
+    Three strokes of each of three tones; fold ``f`` holds each tone's ``f``-th stroke:
+
+    >>> import numpy as np
+    >>> from models.tactile import fold_accuracy
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(1000) / 1000.0
+    >>> freqs = np.repeat([50.0, 120.0, 200.0], 3)
+    >>> signals = np.sin(2 * np.pi * freqs[:, None] * t) + 0.2 * rng.standard_normal((9, 1000))
+    >>> fold_accuracy(1000.0, {"method": "naive", "n_words": 6}, signals, freqs,
+    ...               folds=np.tile([0, 1, 2], 3), seeds=(0,))
+    array([1.])
     """
     signals = check_array(signals, "signals", ndim=2, min_rows=2)
     labels, folds = np.asarray(labels), np.asarray(folds)

@@ -19,7 +19,7 @@ __all__ = ["FeatureStandardizer"]
 
 
 class FeatureStandardizer:
-    """Zero mean, unit variance per feature dimension.
+    """Zero mean, unit variance per feature dimension [1]_.
 
     Dimensions whose learning-set standard deviation is below ``min_std`` (e.g. codebook words never
     used) are only centred (scale 1), so they never produce NaN or huge values.
@@ -32,7 +32,27 @@ class FeatureStandardizer:
     Attributes
     ----------
     mean_ : numpy.ndarray, shape (n_features,)
+        Per-dimension mean of the learning set.
     scale_ : numpy.ndarray, shape (n_features,)
+        Per-dimension standard deviation, or 1 for a constant dimension.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import FeatureStandardizer
+    >>> X = np.array([[0.0, 1.0, 5.0], [2.0, 3.0, 5.0], [4.0, 5.0, 5.0]])
+    >>> std = FeatureStandardizer().fit(X)
+    >>> std.mean_, std.scale_
+    (array([2., 3., 5.]), array([1.633, 1.633, 1.   ]))
+    >>> std.transform(X)  # the constant last column is only centred
+    array([[-1.2247, -1.2247,  0.    ],
+           [ 0.    ,  0.    ,  0.    ],
+           [ 1.2247,  1.2247,  0.    ]])
     """
 
     def __init__(self, min_std: float = 1e-12) -> None:
@@ -54,4 +74,5 @@ class FeatureStandardizer:
         return (x - self.mean_) / self.scale_
 
     def fit_transform(self, X: np.ndarray) -> np.ndarray:
+        """:meth:`fit` on ``X``, then its standardised copy, shape (n_samples, n_features)."""
         return self.fit(X).transform(X)

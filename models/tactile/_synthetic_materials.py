@@ -1,23 +1,12 @@
-"""Synthetic weakly paired tactile/visual materials data (a stand-in for the simulated data set).
+"""Synthetic weakly paired tactile/visual materials data, a seeded stand-in for simulated data.
 
-Seeded and pure numpy/scipy; it produces exactly the array layout the tactile experiments read
-(:data:`DATASET_LAYOUT`), so ``benchmarks/tactile_experiments.py`` and the tests run before the
-Drake-simulated data set (``diagrams/tactile/_dataset.py``) exists. It is *not* a physics model.
-
-Model. A material is a texture: 1-3 gratings (spatial frequency 1-8 cycles/mm, orientation within
-60 degrees of the stroke direction, amplitude), an isotropic roughness (amplitude, correlation
-length 0.05-0.5 mm) and a contact non-linearity exponent (harmonics). A few materials are
-deliberately close copies of others (``similarity``). A surface is an instance of a material (its
-own phases and roughness realisation, +-3% parameter jitter).
-
-- Tactile stroke along x at ``speed`` mm/s (+-5% per stroke): each grating gives a tone at
-  ``speed * |k_x|`` Hz, roughness gives low-pass noise with cut-off ``speed / length``; the sum goes
-  through ``sign(s) |s|^p``. The robot's own vibration reaches the tactile signal only: motor hum
-  (fundamental 80-120 Hz and level ``hum_level`` times U(0.3, 1.7) relative to the texture,
-  drawn per stroke; 4 harmonics) and broadband noise.
-- Image (grayscale, 0.05 mm per pixel): the same gratings and roughness, rotated in-plane by a
-  random angle per image, times a smooth albedo pattern, plus an illumination gradient, random
-  contrast, brightness and gamma and camera noise: nuisances the camera sees and touch does not.
+Pure numpy/scipy and deterministic for a given ``random_state``; it produces exactly the array
+layout the tactile experiments read (:data:`DATASET_LAYOUT`), so they and the tests run without
+the Drake-simulated data set of :mod:`diagrams.tactile`. It is *not* a physics model: a material
+is a texture of gratings and roughness that the tactile signal (a stroke at constant speed, plus
+the robot's own motor hum and noise) and the grayscale images (plus illumination, contrast and
+camera nuisances) both see. The generative model is described in "Tactile and visual features"
+of ``docs/methods.md``.
 """
 
 from __future__ import annotations
@@ -129,14 +118,14 @@ def make_materials_dataset(
     Parameters
     ----------
     n_materials : int
-        Number of materials (seed: 17).
+        Number of materials (17 in the thesis [1]_).
     n_surfaces : int
-        Number of surfaces, ``>= n_materials`` (seed: 26); materials ``0 .. n_surfaces -
-        n_materials - 1`` get a second surface.
+        Number of surfaces, in ``[n_materials, 2 n_materials]`` (26 in the thesis); materials
+        ``0 .. n_surfaces - n_materials - 1`` get a second surface.
     n_regions : int
-        Stroked regions per surface (seed: 5).
+        Stroked regions per surface (5 in the thesis).
     n_images : int
-        Images per surface with different in-plane rotations (seed: 4).
+        Images per surface with different in-plane rotations (4 in the thesis).
     fs : float
         Tactile sampling rate in Hz.
     duration : float
@@ -156,11 +145,33 @@ def make_materials_dataset(
         Broadband sensor noise standard deviation relative to the texture signal's (times
         U(0.5, 1.5) per stroke).
     random_state : int or Generator, optional
+        Random generator (or its seed) of everything drawn.
 
     Returns
     -------
     dict of str to numpy.ndarray
-        See :data:`DATASET_LAYOUT`.
+        See :data:`DATASET_LAYOUT`; ``n_strokes = n_surfaces * n_regions``, ``n_images =
+        n_surfaces * n_images`` and ``n_samples = round(duration * fs)``.
+
+    Raises
+    ------
+    ValueError
+        ``n_surfaces`` or ``n_similar`` out of range.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.3.
+
+    Examples
+    --------
+    >>> from models.tactile import make_materials_dataset
+    >>> data = make_materials_dataset(n_materials=3, n_surfaces=4, n_regions=2, n_images=1,
+    ...                               duration=0.2, image_shape=(32, 32), n_similar=1)
+    >>> data["tactile_signals"].shape, data["images"].shape, data["images"].dtype
+    ((8, 1000), (4, 32, 32), dtype('uint8'))
+    >>> data["stroke_material"], data["image_material"]
+    (array([0, 0, 1, 1, 2, 2, 0, 0]), array([0, 1, 2, 0]))
     """
     if not n_materials <= n_surfaces <= 2 * n_materials:
         raise ValueError(f"n_surfaces must be in [{n_materials}, {2 * n_materials}], "

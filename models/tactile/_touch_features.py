@@ -1,12 +1,18 @@
-"""Tactile bag of features (Kroemer thesis, section 6.4.2).
+"""Tactile bag of features: cepstrum words of a stroke's vibration signal [1]_.
 
-A stroke's vibration signal is cut into centred segments of 50 ms with overlap; each segment is
+A stroke's vibration signal is cut into centred, overlapping segments of 50 ms; each segment is
 described by its power cepstrum ``C(z) = |F(log |F(z)|^2)|^2``; a k-means codebook partitions the
-cepstrum space into words; a stroke becomes the normalised histogram of its segments' words.
+cepstrum space into words; a stroke becomes the normalised histogram of its segments' words. See
+"Tactile and visual features" in ``docs/methods.md``.
 
 Pure numpy/scipy. The numerical core is made of functions (:func:`segment_signal`,
 :func:`power_cepstrum`, :func:`fit_codebook`, :func:`word_histograms`); the
 :class:`TactileBagOfFeatures` transformer wraps them in a scikit-learn style ``fit/transform``.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, section 6.4.2.
 """
 
 from __future__ import annotations
@@ -54,14 +60,37 @@ def segment_signal(
     fs : float
         Sampling rate in Hz.
     segment_duration : float
-        Segment length in seconds (seed: 50 ms).
+        Segment length in seconds (the thesis uses 50 ms [1]_).
     overlap : float
-        Overlap between consecutive segments in seconds (seed: 12.5 ms).
+        Overlap between consecutive segments in seconds (12.5 ms in the thesis).
 
     Returns
     -------
     numpy.ndarray, shape (n_segments, segment_length)
-        Centred segments; ``n_segments = 1 + (n_samples - segment_length) // hop``.
+        Centred segments; ``segment_length = round(segment_duration * fs)``, ``hop =
+        round((segment_duration - overlap) * fs)`` and ``n_segments = 1 + (n_samples -
+        segment_length) // hop``.
+
+    Raises
+    ------
+    ValueError
+        A segment shorter than 4 samples, an overlap outside ``[0, segment_duration)`` or a signal
+        shorter than one segment.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import segment_signal
+    >>> segment_signal(np.arange(10.0), fs=100.0, segment_duration=0.04, overlap=0.02)
+    array([[-1.5, -0.5,  0.5,  1.5],
+           [-1.5, -0.5,  0.5,  1.5],
+           [-1.5, -0.5,  0.5,  1.5],
+           [-1.5, -0.5,  0.5,  1.5]])
     """
     x = check_array(signal, "signal", ndim=1)
     fs = float(check_positive(fs, "fs"))
@@ -94,11 +123,28 @@ def power_cepstrum(segments: np.ndarray, n_coefficients: int | None = None,
     drop_zeroth : bool
         Drop quefrency 0, which only carries the overall log power: scaling a segment by ``a``
         adds ``2 log a`` to the log spectrum and so changes quefrency 0 only. Dropping it makes the
-        feature amplitude invariant (the seed's aim).
+        feature amplitude invariant, as the thesis intends [1]_.
 
     Returns
     -------
     numpy.ndarray, shape (n_segments, n_kept)
+        ``n_kept = n_coefficients``, or ``segment_length // 2`` (``+ 1`` without
+        ``drop_zeroth``) by default.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import power_cepstrum
+    >>> z = np.random.default_rng(0).standard_normal((3, 64))
+    >>> power_cepstrum(z).shape, power_cepstrum(z, drop_zeroth=False).shape
+    ((3, 32), (3, 33))
+    >>> bool(np.allclose(power_cepstrum(5.0 * z), power_cepstrum(z)))  # amplitude invariant
+    True
     """
     z = check_array(segments, "segments", ndim=2)
     power = np.abs(np.fft.rfft(z, axis=1)) ** 2
@@ -126,27 +172,42 @@ def fit_codebook(
     features: np.ndarray, n_words: int, *, n_iter: int = 20,
     random_state: int | np.random.Generator | None = None,
 ) -> np.ndarray:
-    """k-means codebook: k-means++ seeding, then Lloyd iterations (vectorised numpy).
+    """k-means codebook: k-means++ initialisation, then Lloyd iterations (vectorised numpy).
 
-    ``scipy.cluster.vq.kmeans2`` gives the same clustering but its k-means++ seeding recomputes all
-    distances for every new centre: with the seed's 1000 words it took minutes on 7000 segments.
-    Here the seeding keeps the running minimum distance (O(k n d) in total) and each Lloyd step is
-    one matrix product.
+    ``scipy.cluster.vq.kmeans2`` gives the same clustering, but its k-means++ initialisation
+    recomputes all distances for every new centre (O(k^2 n d)); here the initialisation keeps the
+    running minimum distance (O(k n d) in total) and each Lloyd step is one matrix product.
 
     Parameters
     ----------
     features : array_like, shape (n_features_samples, n_dims)
         Local features (e.g. cepstra of all learning segments).
     n_words : int
-        Number of words (seed: 1000). Must not exceed the number of samples.
+        Number of words (1000 in the thesis [1]_). Must not exceed the number of samples.
     n_iter : int
         Maximum Lloyd iterations (stops earlier when no assignment changes).
     random_state : int or Generator, optional
+        Random generator (or its seed) of the k-means++ initialisation.
 
     Returns
     -------
     numpy.ndarray, shape (n_words, n_dims)
         The codebook. An empty cluster keeps its previous centre.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import fit_codebook
+    >>> rng = np.random.default_rng(1)
+    >>> pts = np.r_[np.zeros((5, 2)), np.full((5, 2), 10.0)] + 0.1 * rng.standard_normal((10, 2))
+    >>> np.round(fit_codebook(pts, 2, random_state=0), 1)
+    array([[10., 10.],
+           [ 0.,  0.]])
     """
     f = check_array(features, "features", ndim=2)
     k = int(n_words)
@@ -188,7 +249,16 @@ def word_histograms(features_per_stroke: Sequence[np.ndarray], codebook: np.ndar
     Returns
     -------
     numpy.ndarray, shape (n_strokes, n_words)
-        Rows sum to 1.
+        Fraction of each stroke's features nearest to each word; rows sum to 1.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import word_histograms
+    >>> book = np.array([[0.0, 0.0], [10.0, 10.0]])
+    >>> word_histograms([np.zeros((3, 2)), np.array([[1.0, 0.0], [9.0, 9.0]])], book)
+    array([[1. , 0. ],
+           [0.5, 0.5]])
     """
     book = check_array(codebook, "codebook", ndim=2)
     out = np.zeros((len(features_per_stroke), book.shape[0]))
@@ -203,33 +273,61 @@ def word_histograms(features_per_stroke: Sequence[np.ndarray], codebook: np.ndar
 
 
 class TactileBagOfFeatures:
-    """Bag of cepstrum words for vibration strokes (seed 6.4.2).
+    """Bag of cepstrum words for vibration strokes: one word histogram per stroke [1]_.
 
     Parameters
     ----------
     fs : float
         Sampling rate of the signals in Hz.
     n_words : int
-        Codebook size (seed: 1000).
+        Codebook size (1000 in the thesis).
     segment_duration : float
-        Segment length in seconds (seed: 0.05).
+        Segment length in seconds (0.05 in the thesis).
     overlap : float
-        Overlap between segments in seconds (seed: 0.0125).
+        Overlap between segments in seconds (0.0125 in the thesis).
     n_coefficients : int, optional
         Number of cepstrum quefrencies kept (after dropping quefrency 0); all by default.
     log_compress : bool
-        Describe segments by ``log(1 + C)`` instead of ``C`` before clustering. The seed clusters
-        ``C`` itself (default False); the compressed form keeps a few huge peaks from dominating
-        the Euclidean k-means distance.
+        Describe segments by ``log(1 + C)`` instead of ``C`` before clustering. The thesis
+        clusters ``C`` itself (default False); the compressed form keeps a few huge peaks from
+        dominating the Euclidean k-means distance.
     n_iter : int
         k-means iterations.
     random_state : int or Generator, optional
+        Random generator (or its seed) of the codebook initialisation.
 
     Attributes
     ----------
     codebook_ : numpy.ndarray, shape (n_words, n_dims)
+        The words, in cepstrum space (``n_dims`` kept quefrencies).
     n_features_out_ : int
         ``n_words``.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    Two strokes at 50 Hz and two at 120 Hz, one second each at 1 kHz; a two-word codebook puts
+    each tone on its own word:
+
+    >>> import numpy as np
+    >>> from models.tactile import TactileBagOfFeatures
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(1000) / 1000.0
+    >>> signals = np.array([np.sin(2 * np.pi * f * t) + 0.1 * rng.standard_normal(1000)
+    ...                     for f in (50, 50, 120, 120)])
+    >>> bag = TactileBagOfFeatures(fs=1000.0, n_words=2, random_state=0)
+    >>> H = bag.fit_transform(signals)
+    >>> bag.codebook_.shape, H.shape
+    ((2, 25), (4, 2))
+    >>> H
+    array([[0., 1.],
+           [0., 1.],
+           [1., 0.],
+           [1., 0.]])
     """
 
     _KIND = "TactileBagOfFeatures"
@@ -263,7 +361,18 @@ class TactileBagOfFeatures:
         return [self.segment_features(s) for s in signals]
 
     def fit(self, signals: Sequence[np.ndarray] | np.ndarray) -> TactileBagOfFeatures:
-        """Learn the codebook from all segments of ``signals`` (n_strokes signals)."""
+        """Learn the codebook from all segments of ``signals``.
+
+        Parameters
+        ----------
+        signals : array_like, shape (n_strokes, n_samples), or a sequence of 1-D arrays
+            One vibration signal per stroke, sampled at ``fs``.
+
+        Returns
+        -------
+        TactileBagOfFeatures
+            ``self``.
+        """
         feats = self._all_features(signals)
         self.codebook_ = fit_codebook(np.vstack(feats), self.n_words, n_iter=self.n_iter,
                                       random_state=self.random_state)
@@ -277,6 +386,7 @@ class TactileBagOfFeatures:
         return word_histograms(self._all_features(signals), self.codebook_)
 
     def fit_transform(self, signals: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+        """:meth:`fit`, then :meth:`transform` of the same signals (segmented once)."""
         feats = self._all_features(signals)
         self.codebook_ = fit_codebook(np.vstack(feats), self.n_words, n_iter=self.n_iter,
                                       random_state=self.random_state)
@@ -293,6 +403,7 @@ class TactileBagOfFeatures:
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray], meta: dict) -> TactileBagOfFeatures:
+        """Rebuild a fitted transformer from the output of :meth:`to_arrays`."""
         obj = cls(fs=meta["fs"], n_words=meta["n_words"], segment_duration=meta["segment_duration"],
                   overlap=meta["overlap"], n_coefficients=meta["n_coefficients"],
                   log_compress=meta["log_compress"], n_iter=meta["n_iter"])
@@ -301,10 +412,12 @@ class TactileBagOfFeatures:
         return obj
 
     def save(self, path: str) -> None:
+        """Write the fitted transformer to ``path`` (npz + JSON, :mod:`models.persistence`)."""
         arrays, meta = self.to_arrays()
         save_model(path, self._KIND, self._SCHEMA, arrays, meta)
 
     @classmethod
     def load(cls, path: str) -> TactileBagOfFeatures:
+        """Read a transformer written by :meth:`save`."""
         arrays, meta = load_model(path, cls._KIND, cls._SCHEMA)
         return cls.from_arrays(arrays, meta)

@@ -1,14 +1,23 @@
-"""Visual bag of features (Kroemer thesis, section 6.4.2): uniform LBP histograms of image strips.
+"""Visual bag of features: uniform LBP histograms of image strips [1]_.
 
-Each grayscale image is cut into equally spaced strips three pixels wide; along the middle line of a
-strip every pixel gets the local binary pattern of its 3x3 neighbourhood (a neighbour is 1 when it
-is lighter than or equal to the centre); the 58 *uniform* patterns (at most two 0/1 transitions
-around the circle, Ojala et al. 2002) each get a bin, optionally plus one bin for all non-uniform
-patterns; a strip is the normalised histogram of its patterns.
+Each grayscale image is cut into equally spaced strips three pixels wide; along the middle line of
+a strip every pixel gets the local binary pattern of its 3x3 neighbourhood (a neighbour is 1 when
+it is lighter than or equal to the centre); the 58 *uniform* patterns (at most two 0/1 transitions
+around the circle [2]_) each get a bin, optionally plus one bin for all non-uniform patterns; a
+strip is the normalised histogram of its patterns. See "Tactile and visual features" in
+``docs/methods.md``.
 
 The 3x3 neighbourhood uses the eight pixels themselves (no bilinear interpolation of the
-diagonals), as the seed's figure 6.4 shows. LBP codes are invariant to monotonic grey-level changes
+diagonals), as figure 6.4 of [1]_ shows. LBP codes are invariant to monotonic grey-level changes
 (brightness, contrast, gamma). Vectorised numpy; no Python loop over pixels.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+.. [2] T. Ojala, M. Pietikainen and T. Maenpaa, "Multiresolution gray-scale and rotation
+   invariant texture classification with local binary patterns", IEEE Transactions on Pattern
+   Analysis and Machine Intelligence 24(7), 2002.
 """
 
 from __future__ import annotations
@@ -53,7 +62,15 @@ def lbp_codes(image: np.ndarray) -> np.ndarray:
     Returns
     -------
     numpy.ndarray of int64, shape (H - 2, W - 2)
-        Code of pixel ``(r + 1, c + 1)`` at ``[r, c]``; bit p is set when neighbour p is >= centre.
+        Code of pixel ``(r + 1, c + 1)`` at ``[r, c]``; bit p is set when neighbour p is >= centre,
+        the neighbours numbered clockwise from the top-left one.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import lbp_codes
+    >>> lbp_codes([[5, 9, 1], [4, 6, 7], [2, 3, 8]])  # neighbours 1, 3 and 4 are >= 6
+    array([[26]])
     """
     img = check_array(image, "image", ndim=2)
     if img.shape[0] < 3 or img.shape[1] < 3:
@@ -68,7 +85,25 @@ def lbp_codes(image: np.ndarray) -> np.ndarray:
 
 
 def uniform_lbp_bins(codes: np.ndarray) -> np.ndarray:
-    """Map 8-bit codes to uniform-pattern bins 0..57; non-uniform codes map to 58."""
+    """Map 8-bit LBP codes to their uniform-pattern bin.
+
+    Parameters
+    ----------
+    codes : array_like of int, any shape
+        Codes in ``0 .. 255``.
+
+    Returns
+    -------
+    numpy.ndarray of int64, same shape
+        The position of the code in :data:`UNIFORM_PATTERNS` (0 .. 57); 58 for non-uniform codes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import uniform_lbp_bins
+    >>> uniform_lbp_bins(np.array([0, 1, 3, 5, 26, 255]))
+    array([ 0,  1,  3, 58, 58, 57])
+    """
     return _LOOKUP[np.asarray(codes, dtype=np.int64)]
 
 
@@ -80,19 +115,36 @@ def strip_histograms(image: np.ndarray, n_strips: int = 32, strip_width: int = 3
     ----------
     image : array_like, shape (H, W)
     n_strips : int
-        Equally spaced strips per image (seed: 32).
+        Equally spaced strips per image (32 in the thesis [1]_).
     strip_width : int
-        Strip width in pixels (seed: 3); LBP centres are the strip's interior lines.
+        Strip width in pixels (3 in the thesis), ``>= 3``; LBP centres are the strip's interior
+        lines.
     orientation : {"vertical", "horizontal"}
         Vertical strips are columns of the image.
     non_uniform_bin : bool
         Add a 59th bin counting non-uniform patterns. Without it, non-uniform patterns are ignored
-        and the histogram is normalised over the uniform ones (58 bins, as in the seed).
+        and the histogram is normalised over the uniform ones (58 bins, as in the thesis).
 
     Returns
     -------
     numpy.ndarray, shape (n_strips, 58) or (n_strips, 59)
         Rows sum to 1 (a strip without any uniform pattern gets a zero row).
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import strip_histograms
+    >>> image = np.random.default_rng(0).integers(0, 256, (12, 12))
+    >>> h = strip_histograms(image, n_strips=4)
+    >>> h.shape, h.sum(axis=1)
+    ((4, 58), array([1., 1., 1., 1.]))
+    >>> bool(np.allclose(strip_histograms(2 * image + 10, n_strips=4), h))  # grey-level invariant
+    True
     """
     img = check_array(image, "image", ndim=2)
     if orientation == "horizontal":
@@ -123,7 +175,9 @@ def strip_histograms(image: np.ndarray, n_strips: int = 32, strip_width: int = 3
 
 
 class StripLBPFeatures:
-    """Transformer: images -> one uniform-LBP histogram per strip (stateless, ``fit`` is a no-op).
+    """Transformer from images to one uniform-LBP histogram per strip [1]_.
+
+    Stateless: ``fit`` only sets ``n_features_out_``.
 
     Parameters
     ----------
@@ -134,6 +188,23 @@ class StripLBPFeatures:
     ----------
     n_features_out_ : int
         58 (or 59 with ``non_uniform_bin``).
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+       PhD thesis, TU Darmstadt, 2015, section 6.4.2.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import StripLBPFeatures
+    >>> images = np.random.default_rng(0).integers(0, 256, (3, 20, 30))
+    >>> lbp = StripLBPFeatures(n_strips=5).fit(images)
+    >>> features, strip_groups = lbp.transform(images, groups=np.array([7, 7, 9]))
+    >>> lbp.n_features_out_, features.shape
+    (58, (15, 58))
+    >>> strip_groups
+    array([7, 7, 7, 7, 7, 7, 7, 7, 7, 7, 9, 9, 9, 9, 9])
     """
 
     def __init__(self, n_strips: int = 32, strip_width: int = 3, orientation: str = "vertical",
@@ -144,6 +215,7 @@ class StripLBPFeatures:
         self.non_uniform_bin = non_uniform_bin
 
     def fit(self, images: Sequence[np.ndarray] | np.ndarray | None = None) -> StripLBPFeatures:
+        """Set ``n_features_out_`` (the images are not used); return ``self``."""
         self.n_features_out_ = len(UNIFORM_PATTERNS) + int(self.non_uniform_bin)
         return self
 
@@ -176,4 +248,5 @@ class StripLBPFeatures:
         return out, np.repeat(g, self.n_strips)
 
     def fit_transform(self, images, groups=None):
+        """:meth:`fit`, then :meth:`transform`."""
         return self.fit(images).transform(images, groups)

@@ -111,7 +111,7 @@ def test_wmca_recovers_pairings_in_mixed_groups_and_objective_never_decreases():
     assert accuracy >= 0.9, accuracy
     assert len(w.x_pairs_) == n
     assert np.degrees(subspace_angles(w.x_weights_, a)).max() < 10.0
-    # Objective trace: the seed's ten annealing levels 1, 0.9, ..., 0.1 (Algorithm 5 runs while
+    # Objective trace: the thesis's ten annealing levels 1, 0.9, ..., 0.1 (Algorithm 5 runs while
     # eta > 0), non-decreasing within each level.
     levels = np.unique(w.eta_trace_)
     assert_allclose(levels, np.arange(1, 11) / 10)
@@ -298,3 +298,32 @@ def test_multimodal_weak_pairing_recovers_pairings_for_three_modalities():
     rows, cols = mm2.pairs_[0, 1]
     assert_allclose(cols[np.argsort(rows)], w.y_pairs_[order])
     assert_allclose(np.abs(mm2.weights_[0].T @ w.x_weights_), np.eye(k), atol=1e-6)
+
+
+def test_weakly_paired_variants_share_their_hyper_parameter_checks():
+    rng = np.random.default_rng(11)
+    x, y = rng.standard_normal((20, 5)), rng.standard_normal((20, 4))
+    g = np.repeat(np.arange(4), 5)
+    fits = {
+        "linear": lambda **kw: WeaklyPairedMCA(2, **kw).fit(x, y, g, g),
+        "kernel": lambda **kw: KernelWeaklyPairedMCA(2, **kw).fit(x, y, g, g),
+        "multimodal": lambda **kw: MultiModalMCA(2, pairing="weak", **kw).fit([x, y], [g, g]),
+    }
+    bad = [({"max_iter": 0}, "max_iter must be an integer >= 1"),
+           ({"max_iter": 2.5}, "max_iter must be an integer >= 1"),
+           ({"tol": -1e-3}, "tol must be a finite number >= 0"),
+           ({"tol": np.inf}, "tol must be a finite number >= 0"),
+           ({"n_annealing_steps": 0}, "n_annealing_steps must be an integer >= 1")]
+    for name, fit in fits.items():
+        for kwargs, message in bad:
+            with pytest.raises(ValueError, match=message):
+                fit(**kwargs)
+        est = fit(n_annealing_steps=3, max_iter=4)
+        assert est.n_iter_.shape == (3,), name
+        assert np.all((est.n_iter_ >= 1) & (est.n_iter_ <= 4)), name
+        assert len(est.objective_trace_) == 2 * est.n_iter_.sum() == len(est.eta_trace_), name
+    # The kernel WMCA with a linear kernel runs the same alternation as the linear one.
+    lw = fits["linear"](n_annealing_steps=3)
+    kw = KernelWeaklyPairedMCA(2, kernel="linear", n_annealing_steps=3).fit(x, y, g, g)
+    assert_array_equal(kw.n_iter_, lw.n_iter_)
+    assert_allclose(kw.objective_trace_, lw.objective_trace_, rtol=1e-8)
