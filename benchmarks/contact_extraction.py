@@ -9,14 +9,14 @@ contact") and ``box.table``. Measured side by side in one run:
 - ``ContactDistributions.compute`` (all pairs, no cache) on its two paths, called in a loop on one
   context: bulk (Drake's ``ContactResultsToLcmSystem`` message decoded by one compiled pass, the
   default of ``add_contact_distributions``) and face by face (pybind calls on ``ContactResults``);
-- the means alone with a plain per-face Python loop (the DRAKE_NOTES baseline);
+- the means alone with a plain per-face Python loop (the baseline);
 - ``compute`` timed inside a running simulation, where a logger reads every output each 1 ms step:
   each call then also builds Drake's message (its input is not cached) and runs with caches cooled
   by the plant's step;
 - the whole simulation with and without the system, in interleaved chunks.
 
-Usage: ``python benchmarks/contact_extraction.py [--quick]``; writes
-``benchmarks/results/contact_extraction.{md,json}``.
+Usage: ``python benchmarks/contact_extraction.py [--quick] [--output-dir DIR]``; writes
+``contact_extraction.{md,json}`` to ``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -116,7 +116,7 @@ def build(mode: str, update_period: float | None = None):
 
 
 def loop_extraction(plant, plant_ctx, body_geoms):
-    """Baseline: per-face Python loop, moments accumulated in Python (as in DRAKE_NOTES)."""
+    """Baseline: per-face Python loop, moments accumulated in Python."""
     cr = plant.get_contact_results_output_port().Eval(plant_ctx)
     out = []
     for ga, gb in body_geoms:
@@ -210,7 +210,9 @@ def interleaved_simulation(sim_seconds: float) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args()
+    out = args.output_dir
     repeats = 200 if args.quick else 2000
     sim_seconds = 0.3 if args.quick else 1.0
 
@@ -251,7 +253,7 @@ def main() -> None:
         wall, cpu = time_per_call(lambda d=d, c=c: d.compute(c), repeats)
         results[label], results_cpu[label] = wall * 1e6, cpu * 1e6
     wall, cpu = time_per_call(lambda: loop_extraction(plant, pctx, geoms), repeats)
-    label = "plain per-face loop, means only (DRAKE_NOTES baseline), both pairs"
+    label = "plain per-face loop, means only (Python baseline), both pairs"
     results[label], results_cpu[label] = wall * 1e6, cpu * 1e6
 
     # where one bulk evaluation of palm.box goes (same context, inputs cached)
@@ -302,8 +304,8 @@ def main() -> None:
         "bulk_palm_box_breakdown_cpu_us": breakdown,
         "target_us": 50.0,
     }
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "contact_extraction.json").write_text(json.dumps(data, indent=2))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "contact_extraction.json").write_text(json.dumps(data, indent=2))
     met = results_cpu[palm_key] <= 50
     lines = [
         "# Contact distribution extraction cost",
@@ -323,7 +325,18 @@ def main() -> None:
     lines += [f"| {k} | {v:.1f} | {results_cpu[k]:.1f} |" for k, v in results.items()]
     lines += [
         "",
-        "Where one bulk evaluation of palm.box goes (CPU us, same run):",
+        f"Target: <= 50 us per step for a typical hand-box contact ({faces['palm.box']} faces): "
+        f"one bulk extraction costs {results_cpu[palm_key]:.1f} us CPU "
+        f"({'met' if met else 'NOT met'} on this machine at this load); inside a simulation "
+        f"that evaluates it every 1 ms step {in_sim['median_us']:.1f} us (median), which at the "
+        "station's 10 ms control period (where its consumers sample it) is "
+        f"{in_sim['median_us'] / 10:.1f} us per 1 ms step.",
+        "",
+        f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
+        "",
+        "## Details",
+        "",
+        "### Where one bulk evaluation of palm.box goes (CPU us, same run)",
         "",
         "| stage | CPU us |",
         "|---|---|",
@@ -331,11 +344,11 @@ def main() -> None:
     lines += [f"| {k} | {v:.1f} |" for k, v in breakdown.items()]
     lines += [
         "",
-        f"Bulk and face-by-face paths agree to {agree:.1e} (means and covariances).",
+        "### Inside a running simulation",
         "",
-        f"Inside a running simulation ({in_sim['calls']} evaluations, one per 1 ms step, both "
-        "pairs): each `compute` then also makes Drake build the contact-results message of the new "
-        "step and reads the box pose of the new state, with caches that hold the plant's step: "
+        f"{in_sim['calls']} evaluations, one per 1 ms step, both pairs: each `compute` then also "
+        "makes Drake build the contact-results message of the new step and reads the box pose "
+        "of the new state, with caches that hold the plant's step: "
         f"median {in_sim['median_us']:.1f} us CPU, mean {in_sim['mean_us']:.1f} us per "
         "evaluation.",
         "",
@@ -350,18 +363,13 @@ def main() -> None:
     lines += [f"| {k} | {sim_cpu[k]:.3f} | {v:.0f} |" for k, v in overhead.items()]
     lines += [
         "",
-        f"Target: <= 50 us per step for a typical hand-box contact ({faces['palm.box']} faces): "
-        f"one bulk extraction costs {results_cpu[palm_key]:.1f} us CPU "
-        f"({'met' if met else 'NOT met'} on this machine at this load); inside a simulation "
-        f"that evaluates it every 1 ms step {in_sim['median_us']:.1f} us (median), which at the "
-        "station's 10 ms control period (where its consumers sample it) is "
-        f"{in_sim['median_us'] / 10:.1f} us per 1 ms step.",
+        "### Check",
         "",
         f"palm.box distribution: force {vectors[0][1]:.2f} N (palm weight 9.81 N), area "
         f"{vectors[0][2] * 1e4:.1f} cm^2, mean (box frame) "
         f"{np.array2string(vectors[0][3:6], precision=4)} m (box top face at z = 0.075).",
     ]
-    (RESULTS / "contact_extraction.md").write_text("\n".join(lines) + "\n")
+    (out / "contact_extraction.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

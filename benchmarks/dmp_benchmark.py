@@ -11,12 +11,12 @@ smooth excursion per dimension):
   Python loop of ``movement_primitives.dmp.DMP.open_loop`` (its default ``rk4-cython`` stepper)
   over the same goals; medians of repeated runs;
 - the per-update cost of ``DmpTrajectorySource`` inside a Drake simulation;
-- episodic REPS on the via-point task of tests/models/test_policy_search.py (known optimum);
+- episodic REPS on a via-point task whose optimum is known in closed form (``ViaPointTask``);
 - retiming: toppra through ``models.dmp`` against Drake's ``Toppra`` on the same C2 path.
 
-Usage: ``python benchmarks/dmp_benchmark.py [--quick]`` (``--quick``: 100 open_loop calls,
-extrapolated to 1000, and fewer repetitions). Writes ``benchmarks/results/dmp_benchmark.*``
-(``.md``, ``.json``, ``.png``).
+Usage: ``python benchmarks/dmp_benchmark.py [--quick] [--output-dir DIR]`` (``--quick``: 100
+open_loop calls, extrapolated to 1000, and fewer repetitions). Writes ``dmp_benchmark.md``,
+``.json`` and ``.png`` to ``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -150,10 +149,38 @@ def source_update_cost(n_updates: int) -> dict:
     return results
 
 
-def reps_curve(seeds: int) -> dict:
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests" / "models"))
-    from test_policy_search import ViaPointTask
+class ViaPointTask:
+    """Pass through ``v`` at t = 0.5 s while staying close to the demonstrated weights.
 
+    ``R(w) = -alpha (y(0.5; w) - v)^2 - beta |w - w0|^2``. The DMP is linear in its weights,
+    ``y(0.5; w) = c0 + c.(w - w0)``, so the optimum is the ridge solution
+    ``w* = w0 - alpha (c0 - v) c / (beta + alpha |c|^2)`` with
+    ``R* = -alpha beta (c0 - v)^2 / (beta + alpha |c|^2)`` (the task of the REPS tests).
+    """
+
+    def __init__(self) -> None:
+        t = np.linspace(0, 1, 201)
+        self.dmp = DMP(1, n_basis=10).fit(t, minimum_jerk(t, [0.0], [1.0], 1.0))
+        self.w0 = self.dmp.get_weights()
+        self.c0 = self.via(self.w0[None])[0]
+        self.c = self.via(self.w0 + np.eye(10)) - self.c0
+        self.v = self.c0 + 0.2
+        self.alpha = 100.0
+        self.beta = self.alpha * (self.c @ self.c) / 9.0
+        delta = self.c0 - self.v
+        denom = self.beta + self.alpha * self.c @ self.c
+        self.w_star = self.w0 - self.alpha * delta * self.c / denom
+        self.r_star = -self.alpha * self.beta * delta**2 / denom
+
+    def via(self, W: np.ndarray) -> np.ndarray:
+        _, Y, _, _ = self.dmp.rollout_batch(dt=0.01, weights=W, derivatives=False)
+        return Y[:, 50, 0]
+
+    def __call__(self, W: np.ndarray) -> np.ndarray:
+        return -self.alpha * (self.via(W) - self.v) ** 2 - self.beta * np.sum((W - self.w0) ** 2, 1)
+
+
+def reps_curve(seeds: int) -> dict:
     task = ViaPointTask()
     curves, times = [], []
     for seed in tqdm(range(seeds), desc="REPS seeds", leave=False):
@@ -210,7 +237,9 @@ def retiming(grid_points: int) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args()
+    out = args.output_dir
     from movement_primitives.dmp import DMP as MpDMP
 
     n_loop = 100 if args.quick else 1000
@@ -225,7 +254,7 @@ def main() -> int:
     reps = reps_curve(3 if args.quick else 10)
     ret = retiming(1000)
 
-    RESULTS.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     for d in range(3):
         axes[0].plot(t, Y[:, d], "k", lw=3, alpha=0.3, label="demonstration" if d == 0 else None)
@@ -246,7 +275,7 @@ def main() -> int:
                 ylabel="return of the mean", ylim=(reps["r_init"] * 1.05, 0))  # fmt: skip
     axes[2].legend()
     fig.tight_layout()
-    fig.savefig(RESULTS / "dmp_benchmark.png", dpi=110)
+    fig.savefig(out / "dmp_benchmark.png", dpi=110)
 
     command = "python benchmarks/dmp_benchmark.py" + (" --quick" if args.quick else "")
     data = {
@@ -255,10 +284,10 @@ def main() -> int:
         "speed": sp, "generalisation": gen, "source_update": src,
         "reps": {k: v for k, v in reps.items() if k != "curves"}, "retiming": ret,
     }  # fmt: skip
-    (RESULTS / "dmp_benchmark.json").write_text(json.dumps(data, indent=2))
+    (out / "dmp_benchmark.json").write_text(json.dumps(data, indent=2))
     gaps = np.array(reps["final_gap_rel"])
     lines = [
-        "## DMPs: imitation, rollout speed, DMP source, policy search, retiming",
+        "# DMPs: imitation, rollout speed, DMP source, policy search, retiming",
         "",
         f"Command: `{command}` ({platform.platform()}, Python {platform.python_version()}).",
         "Same 7-D demonstration (1 s at 1 ms: minimum-jerk reach plus a smooth excursion), 30",
@@ -277,13 +306,9 @@ def main() -> int:
         f"{sp['batch_with_derivatives_s_median']:.3f} | - |",
         f"| speed ratio (same run) | {sp['ratio']:.0f}x | 1x |",
         "",
-        f"Acceptance: batch <= 0.5 s: **{'met' if sp['batch_s_median'] <= 0.5 else 'NOT met'}**"
-        f" ({sp['batch_s_median']:.3f} s; all runs "
-        f"{', '.join(f'{x:.3f}' for x in sp['batch_s_all'])});"
-        f" >= 10x faster: **{'met' if sp['ratio'] >= 10 else 'NOT met'}** ({sp['ratio']:.0f}x)."
-        f" 1-minute load average of the 2-core machine during the timed runs: "
-        f"{min(sp['load_average_1min']):.1f}-{max(sp['load_average_1min']):.1f} (other jobs"
-        " running; timings scale with it).",
+        f"Targets: batch <= 0.5 s: **{'met' if sp['batch_s_median'] <= 0.5 else 'NOT met'}**"
+        f" ({sp['batch_s_median']:.3f} s); >= 10x faster: "
+        f"**{'met' if sp['ratio'] >= 10 else 'NOT met'}** ({sp['ratio']:.0f}x).",
         "",
         "Generalisation to 1000 random goals (2 s): max final error "
         f"{gen['final_error_rel_max']:.1e} of the start-goal distance, max final speed "
@@ -307,8 +332,16 @@ def main() -> int:
         f" acceleration limit (limit scale {ret['limit_scale']:.3f}).",
         "",
         "![DMP benchmark](dmp_benchmark.png)",
+        "",
+        "## Details",
+        "",
+        "Batch rollout times of every run [s]: "
+        f"{', '.join(f'{x:.3f}' for x in sp['batch_s_all'])}. 1-minute load average of the "
+        "2-core machine during the timed runs: "
+        f"{min(sp['load_average_1min']):.1f}-{max(sp['load_average_1min']):.1f} (other jobs"
+        " running; timings scale with it).",
     ]
-    (RESULTS / "dmp_benchmark.md").write_text("\n".join(lines) + "\n")
+    (out / "dmp_benchmark.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -1,16 +1,17 @@
 """NPDP.fit cost: time and peak memory for n = 500 ... 20 000 samples (dense and sparse paths).
 
-Data: the Table 5.1 system (``s' = 0.95 s + w``, ``s ~ U[0, 1]``, the benchmark reward). The
+Data: the Table 5.1 task (``models.npdp.LinearGaussianTask``: ``s' = 0.95 s + w``,
+``s ~ U[0, 1]``, the benchmark reward). The
 bandwidth follows the usual KDE rate ``h(n) = h_500 (500 / n)^(1/5)`` with ``h_500 = 0.01``
 (about what the Table 5.1 tuning picks at n = 500), ``next_state_bandwidth = h``. Every
 measurement runs in a fresh subprocess with one BLAS thread: fit time is the median of several
 fits (fewer for large n), peak memory is (a) the ``tracemalloc`` peak of one extra fit (numpy
 allocations included) and (b) the process's peak RSS (``resource.getrusage``) minus its RSS
-before fitting. Targets (issue 3): n = 500 fit <= 10 ms median; n = 20 000 on the sparse path
+before fitting. Targets: n = 500 fit <= 10 ms median; n = 20 000 on the sparse path
 <= 20 s and <= 2 GB peak.
 
-Usage: ``python benchmarks/npdp_scaling.py [--quick]``; writes
-``benchmarks/results/npdp_scaling.md``, ``.json`` and ``.png``.
+Usage: ``python benchmarks/npdp_scaling.py [--quick] [--output-dir DIR] [--report-only]``;
+writes ``npdp_scaling.md``, ``.json`` and ``.png`` to ``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -30,15 +31,14 @@ H500 = 0.01
 LOAD = [0.0, 0.0]
 
 _CHILD = r"""
-import json, resource, sys, time, tracemalloc
+import json, resource, time, tracemalloc
 import numpy as np
-sys.path.insert(0, {bench!r})
-from npdp_table51 import sample_trial
-from models.npdp import NPDP
+from models.npdp import NPDP, LinearGaussianTask
 n, solver, p_method, repeats = {n}, {solver!r}, {p_method!r}, {repeats}
 h = {h500} * (500 / n) ** 0.2
-s, r, ns = sample_trial(np.random.SeedSequence(n), n)
-make = lambda: NPDP(h, 0.9, next_state_bandwidth=h, solver=solver, p_method=p_method,
+task = LinearGaussianTask()
+s, r, ns = task.sample_trial(np.random.SeedSequence(n), n)
+make = lambda: NPDP(h, task.gamma, next_state_bandwidth=h, solver=solver, p_method=p_method,
                     dense_max_n=10**9 if solver == "dense" else 3000)
 rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 times = []
@@ -62,8 +62,7 @@ print(json.dumps(dict(n=n, solver=m.solver_, p_method=p_method, bandwidth=h,
 
 
 def measure(n: int, solver: str, p_method: str, repeats: int) -> dict:
-    code = _CHILD.format(bench=str(Path(__file__).resolve().parent), n=n, solver=solver,
-                         p_method=p_method, repeats=repeats, h500=H500)
+    code = _CHILD.format(n=n, solver=solver, p_method=p_method, repeats=repeats, h500=H500)
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -87,26 +86,18 @@ def plan(quick: bool) -> list[tuple[int, str, str, int]]:
     return rows
 
 
-def write(rows: list[dict], command: str, path: Path, wall: float) -> str:
-    lines = ["## NPDP fit cost: time and memory vs n", "",
+def write(rows: list[dict], command: str, path: Path, wall: float, figure: str) -> str:
+    """The report: the targets, the figure, then the measured rows and the paths (details)."""
+    lines = ["# NPDP fit cost: time and memory vs n", "",
              f"Command: `{command}` ({wall:.0f} s wall; 1-minute load average "
              f"{LOAD[0]:.1f} at the start and {LOAD[1]:.1f} at the end, on 2 cores: medians are "
              "inflated by other processes, minima are closer to the unloaded cost). "
              "Each row is a fresh subprocess with one "
              "BLAS thread; data and bandwidth rule in the script docstring "
              f"(h(n) = {H500} (500/n)^(1/5)). The machine is shared (2 cores), so times are "
-             "noisy; ratios between rows were measured in the same run.", "",
-             "| n | path | P integration | bandwidth | fit median (s) | fit min (s) | repeats | "
-             "tracemalloc peak (MB) | RSS increase (MB) | nnz(P) | Krylov iters |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['n']} | {r['solver']} | {r['p_method']} | {r['bandwidth']:.4f} | "
-                     f"{r['median_s']:.4f} | {r['min_s']:.4f} | {r['repeats']} | "
-                     f"{r['tracemalloc_peak_mb']:.1f} | {r['rss_increase_mb']:.1f} | "
-                     f"{r['nnz_P']} | {r['iterations']} |")
+             "noisy; ratios between rows were measured in the same run.", ""]
     small = [r for r in rows if r["n"] == 500]
     big = [r for r in rows if r["n"] == 20_000]
-    lines += [""]
     if small:
         default = [r for r in small if r["solver"] == "sparse" and r["p_method"] == "grid"]
         best = default[0] if default else min(small, key=lambda r: r["median_s"])
@@ -134,9 +125,18 @@ def write(rows: list[dict], command: str, path: Path, wall: float) -> str:
               "matrix-free BiCGSTAB; *sparse/quadrature* (the general-dimension path) forms a "
               "CSR P from 8 Gauss-Hermite points per sample with kernels cut at 4 bandwidths. "
               "With h ~ n^-1/5 the neighbours per kernel grow as n^0.8, so a formed P has "
-              "~n^1.8 entries while the factored one grows ~n^0.8-1."]
-    lines += ["", "![fit cost](npdp_scaling.png)", ""]
-    text = "\n".join(lines)
+              "~n^1.8 entries while the factored one grows ~n^0.8-1.", "",
+              f"![fit cost]({figure})", "", "## Details", "",
+              "### Every measured configuration", "",
+              "| n | path | P integration | bandwidth | fit median (s) | fit min (s) | repeats | "
+              "tracemalloc peak (MB) | RSS increase (MB) | nnz(P) | Krylov iters |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['n']} | {r['solver']} | {r['p_method']} | {r['bandwidth']:.4f} | "
+                     f"{r['median_s']:.4f} | {r['min_s']:.4f} | {r['repeats']} | "
+                     f"{r['tracemalloc_peak_mb']:.1f} | {r['rss_increase_mb']:.1f} | "
+                     f"{r['nnz_P']} | {r['iterations']} |")
+    text = "\n".join(lines) + "\n"
     path.write_text(text)
     return text
 
@@ -172,24 +172,31 @@ def plot(rows: list[dict], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="n <= 5000, few repeats")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite the markdown and figure from the existing JSON")
     args = parser.parse_args()
-    from tqdm import tqdm
-
-    start = time.perf_counter()
-    LOAD[0] = os.getloadavg()[0]
-    rows = [measure(*p) for p in tqdm(plan(args.quick), desc="fit-cost runs")]
-    LOAD[1] = os.getloadavg()[0]
-    wall = time.perf_counter() - start
-    RESULTS.mkdir(parents=True, exist_ok=True)
+    out = args.output_dir
+    out.mkdir(parents=True, exist_ok=True)
     stem = "npdp_scaling_quick" if args.quick else "npdp_scaling"
+    if args.report_only:
+        saved = json.loads((out / f"{stem}.json").read_text())
+        rows, wall = saved["rows"], saved["wall_seconds"]
+        LOAD[:] = saved["load_average"]
+    else:
+        from tqdm import tqdm
+
+        start = time.perf_counter()
+        LOAD[0] = os.getloadavg()[0]
+        rows = [measure(*p) for p in tqdm(plan(args.quick), desc="fit-cost runs")]
+        LOAD[1] = os.getloadavg()[0]
+        wall = time.perf_counter() - start
     command = "python benchmarks/npdp_scaling.py" + (" --quick" if args.quick else "")
-    plot(rows, RESULTS / f"{stem}.png")
-    text = write(rows, command, RESULTS / f"{stem}.md", wall)
-    if args.quick:
-        (RESULTS / f"{stem}.md").write_text(text.replace("npdp_scaling.png", f"{stem}.png"))
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"rows": rows, "h500": H500,
-                                                      "wall_seconds": wall, "load_average": LOAD},
-                                                     indent=1))
+    plot(rows, out / f"{stem}.png")
+    text = write(rows, command, out / f"{stem}.md", wall, f"{stem}.png")
+    (out / f"{stem}.json").write_text(json.dumps({"rows": rows, "h500": H500,
+                                                  "wall_seconds": wall, "load_average": LOAD},
+                                                 indent=1))
     print(text)
 
 

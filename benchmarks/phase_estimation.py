@@ -353,6 +353,11 @@ def write_markdown(summary: dict, path: Path, figure: str) -> None:
         "- `sample`: rolling the learned model from each held-out start state with the"
         f" demonstrated actions ({N_SAMPLES} rollouts each); fraction reaching the demonstrated"
         " final phase (and, in brackets, passing through the same phase sequence).",
+        "",
+        f"![phases]({figure})",
+        "",
+        "## Details",
+        "",
         f"- EM, one run (no restarts) on {summary['n_train']} demos x {summary['steps_per_demo']}"
         f" steps x {summary['n_phases']} phases: {summary['em_single_run_cpu_s']:.1f} s CPU"
         f" ({summary['em_single_run_s']:.1f} s wall on the shared machine;"
@@ -364,8 +369,6 @@ def write_markdown(summary: dict, path: Path, figure: str) -> None:
         f"- `PhaseEstimator` in a Diagram (TrajectorySources of a held-out demo): most likely phase"
         f" = offline filter on {100 * dg['agrees_with_offline_filter']:.1f} % of steps, accuracy"
         f" {100 * dg['accuracy']:.1f} %, {dg['sim_wall_s_per_sim_s']:.2f} wall s per simulated s.",
-        "",
-        f"![phases]({figure})",
     ]
     if summary["synthetic"]:
         lines.insert(2, "**SYNTHETIC data** (kinematic stand-in, not the Drake station).")

@@ -1,31 +1,31 @@
 """Run every benchmark, then the slow experiment tests, and assemble ``BENCHMARKS.md``.
 
-Each benchmark script writes ``benchmarks/results/<name>.md`` (self-contained, with the command
-that produced it) and ``.json``; this script concatenates the markdown files in a fixed order.
-Usage: ``python benchmarks/run_all.py [--quick] [--only NAME ...]``.
+Each benchmark script writes ``benchmarks/results/<name>.md`` (self-contained: a ``# title``, the
+command that produced it and the headline measurements, then an optional ``## Details`` section
+with diagnostics and history) and ``.json``. ``BENCHMARKS.md`` is assembled from them: a summary
+table (headline figure per benchmark, read from its JSON, beside its target or the thesis'
+number, the command and a link to the full report), then one section per benchmark holding the
+part of its report above ``## Details``; details and variants are linked, not copied.
+
+Usage: ``python benchmarks/run_all.py [--quick] [--only NAME ...] [--assemble-only]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import subprocess
 import sys
 import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 RESULTS = HERE / "results"
-
-SIMULATED_NOTE = (
-    "Feature settings: the seed's 1000 words and 12.5 ms overlap leave this set's 0.5 s strokes"
-    " (13 segments) with sparse histograms; 100 words and a 45 ms overlap (5 ms hop, 91"
-    " segments) were chosen by a quick sweep on this data set (--quick: 5 repetitions, 12 q; 12"
-    " settings of n-words 50-300, overlap 12.5-47.5 ms, with and without --log-compress /"
-    " --n-coefficients 50; best uMCA exp-1 accuracy 20-48%, PCA 21-44%), so the absolute numbers"
-    " carry a small selection bias; in that sweep uMCA was ahead of PCA in 8 of the 12 settings,"
-    " not in all."
-)
+DETAILS = "## Details"
 
 # (script, extra arguments for a full run)
 BENCHMARKS = [
@@ -36,16 +36,232 @@ BENCHMARKS = [
     ("phase_estimation.py", ["--data", ".cache/demos"]),  # station demonstrations (see README)
     ("npdp_table51.py", []),
     ("npdp_scaling.py", []),
+    ("vibration_spectra.py", []),
     ("tactile_dataset_cost.py", []),
     # synthetic stand-in -> tactile_experiments_synthetic.*
     ("tactile_experiments.py", ["--repetitions", "100"]),
-    # simulated materials (built on first use, ~16 min on 2 processes; 500 repetitions as the
-    # issue asks, ~40 min) -> tactile_experiments.*
+    # simulated materials (built on first use, ~16 min on 2 processes; 500 repetitions ~40 min)
+    # -> tactile_experiments.*
     ("tactile_experiments.py",
      ["--simulated", "--repetitions", "500", "--n-words", "100", "--overlap", "0.045",
-      "--note", SIMULATED_NOTE]),
-    ("tactile_heldout_diagnosis.py", []),  # the in-diagram acceptance's strokes, offline
+      "--feature-sweep-note"]),
+    ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
 ]
+
+
+# --------------------------------------------------------------------------- headline figures
+def _station(r: dict) -> str:
+    return (f"grasp-and-lift {r['median_demonstration_rtf']:.2f}x real time (wall, median of "
+            f"{r['runs']}); holding {r['median_hold_rtf']:.2f}x")
+
+
+def _contact(r: dict) -> str:
+    key = next(k for k in r["extraction_cpu_us"] if k.startswith("bulk") and "palm.box" in k)
+    per_step = r["in_simulation_compute"]["median_us"] / 10
+    return (f"{r['extraction_cpu_us'][key]:.1f} us CPU per evaluation "
+            f"({r['faces']['palm.box']} faces); {per_step:.1f} us per 1 ms step at the station's "
+            "10 ms control period")
+
+
+def _dmp(r: dict) -> str:
+    sp = r["speed"]
+    return (f"1000 rollouts x 7 dims x 1000 steps in {sp['batch_s_median']:.3f} s, "
+            f"{sp['ratio']:.0f}x faster than movement_primitives; imitation error "
+            f"{r['imitation']['ours_rms_rel']:.1e} of the amplitude")
+
+
+def _phase(r: dict) -> str:
+    m = r["models"]
+    star, gauss, ar = (100 * m[n]["accuracy_viterbi"] for n in ("STARHMM", "GaussianHMM", "ARHMM"))
+    met = star - gauss >= 10 and star - ar >= 10
+    return (f"STARHMM {star:.1f} % per step on held-out station demonstrations, every transition "
+            f"within {m['STARHMM']['delay_max_ms']:.0f} ms; GaussianHMM {gauss:.1f} %, ARHMM "
+            f"{ar:.1f} % (target {'met' if met else 'not met'})")
+
+
+def _npdp(r: dict) -> str:
+    s = r["summary_mc"]
+    main = [n for n in s if n in r["thesis_table"]]
+    best_all = all(min(main, key=lambda n, k=k: s[n][k][0]) == "NPDP"
+                   for k in ("E_unif", "E_samp", "E_max"))
+    return (f"NPDP E_unif {s['NPDP']['E_unif'][0]:.3f} ± {s['NPDP']['E_unif'][1]:.3f}"
+            + ("; lowest mean of the four methods on all three errors" if best_all else ""))
+
+
+def _scaling(r: dict) -> str:
+    rows = r["rows"]
+    small = next(x for x in rows if x["n"] == 500 and x["solver"] == "sparse"
+                 and x["p_method"] == "grid")
+    big = next(x for x in rows if x["n"] == 20_000 and x["p_method"] == "grid")
+    mem = max(big["tracemalloc_peak_mb"], big["rss_increase_mb"])
+    return (f"n = 500: {1e3 * small['median_s']:.1f} ms median; n = 20 000: "
+            f"{big['median_s']:.1f} s, {mem:.0f} MB")
+
+
+def _spectra(r: dict) -> str:
+    err = max(abs(x["error_pct"]) for x in r["rows"] if x["error_pct"] is not None)
+    return (f"ridge peaks within {err:.2f} % of speed / period; largest spectral correlation "
+            f"between textures {r['max_correlation_between_clean_textures']:.2f}")
+
+
+def _dataset_cost(r: dict) -> str:
+    rig, g = r["stroke_rig"], r.get("generation")
+    text = f"{rig['cpu_s_per_simulated_s']:.1f} CPU s per simulated second of stroke"
+    if g:
+        text += (f"; the full set ({g['n_strokes']} strokes) in {g['wall_seconds'] / 60:.0f} min "
+                 f"wall on {g['processes']} processes")
+    return text
+
+
+def _tactile(r: dict) -> str:
+    e1 = r["experiment_1"]["methods"]
+    acc = {m: 100 * max(e1[m]["accuracy"]["mean"]) for m in ("umca", "wmca", "pca", "naive")}
+    wmca = next(v for k, v in r["speed"].items() if k.startswith("wmca") and k.endswith("median"))
+    return (f"exp. 1 accuracy uMCA {acc['umca']:.1f} / WMCA {acc['wmca']:.1f} / PCA "
+            f"{acc['pca']:.1f} / naive {acc['naive']:.1f} %; WMCA fit {wmca:.0f} ms")
+
+
+# --------------------------------------------------------------------------- the document
+@dataclass
+class Section:
+    """One benchmark: its section title, results stem, summary-table cells and variants."""
+
+    title: str
+    stem: str
+    command: str
+    target: str
+    headline: Callable[[dict], str] | None = None
+    #: further reports linked from the section: (stem, what it is)
+    related: list[tuple[str, str]] = field(default_factory=list)
+    placeholder: str = ""
+
+
+SECTIONS = [
+    Section("Bimanual task sequencing (end to end)", "task_sequencing",
+            "*to be filled*", "*to be filled*",
+            placeholder="PLACEHOLDER, to be filled: the bimanual task run end to end (phase "
+                        "estimator, NPDP sequencer and DMP source in the station loop). The "
+                        "assembler includes `benchmarks/results/task_sequencing.md` here once "
+                        "it exists."),
+    Section("Station speed", "station_speed", "python benchmarks/station_speed.py",
+            "bimanual_box >= 1.3x real time", _station),
+    Section("Contact distribution extraction", "contact_extraction",
+            "python benchmarks/contact_extraction.py", "<= 50 us per step (55-face contact)",
+            _contact),
+    Section("DMPs: imitation, rollout speed, DMP source, policy search, retiming",
+            "dmp_benchmark", "python benchmarks/dmp_benchmark.py",
+            "1000 rollouts <= 0.5 s; >= 10x faster than movement_primitives", _dmp),
+    Section("Phase estimation: STARHMM vs ARHMM vs GaussianHMM", "phase_estimation_station",
+            "python benchmarks/phase_estimation.py --data .cache/demos",
+            "STARHMM 10 points above GaussianHMM and the plain ARHMM", _phase,
+            related=[("phase_estimation", "the same comparison on the synthetic kinematic "
+                                          "stand-in (`python benchmarks/phase_estimation.py`)")]),
+    Section("NPDP policy evaluation (thesis Table 5.1)", "npdp_table51",
+            "python benchmarks/npdp_table51.py",
+            "thesis: NPDP 0.581 ± 0.033, the lowest of the four on all three errors", _npdp),
+    Section("NPDP fit cost", "npdp_scaling", "python benchmarks/npdp_scaling.py",
+            "n = 500 <= 10 ms; n = 20 000 <= 20 s and <= 2 GB", _scaling),
+    Section("Vibration sensor spectra", "vibration_spectra",
+            "python benchmarks/vibration_spectra.py",
+            "peak at speed / period; correlation between textures < 0.8", _spectra),
+    Section("Tactile data-set cost", "tactile_dataset_cost",
+            "python benchmarks/tactile_dataset_cost.py", "- (cost report)", _dataset_cost),
+    Section("Tactile material experiments (thesis 6.4.3)", "tactile_experiments",
+            "python benchmarks/tactile_experiments.py --simulated",
+            "thesis: 95.2 / - / 90.9 / 72.1 %; WMCA fit <= 100 ms (thesis 1617 ms)", _tactile,
+            related=[
+                ("tactile_experiments_anneal_to_zero", "the same with WMCA annealed to a hard "
+                                                       "pairing (`--anneal-to-zero`)"),
+                ("tactile_experiments_synthetic", "the synthetic stand-in data set "
+                                                  "(`models.tactile.make_materials_dataset`)"),
+                ("tactile_experiments_hum0.0", "the synthetic set without motor hum"),
+                ("tactile_heldout_diagnosis", "why the in-diagram classifier's held-out strokes "
+                                              "score as they do"),
+            ]),
+]
+
+INTRO = """# Benchmarks
+
+What each part of the toolkit reaches, measured on the project's reference machine (2 cores, no
+GPU, shared with other jobs: each report states the load it ran under; speed figures are ratios or
+medians measured side by side in one run). The summary table gives each headline figure beside
+its target or the thesis' number; every section below repeats the headline part of one report in
+`benchmarks/results/`, whose details (diagnostics, per-run numbers, history) stay in that file.
+
+Regenerate everything with `make bench` (`python benchmarks/run_all.py`, several hours), one
+benchmark with the command in its row, and this file alone, from the reports, with
+`python benchmarks/run_all.py --assemble-only`.
+"""
+
+
+def _link(stem: str) -> str:
+    return f"[`benchmarks/results/{stem}.md`](benchmarks/results/{stem}.md)"
+
+
+def _anchor(title: str) -> str:
+    """GitHub's anchor of a heading."""
+    text = re.sub(r"[^\w\- ]", "", title.strip().lower())
+    return "#" + text.replace(" ", "-")
+
+
+def _read_json(stem: str) -> dict | None:
+    path = RESULTS / f"{stem}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _headline(section: Section) -> str:
+    data = _read_json(section.stem)
+    if not (RESULTS / f"{section.stem}.md").exists():
+        return "*placeholder, to be filled*" if section.placeholder else "not measured yet"
+    if section.headline is not None and data is not None:
+        return section.headline(data)
+    return (data or {}).get("headline", f"see [{section.title}]({_anchor(section.title)})")
+
+
+def _body(text: str) -> str:
+    """The headline part of a report: no title, headings one level down, links from the root."""
+    lines = text.strip("\n").splitlines()
+    if lines and lines[0].startswith("# "):
+        lines = lines[1:]
+    if DETAILS in lines:
+        lines = lines[:lines.index(DETAILS)]
+    out = []
+    for line in lines:
+        if line.startswith("#"):
+            line = "#" + line
+        out.append(re.sub(r"\]\((?!https?:|/|#|benchmarks/)([^)]+)\)",
+                          r"](benchmarks/results/\1)", line))
+    return "\n".join(out).strip("\n")
+
+
+def assemble() -> Path:
+    """Write ``BENCHMARKS.md`` at the repository root from ``benchmarks/results/*``."""
+    parts = [INTRO, "## Summary", "",
+             "| benchmark | headline figure | target / thesis | command | report |",
+             "|---|---|---|---|---|"]
+    for s in SECTIONS:
+        present = (RESULTS / f"{s.stem}.md").exists()
+        command = (_read_json(s.stem) or {}).get("command", s.command) if present else s.command
+        command = f"`{command}`" if command.startswith("python") else command
+        parts.append(f"| [{s.title}]({_anchor(s.title)}) | {_headline(s)} | {s.target} | "
+                     f"{command} | {_link(s.stem) if present else '*to be filled*'} |")
+    for s in SECTIONS:
+        path = RESULTS / f"{s.stem}.md"
+        parts += ["", f"## {s.title}", ""]
+        if not path.exists():
+            parts.append(f"*{s.placeholder or 'Not measured yet.'}*")
+            continue
+        text = path.read_text()
+        parts.append(_body(text))
+        details = " (with its details: diagnostics, per-run numbers)" if DETAILS in text else ""
+        parts += ["", f"Full report{details}: {_link(s.stem)}."]
+        related = [f"- {what}: {_link(stem)}" for stem, what in s.related
+                   if (RESULTS / f"{stem}.md").exists()]
+        if related:
+            parts += ["", "Related reports:", "", *related]
+    out = ROOT / "BENCHMARKS.md"
+    out.write_text("\n".join(parts) + "\n")
+    return out
 
 
 def main() -> int:
@@ -53,7 +269,12 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true", help="pass --quick to every script")
     parser.add_argument("--only", nargs="*", default=None, help="script stems to run")
     parser.add_argument("--no-slow-tests", action="store_true")
+    parser.add_argument("--assemble-only", action="store_true",
+                        help="only rebuild BENCHMARKS.md from benchmarks/results")
     args = parser.parse_args()
+    if args.assemble_only:
+        print(assemble())
+        return 0
     failures = []
     demos = ROOT / ".cache" / "demos"
     if len(list(demos.glob("*.npz"))) < 40 and not args.quick:
@@ -67,7 +288,8 @@ def main() -> int:
         if not (HERE / script).exists():
             print(f"[skip] {script}: not present")
             continue
-        cmd = [sys.executable, str(HERE / script), *extra] + (["--quick"] if args.quick else [])
+        cmd = [sys.executable, f"benchmarks/{script}", *extra] + (["--quick"] if args.quick
+                                                                  else [])
         print(f"[run] {' '.join(cmd)}", flush=True)
         start = time.perf_counter()
         code = subprocess.call(cmd, cwd=ROOT)
@@ -84,32 +306,6 @@ def main() -> int:
     if failures:
         print("failed:", ", ".join(failures))
     return 1 if failures else 0
-
-
-def assemble() -> Path:
-    """Concatenate ``benchmarks/results/*.md`` into ``BENCHMARKS.md`` at the repository root."""
-    order = [Path(s).stem for s, _ in BENCHMARKS]
-    order.insert(order.index("phase_estimation") + 1, "phase_estimation_station")
-    files = sorted(RESULTS.glob("*.md"), key=lambda p: (order.index(p.stem)
-                                                        if p.stem in order else 99, p.stem))
-    parts = [
-        "# Benchmarks\n",
-        "Measured on the project's reference machine (2 cores, no GPU). Regenerate everything with "
-        "`make bench` (`python benchmarks/run_all.py`); each section names the command that "
-        "produced it. Speed figures are ratios or medians measured side by side in one run.\n",
-    ]
-    parts += [_as_section(p.read_text()) for p in files]
-    out = ROOT / "BENCHMARKS.md"
-    out.write_text("\n".join(parts))
-    return out
-
-
-def _as_section(text: str) -> str:
-    """A result file as a level-2 section: headings shift down one level if it starts at level 1."""
-    text = text.strip()
-    if text.startswith("# "):
-        text = "\n".join("#" + line if line.startswith("#") else line for line in text.splitlines())
-    return text + "\n"
 
 
 if __name__ == "__main__":

@@ -11,8 +11,8 @@
 
 (The ``tactile_bench`` stroke cost is in ``benchmarks/tactile_dataset_cost.py``.)
 
-Usage: ``python benchmarks/station_speed.py [--quick]``; writes
-``benchmarks/results/station_speed.md`` and ``.json``.
+Usage: ``python benchmarks/station_speed.py [--quick] [--output-dir DIR]``; writes
+``station_speed.md`` and ``.json`` to ``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 #: What the profile of the old station showed (measured once, 2026-12-14, pydrake 1.51.1, this
 #: machine; ``perf record -e cpu-clock --call-graph dwarf`` of one demonstration, and ablations of
 #: the demonstration diagram by process CPU time, min of 3); the numbers above are re-measured.
-PROFILE_NOTES = """### Where a step went before (profile of the old station, measured once)
+PROFILE_NOTES = """### Where a step went before the speed work (old station, measured once)
 
 - Old demonstration: ~1000 us CPU per 1 ms step (0.9-1.05x); no-contact phase ~670 us, both
   hands ~1220 us. Inside `AdvanceTo`: the plant's unrestricted update (the SAP step) ~75 %,
@@ -148,11 +148,12 @@ def profile_demonstration(seed: int = 0) -> dict:
                  for p in range(len(PHASE_NAMES)) if np.any(phase == p)}
     stats = pstats.Stats(profiler)
     steps = len(cost)
-    root = str(Path(__file__).resolve().parents[1])
+    root = Path(__file__).resolve().parents[1]
     python = {}
     for (file, _, func), (_, ncalls, tottime, _, _) in stats.stats.items():
-        if file.startswith(root) and "/.venv/" not in file:
-            python[f"{Path(file).parent.name}/{Path(file).name}:{func}"] = (ncalls, tottime)
+        path = Path(file).resolve()
+        if path.is_relative_to(root) and ".venv" not in path.parts:
+            python[f"{path.relative_to(root).as_posix()}:{func}"] = (ncalls, tottime)
     top = sorted(python.items(), key=lambda kv: -kv[1][1])[:10]
     return {
         "seed": seed,
@@ -204,7 +205,9 @@ def bare_plant_us_per_step(duration: float = 0.5) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="1 run each, shorter")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args()
+    out = args.output_dir
     runs = 1 if args.quick else 5
     hold_s = 1.0 if args.quick else 3.0
     with tempfile.TemporaryDirectory() as tmp:
@@ -232,8 +235,8 @@ def main() -> None:
         "load_average": os.getloadavg()[0],
         "cpu_count": os.cpu_count(),
     }
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "station_speed.json").write_text(json.dumps(result, indent=2))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "station_speed.json").write_text(json.dumps(result, indent=2))
     label = {
         "hold": "bimanual_box, holding, box resting",
         "hold_before": "same, before (compliant pad/fingers, Python sensor)",
@@ -241,7 +244,8 @@ def main() -> None:
         "demo_before": "same, before (compliant pad/fingers, Python sensor)",
     }
     lines = [
-        f"## Station speed (`{result['command']}`)\n",
+        "# Station speed\n",
+        f"Command: `{result['command']}`.\n",
         "Real-time factor = simulated s / wall s, one process, dt = 1 ms, SAP, "
         "hydroelastic_with_fallback, polygon surfaces. Target: bimanual_box >= 1.3x. "
         "CPU RTF = simulated s / process CPU s (robust to other processes on the machine; "
@@ -257,6 +261,8 @@ def main() -> None:
     lines += [
         "",
         f"Speed-up of the grasp-and-lift: {med['demo'][1] / med['demo_before'][1]:.2f}x (CPU).",
+        "",
+        "## Details",
         "",
         f"### Profile of one demonstration (seed 0, under cProfile, {profile['steps']} steps)",
         "",
@@ -278,7 +284,7 @@ def main() -> None:
               for k, (n, c) in profile["python_self_time_s"].items()]
     lines += ["", PROFILE_NOTES, "",
               "The tactile_bench stroke cost: `benchmarks/tactile_dataset_cost.py`."]
-    (RESULTS / "station_speed.md").write_text("\n".join(lines) + "\n")
+    (out / "station_speed.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

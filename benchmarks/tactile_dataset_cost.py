@@ -17,8 +17,9 @@ machine distorts less than wall time; wall time and the load average are reporte
 - the data set's generation cost, read from the full data set's metadata when it exists
   (``.cache/tactile/full.npz``, made by ``python -m diagrams.tactile --out ...``).
 
-Usage: ``python benchmarks/tactile_dataset_cost.py [--quick]``; writes
-``benchmarks/results/tactile_dataset_cost{_quick}.{md,json}``.
+Usage: ``python benchmarks/tactile_dataset_cost.py [--quick] [--output-dir DIR]
+[--report-only]``; writes ``tactile_dataset_cost{_quick}.{md,json}`` to ``benchmarks/results``
+(or ``DIR``).
 """
 
 from __future__ import annotations
@@ -28,25 +29,23 @@ import dataclasses as dc
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import diagrams.station  # noqa: E402,F401  (pydrake import order)
-from diagrams.scenario import PlateConfig, load_scenario  # noqa: E402
-from diagrams.tactile import (  # noqa: E402
-    DatasetConfig,  # noqa: E402
+import diagrams.station  # noqa: F401  (pydrake import order)
+from diagrams.scenario import PlateConfig, load_scenario
+from diagrams.tactile import (
+    DatasetConfig,
     StrokeConfig,
     StrokeRig,
-    load_tactile_dataset,  # noqa: E402
+    load_tactile_dataset,
     run_stroke,
 )
+
+ROOT = Path(__file__).resolve().parent.parent
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -133,15 +132,20 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="shorter strokes, one repetition")
     parser.add_argument("--update-generation", action="store_true",
                         help="only refresh the full data set's section of the existing results")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite the markdown from the existing JSON")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args()
-    if args.update_generation:
+    out = args.output_dir
+    if args.update_generation or args.report_only:
         name = "tactile_dataset_cost" + ("_quick" if args.quick else "")
-        result = json.loads((RESULTS / f"{name}.json").read_text())
-        result["generation"] = generation_cost()
+        result = json.loads((out / f"{name}.json").read_text())
+        if args.update_generation:
+            result["generation"] = generation_cost()
         result.setdefault("reps", 1 if args.quick else 2)
         result.setdefault("old_stroke", dc.asdict(_old_stroke(args.quick)))
         result.setdefault("rig_stroke", dc.asdict(_rig_stroke(args.quick)))
-        write_report(result)
+        write_report(result, out)
         return
     stroke = _rig_stroke(args.quick)
     length = stroke.length
@@ -195,7 +199,7 @@ def main() -> None:
               "generation": generation_cost(), "time_step": dt, "quick": args.quick,
               "load_average": load, "machine": platform.platform(), "cpus": os.cpu_count(),
               "reps": reps, "old_stroke": dc.asdict(old), "rig_stroke": dc.asdict(stroke)}
-    write_report(result)
+    write_report(result, out)
 
 
 def generation_cost() -> dict | None:
@@ -214,46 +218,36 @@ def generation_cost() -> dict | None:
     return generation
 
 
-def write_report(result: dict) -> None:
-    """Write ``benchmarks/results/tactile_dataset_cost{_quick}.{md,json}``."""
+def write_report(result: dict, out: Path = RESULTS) -> None:
+    """Write ``tactile_dataset_cost{_quick}.{md,json}`` to ``out``."""
     per_step, old_cost, rig_cost = result["per_step"], result["stroke_old"], result["stroke_rig"]
     old, stroke = StrokeConfig(**result["old_stroke"]), StrokeConfig(**result["rig_stroke"])
     generation, load, dt, reps = (result["generation"], result["load_average"],
                                   result["time_step"], result["reps"])
     length, build_cpu, quick = stroke.length, rig_cost["build_cpu_s"], result["quick"]
     name = "tactile_dataset_cost" + ("_quick" if quick else "")
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(result, indent=2))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=2))
     md = [f"# Tactile data-set cost{' (quick)' if quick else ''}", "",
           f"Command: `python benchmarks/tactile_dataset_cost.py{' --quick' if quick else ''}`"
-          f"; {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} during the "
+          f"; {result['cpus']} cores, load average {load[0]:.1f} / {load[1]:.1f} during the "
           "run (the machine is shared: wall time is inflated by the load; CPU time of this "
           f"process is the comparable number). Plant at dt = {dt:g} s = the sensor's 5 kHz; "
           f"medians of {reps} repetition(s), variants measured side by side.", "",
-          "## Per plant step (CPU microseconds)", "",
-          "| variant | free space | settling (in contact) | stroke (contact) | "
-          "contact polygons | build (CPU s) |", "|---|---|---|---|---|---|"]
-    for vname, r in per_step.items():
-        md.append(f"| {vname} | {r['free_cpu_us_per_step']:.0f} | "
-                  f"{r['settle_cpu_us_per_step']:.0f} | {r['contact_cpu_us_per_step']:.0f} | "
-                  f"{r['contact_faces_end']} | {r['build_cpu_s']:.2f} |")
-    base = per_step[next(iter(per_step))]["contact_cpu_us_per_step"]
-    md += ["", "Ratios to the data-set setup in contact: " + ", ".join(
-        f"{v}: {r['contact_cpu_us_per_step'] / base:.2f}" for v, r in per_step.items()), "",
-        "## One stroke", "",
-        "| way | simulated s | CPU s | CPU s per simulated s | wall s |", "|---|---|---|---|---|",
-        f"| `run_stroke` (station built per stroke, {old.length * 100:g} cm at "
-        f"{old.speed * 100:g} cm/s, 1 mm approach, lift) | {old_cost['simulated_s']:.2f} | "
-        f"{old_cost['cpu_s']:.1f} | {old_cost['cpu_s_per_simulated_s']:.1f} | "
-        f"{old_cost['wall_s']:.1f} |",
-        f"| `StrokeRig.run` (data set: {length * 100:g} cm at {stroke.speed * 100:g} cm/s, "
-        f"0.3 mm approach, no lift; build {build_cpu:.1f} CPU s once per plate) | "
-        f"{rig_cost['simulated_s']:.2f} | {rig_cost['cpu_s_per_stroke']:.1f} | "
-        f"{rig_cost['cpu_s_per_simulated_s']:.1f} | {rig_cost['wall_s_per_stroke']:.1f} |", "",
-        f"tactile_bench stroke cost per simulated second at the sensor rate (5 kHz): "
-        f"{rig_cost['cpu_s_per_simulated_s']:.1f} CPU s (real-time factor "
-        f"{rig_cost['real_time_factor_cpu']:.2f} on CPU time, "
-        f"{rig_cost['real_time_factor_wall']:.2f} on wall time under this load)."]
+          "## One stroke", "",
+          "| way | simulated s | CPU s | CPU s per simulated s | wall s |", "|---|---|---|---|---|",
+          f"| `run_stroke` (station built per stroke, {old.length * 100:g} cm at "
+          f"{old.speed * 100:g} cm/s, 1 mm approach, lift) | {old_cost['simulated_s']:.2f} | "
+          f"{old_cost['cpu_s']:.1f} | {old_cost['cpu_s_per_simulated_s']:.1f} | "
+          f"{old_cost['wall_s']:.1f} |",
+          f"| `StrokeRig.run` (data set: {length * 100:g} cm at {stroke.speed * 100:g} cm/s, "
+          f"0.3 mm approach, no lift; build {build_cpu:.1f} CPU s once per plate) | "
+          f"{rig_cost['simulated_s']:.2f} | {rig_cost['cpu_s_per_stroke']:.1f} | "
+          f"{rig_cost['cpu_s_per_simulated_s']:.1f} | {rig_cost['wall_s_per_stroke']:.1f} |", "",
+          f"tactile_bench stroke cost per simulated second at the sensor rate (5 kHz): "
+          f"{rig_cost['cpu_s_per_simulated_s']:.1f} CPU s (real-time factor "
+          f"{rig_cost['real_time_factor_cpu']:.2f} on CPU time, "
+          f"{rig_cost['real_time_factor_wall']:.2f} on wall time under this load)."]
     if generation:
         g = generation
         md += ["", "## Full data set", "",
@@ -263,7 +257,17 @@ def write_report(result: dict) -> None:
                f"{g['cpu_seconds']:.0f} CPU s in all = {g['cpu_seconds_per_stroke']:.1f} CPU s "
                f"per stroke including builds and images, "
                f"{g['cpu_per_simulated_second']:.1f} CPU s per simulated second."]
-    (RESULTS / f"{name}.md").write_text("\n".join(md) + "\n")
+    md += ["", "## Details", "", "### Per plant step (CPU microseconds)", "",
+           "| variant | free space | settling (in contact) | stroke (contact) | "
+           "contact polygons | build (CPU s) |", "|---|---|---|---|---|---|"]
+    for vname, r in per_step.items():
+        md.append(f"| {vname} | {r['free_cpu_us_per_step']:.0f} | "
+                  f"{r['settle_cpu_us_per_step']:.0f} | {r['contact_cpu_us_per_step']:.0f} | "
+                  f"{r['contact_faces_end']} | {r['build_cpu_s']:.2f} |")
+    base = per_step[next(iter(per_step))]["contact_cpu_us_per_step"]
+    md += ["", "Ratios to the data-set setup in contact: " + ", ".join(
+        f"{v}: {r['contact_cpu_us_per_step'] / base:.2f}" for v, r in per_step.items())]
+    (out / f"{name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
 

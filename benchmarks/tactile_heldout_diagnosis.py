@@ -1,8 +1,9 @@
-"""Why the in-diagram tactile acceptance sat below the offline estimate, and what more learned
-data changed (issue 6, ``tests/diagrams/test_tactile_classifier_station.py``).
+"""Held-out strokes of the in-diagram tactile classifier: why its accuracy sat below the offline
+estimate, and what more learned data changed (``tests/diagrams/tactile/
+test_tactile_classifier_station.py``).
 
-Everything on the acceptance's small data set (``diagrams.tactile.
-acceptance_dataset``: 4 materials, 6 surfaces, 5 learned lines per surface, 4 held-out lines
+Everything on the small data set the in-diagram test learns from (``diagrams.tactile.
+heldout_stroke_dataset``: 4 materials, 6 surfaces, 5 learned lines per surface, 4 held-out lines
 halfway between them), measured side by side in one run:
 
 1. The relief under the pin along every learned and held-out line: the height field
@@ -20,8 +21,9 @@ halfway between them), measured side by side in one run:
    models were chosen) and the expected held-out accuracy over the noise draws, with each
    held-out stroke's probability of being named right (diagnosis only: never used to choose).
 
-Usage: ``python benchmarks/tactile_heldout_diagnosis.py [--quick]`` (quick: 5 noise draws, one
-codebook seed); writes ``benchmarks/results/tactile_heldout_diagnosis{_quick}.{md,json,png}``.
+Usage: ``python benchmarks/tactile_heldout_diagnosis.py [--quick] [--output-dir DIR]`` (quick: 5
+noise draws, one codebook seed); writes ``tactile_heldout_diagnosis{_quick}.{md,json,png}`` to
+``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -31,35 +33,31 @@ import dataclasses as dc
 import json
 import os
 import shlex
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import diagrams.station  # noqa: E402,F401  (pydrake import order)
-from diagrams.scenario import load_scenario  # noqa: E402
-from diagrams.tactile import (  # noqa: E402  # noqa: E402  # noqa: E402
-    StrokeRig,  # noqa: E402
-    acceptance_dataset,
+import diagrams.station  # noqa: F401  (pydrake import order)
+from diagrams.scenario import load_scenario
+from diagrams.tactile import (
+    StrokeRig,
     build_dataset,
     dataset_stroke,
     held_out_starts,
+    heldout_stroke_dataset,
     load_tactile_dataset,
     plan_surfaces,
     region_starts,
     robot_vibration,
     surface_plate,
 )
-from models.tactile import MaterialClassifier, fold_accuracy  # noqa: E402
-from sdf.surfaces import SurfaceSpec, height_field, surface_grid  # noqa: E402
-from systems.tactile import simulate_sensor  # noqa: E402
+from models.tactile import MaterialClassifier, fold_accuracy
+from sdf.surfaces import SurfaceSpec, height_field, surface_grid
+from systems.tactile import simulate_sensor
 
-RESULTS = ROOT / "benchmarks" / "results"
+RESULTS = Path(__file__).resolve().parent / "results"
 PIN_RADIUS = 1e-3
 MODELS = {
     "previous (1 stroke per learned line)": (1, {"method": "umca", "n_components": 4,
@@ -137,10 +135,11 @@ def shifted_words(clf: MaterialClassifier, x: np.ndarray) -> int:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="5 noise draws, one codebook seed")
+    parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     draws, seeds = (5, (0,)) if args.quick else (20, (0, 1, 2))
     t0 = time.perf_counter()
-    config = acceptance_dataset(n_repeats=1)
+    config = heldout_stroke_dataset(n_repeats=1)
     surfaces = plan_surfaces(config)
     learned_ys = [y for _, y in region_starts(config)]
     held_ys = [y for _, y in held_out_starts(config)]
@@ -153,7 +152,7 @@ def main(argv: list[str] | None = None) -> dict:
     noisy = noise_draws(config, clean, draws, seed=2024)
     models = {}
     for name, (n_repeats, params) in MODELS.items():
-        cfg = acceptance_dataset(n_repeats=n_repeats)
+        cfg = heldout_stroke_dataset(n_repeats=n_repeats)
         arrays, _ = load_tactile_dataset(build_dataset(cfg, progress=True))
         X = arrays["tactile_signals"].astype(float)
         cv = fold_accuracy(5000.0, params, X, arrays["stroke_material"], arrays["stroke_region"],
@@ -178,20 +177,21 @@ def main(argv: list[str] | None = None) -> dict:
               "models": models, "wall_seconds": time.perf_counter() - t0,
               "load_average": os.getloadavg()[0]}
     write(result, surfaces, held_ys, "tactile_heldout_diagnosis" + ("_quick" if args.quick
-                                                                     else ""))
+                                                                     else ""), args.output_dir)
     return result
 
 
-def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str) -> None:
+def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str,
+          out: Path = RESULTS) -> None:
     """Markdown, JSON and a figure of the per-stroke probability of being named right."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{name}.json").write_text(json.dumps(result, indent=1))
-    lines = ["# In-diagram tactile acceptance: held-out diagnosis\n",
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(result, indent=1))
+    lines = ["# Held-out strokes of the in-diagram tactile classifier: diagnosis\n",
              f"Command: `{shlex.join(result['command'].split())}` "
              f"({result['wall_seconds']:.0f} s wall, load average {result['load_average']:.1f}); "
              f"{result['draws']} robot-noise draws per held-out stroke, codebook seeds "
@@ -226,7 +226,7 @@ def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str) -
         s = surfaces[i // n_lines]
         lines.append(f"| {s['surface']} | {s['material_name']} | {1e3 * held_ys[i % n_lines]:g} "
                      f"| {p0[i]:.2f} | {p1[i]:.2f} |")
-    (RESULTS / f"{name}.md").write_text("\n".join(lines) + "\n")
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(9, 3.2))
     idx = np.arange(len(p0))
     ax.bar(idx - 0.2, p0, 0.4, label=names[0])
@@ -238,7 +238,7 @@ def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str) -
                  fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
-    fig.savefig(RESULTS / f"{name}.png", dpi=120)
+    fig.savefig(out / f"{name}.png", dpi=120)
     plt.close(fig)
     print("\n".join(lines))
 

@@ -22,19 +22,30 @@ from models.npdp._kernels import (
     normalised_weights,
     sparse_normalised_weights,
 )
+from models.npdp._linear_gaussian_task import (
+    EVALUATION_METRICS,
+    LinearGaussianTask,
+    error_summary,
+    tune_and_evaluate,
+    tuning_grids,
+    value_errors,
+)
 from models.npdp._policy_iteration import (
     NPDPPolicyIteration,
 )
 
 __all__ = [
     "DSDP",
+    "EVALUATION_METRICS",
     "FactoredTransition",
     "GridTooLargeError",
     "KTD",
     "KernelSpace",
     "LSTD",
+    "LinearGaussianTask",
     "NPDP",
     "NPDPPolicyIteration",
+    "error_summary",
     "grid_transition_matrix",
     "normalised_weights",
     "quadrature_points",
@@ -42,4 +53,7 @@ __all__ = [
     "solve_theta",
     "sparse_grid_transition",
     "sparse_normalised_weights",
+    "tune_and_evaluate",
+    "tuning_grids",
+    "value_errors",
 ]

@@ -68,9 +68,9 @@ def test_layout_shapes_and_dtypes(small):
 
 
 def test_loadable_by_the_tactile_experiments(small):
-    from benchmarks.tactile_experiments import load_dataset
+    from models.tactile import load_materials_dataset
 
-    ds = load_dataset(str(small[1]))
+    ds = load_materials_dataset(str(small[1]))
     assert ds["tactile_signals"].shape == small[2]["tactile_signals"].shape
     assert bool(ds["synthetic"]) is False
 

@@ -1,28 +1,15 @@
-"""The protocol of benchmarks/tactile_experiments.py (seed 6.4.3) on small seeded feature sets."""
+"""The protocol of the thesis' tactile experiments (6.4.3) on small seeded feature sets."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
-import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-ROOT = Path(__file__).resolve().parents[3]
-
-
-@pytest.fixture(scope="module")
-def te():
-    spec = importlib.util.spec_from_file_location(
-        "tactile_experiments_protocol", ROOT / "benchmarks" / "tactile_experiments.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+from models.tactile import evaluate_split, make_split, paired_drop, split_rng
 
 
 def _features(n_materials: int = 6, seed: int = 0) -> dict:
-    """Features shaped like the seed's: 5 strokes / 4 images of 8 strips per surface; some
+    """Features shaped like the thesis': 5 strokes / 4 images of 8 strips per surface; some
     materials have two surfaces; X carries the material in 3 dimensions, Y in 2."""
     rng = np.random.default_rng(seed)
     surfaces = np.r_[np.arange(n_materials), np.arange(n_materials // 2)]
@@ -38,12 +25,12 @@ def _features(n_materials: int = 6, seed: int = 0) -> dict:
             "strip_material": strip_material}
 
 
-def test_experiment_3_reuses_experiment_1_halves_and_mixes_every_group(te):
+def test_experiment_3_reuses_experiment_1_halves_and_mixes_every_group():
     F = _features()
     n_mat = len(np.unique(F["stroke_material"]))
     for r in range(5):
-        s1 = te.make_split(1, F, te.split_rng(1, 7, r))
-        s3 = te.make_split(3, F, te.split_rng(3, 7, r))
+        s1 = make_split(1, F, split_rng(1, 7, r))
+        s3 = make_split(3, F, split_rng(3, 7, r))
         # the same learning samples and the same testing strokes ("the same as in experiment 1")
         assert_array_equal(s1["x_idx"], s3["x_idx"])
         assert_array_equal(s1["y_idx"], s3["y_idx"])
@@ -64,14 +51,14 @@ def test_experiment_3_reuses_experiment_1_halves_and_mixes_every_group(te):
         per_mat = np.bincount(F["stroke_material"][s1["x_idx"]], minlength=n_mat)
         assert np.all((per_mat >= 2) & (per_mat <= 5))
     # another seed gives other halves
-    other = te.make_split(1, F, te.split_rng(1, 8, 0))
-    first = te.make_split(1, F, te.split_rng(1, 7, 0))
+    other = make_split(1, F, split_rng(1, 8, 0))
+    first = make_split(1, F, split_rng(1, 7, 0))
     assert not np.array_equal(other["x_idx"], first["x_idx"])
 
 
-def test_experiment_2_learns_ten_materials_and_tests_the_others(te):
+def test_experiment_2_learns_ten_materials_and_tests_the_others():
     F = _features(n_materials=12)
-    s2 = te.make_split(2, F, te.split_rng(2, 0, 0))
+    s2 = make_split(2, F, split_rng(2, 0, 0))
     learned = np.unique(F["stroke_material"][s2["x_idx"]])
     tested = np.unique(F["stroke_material"][s2["test_idx"]])
     assert len(learned) == 10 and len(tested) == 2
@@ -79,13 +66,13 @@ def test_experiment_2_learns_ten_materials_and_tests_the_others(te):
     assert_array_equal(np.unique(F["strip_material"][s2["y_idx"]]), learned)
 
 
-def test_wmca_pairing_diagnostic_and_paired_difference(te):
+def test_wmca_pairing_diagnostic_and_paired_difference():
     F = _features()
     qs = [1, 2, 3]
-    s1 = te.make_split(1, F, te.split_rng(1, 0, 0))
-    s3 = te.make_split(3, F, te.split_rng(3, 0, 0))
-    o1 = te.evaluate_split(F, s1, qs, np.random.default_rng(0), ("pca", "wmca"), True, 6)
-    o3 = te.evaluate_split(F, s3, qs, np.random.default_rng(0), ("pca", "wmca"), False, 6)
+    s1 = make_split(1, F, split_rng(1, 0, 0))
+    s3 = make_split(3, F, split_rng(3, 0, 0))
+    o1 = evaluate_split(F, s1, qs, np.random.default_rng(0), ("pca", "wmca"), True, 6)
+    o3 = evaluate_split(F, s3, qs, np.random.default_rng(0), ("pca", "wmca"), False, 6)
     # groups = materials: every inferred pair joins one material
     assert_allclose(o1["wmca"]["pairing"], 1.0)
     assert_allclose(o1["wmca"]["pairing_chance"], 1.0)
@@ -98,7 +85,7 @@ def test_wmca_pairing_diagnostic_and_paired_difference(te):
     a3 = np.array([[0.6, 0.4], [0.5, 0.5], [0.4, 0.5]])
     res = {"experiment_1": {"qs": [1, 2], "methods": {"wmca": {"_accuracy_runs": a1}}},
            "experiment_3": {"qs": [1, 2], "methods": {"wmca": {"_accuracy_runs": a3}}}}
-    d = te.paired_drop(res)["wmca"]
+    d = paired_drop(res)["wmca"]
     assert d["q_exp1"] == 2 and d["q_exp3"] == 1 and d["repetitions"] == 3
     diff = a3[:, 0] - a1[:, 1]
     assert_allclose(d["best_q"]["mean"], diff.mean())

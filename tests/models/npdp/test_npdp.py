@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from models.npdp import NPDP
+from models.npdp import NPDP, LinearGaussianTask, error_summary, tune_and_evaluate
 
 
 def _linear_data(rng, n=300, m=None):
@@ -244,15 +244,7 @@ def test_far_queries_are_finite_nearest_kernel(rng):
 
 
 def _bench():
-    import sys
-    from pathlib import Path
-
-    path = str(Path(__file__).resolve().parents[3] / "benchmarks")
-    if path not in sys.path:
-        sys.path.insert(0, path)
-    import npdp_table51
-
-    return npdp_table51
+    return LinearGaussianTask()
 
 
 def test_benchmark_ground_truths_agree():
@@ -260,14 +252,13 @@ def test_benchmark_ground_truths_agree():
     g, v = b.dense_grid_value(1200)
     mc, se, n_traj = b.monte_carlo_value(10_000)
     assert n_traj >= 10_000
-    z = (mc - np.interp(b.EVAL_GRID, g, v)) / se
+    z = (mc - np.interp(b.eval_grid, g, v)) / se
     assert np.mean(z**2) < 2.0  # agreement up to Monte Carlo noise
 
 
 @pytest.mark.slow
 def test_benchmark_quick_run_npdp_beats_histogram():
-    b = _bench()
-    res = b.run(n_eval=10, n_tune=3, processes=1, n_mc=20_000, n_nodes=1500)
-    summ = b.summary(res["errors_mc"])
+    res = tune_and_evaluate(_bench(), n_eval=10, n_tune=3, n_mc=20_000, n_nodes=1500)
+    summ = error_summary(res["errors_mc"])
     assert summ["NPDP"]["E_unif"][0] < summ["DSDP"]["E_unif"][0]
     assert set(res["chosen"]) == {"NPDP", "LSTD", "KTD", "DSDP", "NPDP (closed-form P approx.)"}

@@ -1,6 +1,8 @@
 """Material classification pipeline, evaluation functions and the experiment script (small)."""
 
-import importlib.util
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -115,14 +117,18 @@ def test_fold_accuracy_is_leave_one_fold_out(small_set):
         fold_accuracy(5000.0, params, X, y, f[:-1])
 
 
-def test_experiment_script_runs_small(tmp_path, monkeypatch):
-    spec = importlib.util.spec_from_file_location(
-        "tactile_experiments", ROOT / "benchmarks" / "tactile_experiments.py")
-    te = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(te)
-    monkeypatch.setattr(te, "RESULTS", tmp_path)
-    res = te.main(["--small", "--quick", "--repetitions", "2", "--q-max", "6", "--n-words", "32",
-                   "--speed-repeats", "2", "--name", "small"])
+def _run_experiments_script(out_dir: Path, *args: str) -> dict:
+    """``benchmarks/tactile_experiments.py`` in a subprocess writing to ``out_dir``; its JSON."""
+    name = args[args.index("--name") + 1]
+    subprocess.run([sys.executable, "benchmarks/tactile_experiments.py", *args,
+                    "--output-dir", str(out_dir)], cwd=ROOT, check=True, capture_output=True)
+    return json.loads((out_dir / f"{name}.json").read_text())
+
+
+def test_experiment_script_runs_small(tmp_path):
+    res = _run_experiments_script(tmp_path, "--small", "--quick", "--repetitions", "2",
+                                  "--q-max", "6", "--n-words", "32", "--speed-repeats", "2",
+                                  "--name", "small")
     assert res["synthetic"]
     for exp in (1, 2, 3):
         r = res[f"experiment_{exp}"]
@@ -136,15 +142,11 @@ def test_experiment_script_runs_small(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-def test_experiments_on_full_synthetic_set_reproduce_the_seed_ordering(tmp_path, monkeypatch):
+def test_experiments_on_full_synthetic_set_reproduce_the_thesis_ordering(tmp_path):
     """Experiment 1: uMCA and WMCA beat PCA, which beats naive, on accuracy and entropy;
-    experiment 3: uMCA loses more than WMCA when groups are mixed (seed 6.4.4)."""
-    spec = importlib.util.spec_from_file_location(
-        "tactile_experiments", ROOT / "benchmarks" / "tactile_experiments.py")
-    te = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(te)
-    monkeypatch.setattr(te, "RESULTS", tmp_path)
-    res = te.main(["--quick", "--repetitions", "8", "--name", "slow", "--speed-repeats", "5"])
+    experiment 3: uMCA loses more than WMCA when groups are mixed (thesis 6.4.4)."""
+    res = _run_experiments_script(tmp_path, "--quick", "--repetitions", "8", "--name", "slow",
+                                  "--speed-repeats", "5")
     e1, e3 = res["experiment_1"]["methods"], res["experiment_3"]["methods"]
 
     def best(entry, key, fn):
