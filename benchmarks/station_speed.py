@@ -172,18 +172,14 @@ def bare_plant_us_per_step(duration: float = 0.5) -> float:
     simulator.AdvanceTo(0.05)
     plant = station.GetSubsystemByName("plant")
     # a station of only the plant + scene graph: rebuild and fix the plant's inputs
-    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.multibody.plant import AddMultibodyPlant
     from pydrake.systems.framework import DiagramBuilder
 
     from diagrams.station import _add_models
 
     scenario = load_scenario("bimanual_box")
     builder = DiagramBuilder()
-    bare, _ = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=scenario.time_step,
-        discrete_contact_approximation=scenario.discrete_contact_approximation,
-        contact_model=scenario.contact_model,
-        contact_surface_representation=scenario.contact_surface_representation), builder)
+    bare, _ = AddMultibodyPlant(scenario.plant_config, builder)
     _add_models(scenario, bare)
     bare.Finalize()
     diagram = builder.Build()
@@ -199,7 +195,7 @@ def bare_plant_us_per_step(duration: float = 0.5) -> float:
     sim.Initialize()
     cpu = time.process_time()
     sim.AdvanceTo(ctx.get_time() + duration)
-    return 1e6 * (time.process_time() - cpu) / (duration / scenario.time_step)
+    return 1e6 * (time.process_time() - cpu) / (duration / scenario.plant_config.time_step)
 
 
 def main() -> None:

@@ -150,7 +150,7 @@ def main() -> None:
     stroke = _rig_stroke(args.quick)
     length = stroke.length
     reps = 1 if args.quick else 2
-    dt = load_scenario("tactile_bench").time_step
+    dt = load_scenario("tactile_bench").plant_config.time_step
     variants = {
         "data set setup (0.25 mm plate; pin-joint force in C++, Python sensor)": {},
         "pin force from the contact results (Python PinContactForce)": {"contact_results": True},

@@ -2,13 +2,13 @@
 
 Why this design: the station takes desired *hand poses* (what DMPs produce). Drake's C++
 ``DifferentialInverseKinematicsIntegrator`` turns them into joint positions inside the joint
-position and velocity limits (a small QP per control period, ~0.1 ms), much faster than a
-Python/osqp QP at the same rate. Its joint positions are integrated open loop, so a hand pose
+position and velocity limits (a small QP per control period), in compiled code rather than a
+Python QP at the same rate. Its joint positions are integrated open loop, so a hand pose
 commanded *inside* an object leaves a bounded joint error: the plant's PD actuators
 (``drake:controller_gains``) then press with a bounded force (joint stiffness x error), the
 compliant squeeze that the bimanual grasp needs. ``InverseDynamics`` in gravity-compensation mode
-on a control plant (the arm with the hand lumped into one body) feeds the weight forward so PD
-alone does not sag (DRAKE_NOTES: ~2 cm at the wrist without it).
+on a control plant (the arm with the hand lumped into one body) feeds the weight forward, so
+that the PD actuators need no steady error to hold the arm up.
 """
 
 from __future__ import annotations
@@ -39,7 +39,23 @@ PALM_CONTACT = "palm_contact"
 
 @dc.dataclass
 class ArmControl:
-    """Handles to one arm's controller systems (for tests and custom wiring)."""
+    """Handles to one arm's controller systems (for tests and custom wiring).
+
+    Attributes
+    ----------
+    control_plant : MultibodyPlant
+        The arm with its hand lumped into one body (:func:`make_control_plant`).
+    q0 : ndarray, shape (7,)
+        Initial joint positions (rad).
+    X_W_hand0 : RigidTransform
+        Initial palm-contact pose in the world.
+    dik : DifferentialInverseKinematicsIntegrator
+        Its ``X_AE_desired`` input is left for the caller to connect.
+    gravity : InverseDynamics
+        The gravity compensation feeding the arm's actuation input.
+    interpolator : StateInterpolatorWithDiscreteDerivative
+        Desired joint state (positions, velocities) for the plant's PD actuators.
+    """
 
     control_plant: MultibodyPlant
     q0: np.ndarray
@@ -85,10 +101,16 @@ def solve_initial_posture(
     arm_name: str,
     restarts: int = 12,
 ) -> np.ndarray:
-    """Joint positions that put ``palm_contact`` at ``X_W_target`` (position 0.1 mm, 1 mrad).
+    """Joint positions (rad, shape (7,)) that put ``palm_contact`` at ``X_W_target``.
 
-    Solves from ``seed`` and, if that fails, from ``restarts`` seeded perturbations of it; among
-    the solutions the one closest to ``seed`` wins, so the posture is deterministic.
+    The constraints hold the position within 0.1 mm and the orientation within 1 mrad. Solves
+    from ``seed`` and, if that fails, from ``restarts`` seeded perturbations of it; among the
+    solutions the one closest to ``seed`` wins, so the posture is deterministic.
+
+    Raises
+    ------
+    ValueError
+        Naming ``arm_name`` when no start reaches the pose.
     """
     frame = control_plant.GetFrameByName(PALM_CONTACT)
     p = X_W_target.translation()
@@ -142,8 +164,34 @@ def add_arm_control(
     control_period: float,
     arm_name: str,
 ) -> ArmControl:
-    """Add and wire one arm's controller; returns handles. The input ``X_WE_desired`` of the
-    returned ``dik`` is left for the caller to connect."""
+    """Add and wire one arm's controller and set the arm's default posture.
+
+    Parameters
+    ----------
+    builder : DiagramBuilder
+        Holds ``plant``.
+    plant : MultibodyPlant
+        The finalised station plant.
+    arm, hand : ModelInstanceIndex
+        The arm's and its hand's model instances in ``plant``.
+    arm_file : str
+        The arm's model file (for the control plant).
+    X_W_base : RigidTransform
+        Pose of the arm's base in the world.
+    X_W_hand0 : RigidTransform
+        Initial palm-contact pose; the initial posture is solved for it.
+    joint_seed : array_like, shape (7,)
+        Initial guess of the posture (rad).
+    control_period : float
+        Period of the differential IK and of the desired-state interpolator (s).
+    arm_name : str
+        Prefix of the added systems' names (``<arm_name>.diff_ik``, ...).
+
+    Returns
+    -------
+    ArmControl
+        Handles; the input ``X_AE_desired`` of ``dik`` is left for the caller to connect.
+    """
     control = make_control_plant(plant, arm, hand, arm_file, X_W_base)
     q0 = solve_initial_posture(control, X_W_hand0, np.asarray(joint_seed), arm_name)
     control.SetDefaultPositions(q0)

@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Mapping
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -57,6 +57,7 @@ def play_through_station(
     add_systems: Callable[[DiagramBuilder, Diagram], Mapping[str, OutputPort]] | None = None,
     added_period: float | None = None,
     name: str = "playback",
+    simulator_config: SimulatorConfig | None = None,
 ) -> Playback:
     """Drive ``station``'s input ports with ``commands`` and log ``logged`` outputs.
 
@@ -83,6 +84,9 @@ def play_through_station(
         Logging period of the ports of ``add_systems`` (required with it).
     name : str
         Name of the diagram.
+    simulator_config : SimulatorConfig, optional
+        Applied to the ``Simulator`` with ``ApplySimulatorConfig``, e.g. the scenario's
+        ``simulator_config``; default: Drake's defaults.
 
     Returns
     -------
@@ -92,6 +96,25 @@ def play_through_station(
     ------
     ValueError
         Naming an unknown input or output port, or a non-positive ``duration`` or period.
+
+    Examples
+    --------
+    The left hand of an empty bimanual station held still for 0.1 s, its pose logged at 20 Hz:
+
+    >>> from diagrams.playback import play_through_station
+    >>> from diagrams.scenario import load_scenario
+    >>> from diagrams.station import make_station
+    >>> scenario = load_scenario("bimanual_box")
+    >>> scenario.boxes, scenario.contact_pairs, scenario.vibration = [], [], None
+    >>> station = make_station(scenario)
+    >>> start = station.GetOutputPort("left_hand.pose").Eval(station.CreateDefaultContext())
+    >>> run = play_through_station(station, {"left_hand.pose_desired": start},
+    ...                            {"left_hand.pose": 0.05}, duration=0.1,
+    ...                            simulator_config=scenario.simulator_config)
+    >>> run.times["left_hand.pose"], run.data["left_hand.pose"].shape
+    (array([0.  , 0.05, 0.1 ]), (3, 7))
+    >>> print(f"moved {1e3 * abs(run.data['left_hand.pose'][-1, :3] - start[:3]).max():.1f} mm")
+    moved 0.0 mm
     """
     if not duration > 0:
         raise ValueError(f"duration must be > 0 s, got {duration!r}")
@@ -125,6 +148,8 @@ def play_through_station(
     diagram = builder.Build()
     diagram.set_name(name)
     simulator = Simulator(diagram)
+    if simulator_config is not None:
+        ApplySimulatorConfig(simulator_config, simulator)
     if meshcat is not None and record:
         meshcat.StartRecording()
     wall, cpu = time.perf_counter(), time.process_time()

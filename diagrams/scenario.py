@@ -1,8 +1,10 @@
 """Scenario dataclasses, loaded from YAML with Drake's ``yaml_load_typed``.
 
-A scenario says which arms, hands, objects and textured plates the station holds, how the
-plant is configured and which contact pairs and sensors it exports. Built-in scenarios live in
-``diagrams/scenarios/<name>.yaml``; ``load_scenario`` takes such a name or a path.
+A scenario says which arms, hands, objects and textured plates the station holds, how the plant
+and the simulator are configured (Drake's own ``MultibodyPlantConfig`` and ``SimulatorConfig``,
+as the ``plant_config`` and ``simulator_config`` fields) and which contact pairs and sensors the
+station exports. Built-in scenarios live in ``diagrams/scenarios/<name>.yaml``;
+:func:`load_scenario` takes such a name or a path.
 """
 
 import dataclasses as dc
@@ -10,6 +12,8 @@ from pathlib import Path
 from typing import Optional
 
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 __all__ = [
     "ArmConfig",
@@ -19,6 +23,7 @@ __all__ = [
     "Scenario",
     "TableConfig",
     "VibrationConfig",
+    "default_plant_config",
     "load_scenario",
     "scenario_names",
 ]
@@ -110,11 +115,16 @@ class ContactPairConfig:
 
 @dc.dataclass
 class VibrationConfig:
-    """The tactile pin's vibration sensor (seed 6.4.1; model in ``systems.tactile``).
+    """The tactile pin's vibration sensor (model in :mod:`systems.tactile`).
 
     ``axis`` is the world-frame sensing axis of the contact force (empty: its magnitude). The
     robot's own vibrations (motor hum at ``robot_hum_hz`` with harmonics of the given amplitudes,
     broadband noise) reach the tactile signal, not the camera; amplitudes in newtons.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
     """
 
     pin_body: str = "left_hand::pin"
@@ -131,15 +141,60 @@ class VibrationConfig:
     noise_seed: int = 0
 
 
+def default_plant_config() -> MultibodyPlantConfig:
+    """The plant settings of a scenario that gives none.
+
+    A 1 ms discrete step, SAP, hydroelastic contact with point-contact fallback and polygonal
+    contact surfaces; the other fields keep Drake's defaults.
+
+    Examples
+    --------
+    >>> from diagrams.scenario import default_plant_config
+    >>> config = default_plant_config()
+    >>> config.time_step, config.discrete_contact_approximation, config.contact_model
+    (0.001, 'sap', 'hydroelastic_with_fallback')
+    """
+    return MultibodyPlantConfig(
+        time_step=1e-3,
+        discrete_contact_approximation="sap",
+        contact_model="hydroelastic_with_fallback",
+        contact_surface_representation="polygon",
+    )
+
+
+# the Scenario fields that hold pydrake config structs (not picklable themselves)
+_DRAKE_CONFIGS = {"plant_config": MultibodyPlantConfig, "simulator_config": SimulatorConfig}
+
+
+def _config_dict(config) -> dict:
+    """The fields of a pydrake config struct (``MultibodyPlantConfig``, ``SimulatorConfig``)."""
+    return {f.name: getattr(config, f.name) for f in type(config).__fields__}
+
+
 @dc.dataclass
 class Scenario:
-    """Everything ``make_station`` needs. Times in seconds."""
+    """Everything :func:`diagrams.station.make_station` needs. Times in seconds.
+
+    Attributes
+    ----------
+    name : str
+        The station diagram is named ``station.<name>``.
+    plant_config : MultibodyPlantConfig
+        Drake's plant settings, passed to ``AddMultibodyPlant`` as they are (time step, contact
+        model and approximation, ...); default :func:`default_plant_config`. The plant must be
+        discrete (``time_step > 0``).
+    simulator_config : SimulatorConfig
+        Drake's simulator settings, for ``ApplySimulatorConfig`` on a ``Simulator`` of the
+        station (Drake's defaults: what a bare ``Simulator`` has).
+    control_period : float
+        Period of the hand commands and of the differential IK (>= the plant's time step).
+    arms, table, boxes, plates, contact_pairs, vibration
+        What the station holds and exports (see the config classes).
+    """
 
     name: str = "custom"
-    time_step: float = 1e-3
-    discrete_contact_approximation: str = "sap"
-    contact_model: str = "hydroelastic_with_fallback"
-    contact_surface_representation: str = "polygon"
+    plant_config: MultibodyPlantConfig = dc.field(default_factory=default_plant_config)
+    simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
     control_period: float = 0.01
     arms: list[ArmConfig] = dc.field(default_factory=list)
     table: Optional[TableConfig] = None  # noqa: UP045 (yaml_load_typed needs Optional)
@@ -148,25 +203,66 @@ class Scenario:
     contact_pairs: list[ContactPairConfig] = dc.field(default_factory=list)
     vibration: Optional[VibrationConfig] = None  # noqa: UP045
 
+    def __getstate__(self) -> dict:
+        """Picklable state (e.g. for ``multiprocessing``): the Drake configs as dicts of fields."""
+        state = dict(self.__dict__)
+        for key in _DRAKE_CONFIGS:
+            state[key] = _config_dict(state[key])
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        for key, config_type in _DRAKE_CONFIGS.items():
+            state[key] = config_type(**state[key])
+        self.__dict__.update(state)
+
+    def to_dict(self) -> dict:
+        """The scenario as plain, JSON-able values (the two Drake configs as dicts of fields)."""
+        out = {}
+        for field in dc.fields(self):
+            value = getattr(self, field.name)
+            if field.name in _DRAKE_CONFIGS:
+                out[field.name] = _config_dict(value)
+            elif isinstance(value, list):
+                out[field.name] = [dc.asdict(v) for v in value]
+            elif dc.is_dataclass(value):
+                out[field.name] = dc.asdict(value)
+            else:
+                out[field.name] = value
+        return out
+
     def validate(self) -> "Scenario":
-        """Raise ``ValueError`` naming the offending field."""
-        if not self.time_step > 0:
-            raise ValueError(f"Scenario.time_step must be > 0, got {self.time_step}")
+        """Raise ``ValueError`` naming the offending field; return ``self``."""
+        plant = self.plant_config
+        dt = plant.time_step
+        if not dt > 0:
+            raise ValueError(
+                f"Scenario.plant_config.time_step must be > 0 (a discrete plant), got {dt}"
+            )
         if not self.control_period > 0:
             raise ValueError(f"Scenario.control_period must be > 0, got {self.control_period}")
-        if self.control_period < self.time_step:
-            raise ValueError("Scenario.control_period must be >= Scenario.time_step")
-        if self.discrete_contact_approximation not in ("sap", "lagged", "similar"):
+        if self.control_period < dt:
             raise ValueError(
-                "Scenario.discrete_contact_approximation must be 'sap', 'lagged' or 'similar', "
-                f"got {self.discrete_contact_approximation!r}"
+                "Scenario.control_period must be >= Scenario.plant_config.time_step"
             )
-        if self.contact_model not in ("hydroelastic_with_fallback", "hydroelastic", "point"):
-            raise ValueError(f"Scenario.contact_model unknown: {self.contact_model!r}")
-        if self.contact_surface_representation not in ("polygon", "triangle"):
+        if plant.discrete_contact_approximation not in ("sap", "lagged", "similar"):
             raise ValueError(
-                "Scenario.contact_surface_representation must be 'polygon' or 'triangle'"
+                "Scenario.plant_config.discrete_contact_approximation must be 'sap', 'lagged' "
+                f"or 'similar' (the hands' PD actuators need one), "
+                f"got {plant.discrete_contact_approximation!r}"
             )
+        if plant.contact_model not in ("hydroelastic_with_fallback", "hydroelastic", "point"):
+            raise ValueError(
+                f"Scenario.plant_config.contact_model unknown: {plant.contact_model!r}"
+            )
+        if plant.contact_surface_representation not in ("polygon", "triangle"):
+            raise ValueError(
+                "Scenario.plant_config.contact_surface_representation must be 'polygon' or "
+                f"'triangle', got {plant.contact_surface_representation!r}"
+            )
+        scheme = self.simulator_config.integration_scheme
+        if scheme not in GetIntegrationSchemes():
+            raise ValueError(f"Scenario.simulator_config.integration_scheme unknown: {scheme!r}")
         names = [a.name for a in self.arms] + [a.hand_name for a in self.arms]
         names += [b.name for b in self.boxes] + [p.name for p in self.plates]
         dup = {n for n in names if names.count(n) > 1}
@@ -186,10 +282,10 @@ class Scenario:
             v = self.vibration
             if not v.rate_hz > 0:
                 raise ValueError(f"VibrationConfig.rate_hz must be > 0, got {v.rate_hz}")
-            if v.rate_hz * self.time_step > 1.0 + 1e-9:
+            if v.rate_hz * dt > 1.0 + 1e-9:
                 raise ValueError(
                     f"VibrationConfig.rate_hz ({v.rate_hz}) must not exceed the plant rate "
-                    f"1 / time_step = {1.0 / self.time_step:g} Hz"
+                    f"1 / plant_config.time_step = {1.0 / dt:g} Hz"
                 )
             if len(v.axis) not in (0, 3):
                 raise ValueError("VibrationConfig.axis must be empty or 3 numbers")
@@ -202,15 +298,52 @@ class Scenario:
 
 
 def scenario_names() -> list[str]:
-    """Names of the built-in scenarios."""
+    """Names of the built-in scenarios (the YAML files of ``diagrams/scenarios``).
+
+    Examples
+    --------
+    >>> from diagrams.scenario import scenario_names
+    >>> scenario_names()
+    ['bimanual_box', 'tactile_bench']
+    """
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
 def load_scenario(name_or_path: "str | Path", **overrides: object) -> Scenario:
-    """Load a built-in scenario by name, or a YAML file by path.
+    """Load a built-in scenario by name, or a YAML file by path, and validate it.
 
-    Unknown YAML fields are an error (``yaml_load_typed`` rejects them). Keyword ``overrides``
-    replace top-level fields after loading, e.g. ``load_scenario("bimanual_box", time_step=2e-3)``.
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name of :func:`scenario_names`, or the path of a YAML file in the :class:`Scenario`
+        schema. Unknown YAML fields are an error (``yaml_load_typed`` rejects them); fields a
+        file omits keep the defaults of :class:`Scenario` (inside ``plant_config`` too).
+    **overrides
+        Top-level fields replaced after loading, e.g. ``control_period=0.02`` or
+        ``plant_config=MultibodyPlantConfig(...)``.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, an invalid file, an unknown override or a field that fails
+        :meth:`Scenario.validate`.
+    FileNotFoundError
+        For a path that does not exist.
+
+    Examples
+    --------
+    >>> from diagrams.scenario import load_scenario
+    >>> scenario = load_scenario("tactile_bench")
+    >>> scenario.plant_config.time_step, scenario.plant_config.discrete_contact_approximation
+    (0.0002, 'sap')
+    >>> [plate.name for plate in scenario.plates]
+    ['ridges_2mm', 'ridges_4mm', 'mosaic']
+    >>> load_scenario("bimanual_box", control_period=0.02).control_period
+    0.02
     """
     path = Path(name_or_path)
     if not path.suffix:
@@ -225,8 +358,9 @@ def load_scenario(name_or_path: "str | Path", **overrides: object) -> Scenario:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except RuntimeError as exc:
         raise ValueError(f"invalid scenario file {path}: {exc}") from exc
+    fields = {f.name for f in dc.fields(Scenario)}
     for key, value in overrides.items():
-        if not hasattr(scenario, key):
-            raise ValueError(f"unknown Scenario field {key!r}")
+        if key not in fields:
+            raise ValueError(f"unknown Scenario field {key!r}; fields: {sorted(fields)}")
         setattr(scenario, key, value)
     return scenario.validate()

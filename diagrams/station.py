@@ -1,15 +1,18 @@
 """The simulated station: a ``MultibodyPlant`` of arms, hands, a table, boxes and textured plates.
 
 ``make_station(scenario)`` returns a ``Diagram`` that a ``Simulator`` can run as it is: with no
-command connected it holds its initial posture. Exported ports follow ``docs/ports.md``:
+command connected it holds its initial posture. The plant is built by Drake's
+``AddMultibodyPlant`` from the scenario's ``plant_config``; apply the scenario's
+``simulator_config`` to a ``Simulator`` of the station with ``ApplySimulatorConfig``. Exported
+ports follow ``docs/ports.md``:
 
 Inputs
     ``<hand>.pose_desired`` (7), ``<hand>.grip_desired`` (1) for each hand.
 Outputs
     ``<arm>.position`` / ``<arm>.velocity`` (7), ``<hand>.pose`` (7), ``<box>.pose`` (7),
-    ``contact.<pair>`` (15) for each configured contact pair, ``vibration.signal`` (1) and
-    ``vibration.window`` (N) when the scenario has a vibration sensor, and ``contact_results``,
-    ``body_poses``, ``plant_state``, ``query_object``.
+    ``contact.<pair>`` (15) for each configured contact pair, ``vibration.signal`` (1),
+    ``vibration.window`` (N) and ``pin.contact_force`` (3) when the scenario has a vibration
+    sensor, and ``contact_results``, ``body_poses``, ``plant_state``, ``query_object``.
 """
 
 from __future__ import annotations
@@ -20,11 +23,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import (
-    AddMultibodyPlant,
-    MultibodyPlant,
-    MultibodyPlantConfig,
-)
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain
@@ -126,18 +125,35 @@ def make_station(scenario: Scenario | str, meshcat: Meshcat | None = None) -> Di
     -------
     Diagram
         Named ``station.<scenario name>``; its plant is the subsystem named ``plant``.
+
+    Raises
+    ------
+    FileNotFoundError
+        For a model file that does not exist.
+    ValueError
+        For an invalid scenario (see :meth:`diagrams.scenario.Scenario.validate`), an unknown
+        body or joint name, or an unreachable initial hand pose.
+
+    Examples
+    --------
+    >>> from diagrams.station import make_station
+    >>> station = make_station("bimanual_box")
+    >>> station.get_name(), station.GetSubsystemByName("plant").time_step()
+    ('station.bimanual_box', 0.001)
+    >>> [station.get_input_port(i).get_name() for i in range(station.num_input_ports())]
+    ['left_hand.pose_desired', 'left_hand.grip_desired',
+     'right_hand.pose_desired', 'right_hand.grip_desired']
+    >>> [station.get_output_port(i).get_name() for i in range(station.num_output_ports())]
+    ['left_arm.position', 'left_arm.velocity', 'right_arm.position', 'right_arm.velocity',
+     'left_hand.pose', 'right_hand.pose', 'box.pose', 'contact.left_hand.box',
+     'contact.right_hand.box', 'contact.box.table', 'vibration.signal', 'vibration.window',
+     'pin.contact_force', 'contact_results', 'body_poses', 'plant_state', 'query_object']
     """
     if isinstance(scenario, (str, Path)):
         scenario = load_scenario(scenario)
     scenario.validate()
     builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=scenario.time_step,
-        discrete_contact_approximation=scenario.discrete_contact_approximation,
-        contact_model=scenario.contact_model,
-        contact_surface_representation=scenario.contact_surface_representation,
-    )
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     instances = _add_models(scenario, plant)
     plant.Finalize()
     for arm in scenario.arms:

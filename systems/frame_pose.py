@@ -18,7 +18,8 @@ class FramePoses(LeafSystem):
     """Outputs the world pose of each given frame as ``[x y z qw qx qy qz]``.
 
     Input port ``body_poses`` takes the plant's ``body_poses`` output (one RigidTransform per
-    body). One output port per frame, named as given (e.g. ``left_hand.pose``). Outputs are
+    body). One output port (7; metres, unit quaternion) per frame, named as given (e.g.
+    ``left_hand.pose``). Outputs are
     computed on demand only (no events), so an unused port costs nothing.
 
     Parameters
@@ -27,6 +28,25 @@ class FramePoses(LeafSystem):
         The finalised plant.
     frames : dict of str to Frame
         Output port name -> frame of ``plant``.
+
+    Examples
+    --------
+    >>> from pydrake.math import RigidTransform
+    >>> from pydrake.multibody.plant import MultibodyPlant
+    >>> from pydrake.multibody.tree import SpatialInertia
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from systems.frame_pose import FramePoses
+    >>> builder = DiagramBuilder()
+    >>> plant = builder.AddSystem(MultibodyPlant(0.0))
+    >>> box = plant.AddRigidBody("box", SpatialInertia.SolidBoxWithMass(1.0, 0.1, 0.1, 0.1))
+    >>> plant.Finalize()
+    >>> plant.SetDefaultFloatingBaseBodyPose(box, RigidTransform([0.1, 0.2, 0.3]))
+    >>> poses = builder.AddSystem(FramePoses(plant, {"box.pose": box.body_frame()}))
+    >>> builder.Connect(plant.get_body_poses_output_port(), poses.get_input_port())
+    >>> diagram = builder.Build()
+    >>> context = poses.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    >>> poses.GetOutputPort("box.pose").Eval(context)
+    array([0.1, 0.2, 0.3, 1. , 0. , 0. , 0. ])
     """
 
     def __init__(self, plant: MultibodyPlant, frames: dict[str, Frame]) -> None:

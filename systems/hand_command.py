@@ -1,4 +1,4 @@
-"""Sample-and-hold of a hand's commands: the station's ``<hand>.pose_desired`` and ``grip``."""
+"""Sample-and-hold of a hand's desired pose and grip (the station's ``<hand>.*_desired`` inputs)."""
 
 from __future__ import annotations
 
@@ -42,14 +42,25 @@ class HandCommandHold(LeafSystem):
         Opening held until a command arrives (m).
     n_fingers : int
         Number of prismatic finger joints (default 2).
+
+    Examples
+    --------
+    >>> from pydrake.math import RigidTransform
+    >>> from systems.hand_command import HandCommandHold
+    >>> hold = HandCommandHold(0.01, RigidTransform([0.5, 0.0, 1.0]), initial_grip=0.04)
+    >>> context = hold.CreateDefaultContext()
+    >>> hold.GetOutputPort("finger_state_desired").Eval(context)  # each finger opens 2 cm
+    array([0.02, 0.02, 0.  , 0.  ])
+    >>> hold.GetOutputPort("X_WE_desired").Eval(context).translation()
+    array([0.5, 0. , 1. ])
     """
 
     def __init__(
         self, period: float, initial_pose: RigidTransform, initial_grip: float, n_fingers: int = 2
     ) -> None:
         super().__init__()
-        if period <= 0:
-            raise ValueError(f"period must be > 0, got {period}")
+        if not period > 0:
+            raise ValueError(f"period must be > 0 s, got {period}")
         self._n_fingers = n_fingers
         self._pose_in = self.DeclareVectorInputPort("pose_desired", POSE_SIZE)
         self._grip_in = self.DeclareVectorInputPort("grip_desired", 1)

@@ -12,7 +12,15 @@ POSE_SIZE = 7
 
 
 def pose_to_vector(X: RigidTransform) -> np.ndarray:
-    """Return ``[x, y, z, qw, qx, qy, qz]`` (metres, unit quaternion with qw >= 0)."""
+    """Return ``[x, y, z, qw, qx, qy, qz]`` (metres, unit quaternion with qw >= 0), shape (7,).
+
+    Examples
+    --------
+    >>> from pydrake.math import RigidTransform, RotationMatrix
+    >>> from systems.pose_vector import pose_to_vector
+    >>> pose_to_vector(RigidTransform(RotationMatrix.MakeZRotation(np.pi), [1.0, 2.0, 3.0]))
+    array([1., 2., 3., 0., 0., 0., 1.])
+    """
     q = X.rotation().ToQuaternion().wxyz()
     if q[0] < 0:
         q = -q
@@ -20,7 +28,24 @@ def pose_to_vector(X: RigidTransform) -> np.ndarray:
 
 
 def vector_to_pose(v: np.ndarray) -> RigidTransform:
-    """Inverse of :func:`pose_to_vector`; the quaternion is normalised (a zero one is an error)."""
+    """Inverse of :func:`pose_to_vector`; the quaternion is normalised (a zero one is an error).
+
+    Parameters
+    ----------
+    v : array_like, shape (7,)
+        ``[x, y, z, qw, qx, qy, qz]`` (metres; any non-zero quaternion).
+
+    Returns
+    -------
+    RigidTransform
+
+    Examples
+    --------
+    >>> from systems.pose_vector import vector_to_pose
+    >>> X = vector_to_pose([1.0, 2.0, 3.0, 2.0, 0.0, 0.0, 0.0])  # normalised to the identity
+    >>> X.translation(), X.rotation().IsExactlyIdentity()
+    (array([1., 2., 3.]), True)
+    """
     v = np.asarray(v, dtype=float)
     if v.shape != (POSE_SIZE,):
         raise ValueError(f"pose vector must have shape (7,), got {v.shape}")

@@ -1,10 +1,14 @@
-# Two arms with hands facing a box on a table: the bimanual grasp-and-lift of seed 5.5.2.
-# World: z up, the robot looks along +x, "left" is +y. Lengths in metres.
+# Two arms with hands facing a box on a table: the bimanual grasp-and-lift of the thesis
+# (O. Kroemer, PhD thesis, TU Darmstadt, 2015, Section 5.5.2).
+# World: z up, the robot looks along +x, "left" is +y. Lengths in metres, times in seconds.
 name: bimanual_box
-time_step: 0.001
-discrete_contact_approximation: sap
-contact_model: hydroelastic_with_fallback
-contact_surface_representation: polygon
+# Drake's MultibodyPlantConfig; the fields not listed keep Drake's defaults (and
+# simulator_config, Drake's SimulatorConfig, is Drake's default)
+plant_config:
+  time_step: 0.001
+  discrete_contact_approximation: sap
+  contact_model: hydroelastic_with_fallback
+  contact_surface_representation: polygon
 control_period: 0.01
 arms:
   - name: left_arm
@@ -49,7 +53,7 @@ vibration:
   pin_body: "left_hand::finger_right"
   # the finger joint's contact force, pressing positive, is the z entry of the sensed vector;
   # sensing that axis (not |F|) keeps the sensor linear, so it runs as C++ primitives
-  # (systems/tactile/_linear_vibration_sensor.py); the force never pulls, so both read the same
+  # (systems.tactile.make_linear_vibration_sensor); the force never pulls, so both read the same
   axis: [0.0, 0.0, 1.0]
   rate_hz: 1000.0
   window_s: 0.05

@@ -1,10 +1,14 @@
-# One arm whose hand carries the tactile pin, over a row of textured plates (seed 6.4.1).
+# One arm whose hand carries the tactile pin, over a row of textured plates: the dynamic tactile
+# sensing of the thesis (O. Kroemer, PhD thesis, TU Darmstadt, 2015, Section 6.4.1).
 # The plant runs at the sensor rate (5 kHz): the pin's contact force is sampled every step.
 name: tactile_bench
-time_step: 0.0002
-discrete_contact_approximation: sap
-contact_model: hydroelastic_with_fallback
-contact_surface_representation: polygon
+# Drake's MultibodyPlantConfig; the fields not listed keep Drake's defaults (and
+# simulator_config, Drake's SimulatorConfig, is Drake's default)
+plant_config:
+  time_step: 0.0002
+  discrete_contact_approximation: sap
+  contact_model: hydroelastic_with_fallback
+  contact_surface_representation: polygon
 control_period: 0.002
 arms:
   - name: arm

@@ -1,26 +1,32 @@
-"""Touch-only material classification in a Drake diagram: a stroke in the ``tactile_bench``
-station with a :class:`systems.tactile.TactileClassifier` fed by its
-``vibration.window`` output (issue 6 acceptance, "in a diagram").
+"""Touch-only material classification ([1]_) in a Drake diagram.
 
-The diagram: ``TrajectorySource`` (the stroke's palm poses, ``diagrams.tactile``'s
-motion) -> station (one plate, the tactile pin, the ``VibrationSensor`` with the robot's own
-vibrations *in the loop*) -> ``TactileClassifier`` -> loggers of ``material.label`` and
-``material.scores``.
+A stroke in the ``tactile_bench`` station with a :class:`systems.tactile.TactileClassifier` fed
+by its ``vibration.window`` output.
 
-:func:`surface_plate` rebuilds a data-set surface (``diagrams.tactile.plan_surfaces``)
-as a plate, relief seed included, so a learned classifier can be tried on a line of that surface
-that was never stroked for learning (:func:`held_out_starts`). :func:`robot_noise` draws the
-robot's vibrations from the data set's distribution (hum fundamental, levels, broadband), which
-here reach the signal through the station's ``RobotNoise`` instead of being added offline.
+The diagram: ``TrajectorySource`` (the stroke's palm poses, :func:`diagrams.tactile.stroke_poses`)
+-> station (one plate, the tactile pin, the vibration sensor with the robot's own vibrations *in
+the loop*) -> ``TactileClassifier`` -> loggers of ``material.label`` and ``material.scores``.
+
+:func:`surface_plate` rebuilds a data-set surface (:func:`diagrams.tactile.plan_surfaces`) as a
+plate, relief seed included, so a learned classifier can be tried on a line of that surface that
+was never stroked for learning (:func:`held_out_starts`; :func:`heldout_stroke_dataset` is a small
+data set for this). :func:`robot_noise` draws the robot's vibrations from the data set's
+distribution (hum fundamental, levels, broadband), which here reach the signal through the
+station's ``RobotNoise`` instead of being added offline.
 
 The classifier sees exactly the segments the learning pipeline cuts from a data-set stroke: its
 ``period`` defaults to the model's segment hop (``segment_duration - overlap``) and, with the
-sensor window one segment long (the bench's 50 ms), each decision adds the word of one segment
-to the stroke's counts; its first decision comes when the window holds the first 50 ms of the
-constant-speed part, i.e. the data set's first segment (``offset``), and its last when the window
-holds the data set's last segment. :func:`stroke_signal` cuts the logged ``vibration.signal`` as
-the data set cuts its strokes, so the accumulated counts can be checked against the model's
-``word_counts`` of that signal (they are equal).
+sensor window one segment long (the bench's ``window_s``), each decision adds the word of one
+segment to the stroke's counts; its first decision comes when the window holds the first
+``window_s`` of the constant-speed part, i.e. the data set's first segment (``offset``), and its
+last when the window holds the data set's last segment. :func:`stroke_signal` cuts the logged
+``vibration.signal`` as the data set cuts its strokes, so the accumulated counts can be checked
+against the model's ``word_counts`` of that signal (they are equal).
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import dataclasses as dc
 import time
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -43,10 +49,10 @@ from systems.tactile import TactileClassifier
 
 __all__ = [
     "ClassifiedStroke",
-    "acceptance_dataset",
     "build_classified_stroke",
     "dataset_stroke",
     "held_out_starts",
+    "heldout_stroke_dataset",
     "robot_noise",
     "run_classified_stroke",
     "stroke_signal",
@@ -56,13 +62,28 @@ __all__ = [
 
 @dc.dataclass
 class ClassifiedStroke:
-    """Result of one classified stroke: ``t`` (K,) decision times (s), ``labels`` (K,) the
-    ``material.label`` index at each, ``scores`` (K, n_classes); ``label`` the final
-    (accumulated) decision as an index into the model's ``classes_`` and ``material`` that class;
-    ``wall_time`` (s) of the simulation and ``build_time`` (s) of the diagram; ``t_signal`` (S,)
-    and ``signal`` (S,) the station's ``vibration.signal`` logged at the sensor rate (to compare
-    the features the classifier accumulated with those of the logged stroke); ``counts``
-    (n_words,) the word counts the classifier accumulated over the stroke."""
+    """Result of one classified stroke (:func:`run_classified_stroke`).
+
+    Attributes
+    ----------
+    t : ndarray, shape (K,)
+        Times of the logged decisions (s).
+    labels : ndarray of int, shape (K,)
+        The ``material.label`` index at each (-1: no decision yet).
+    scores : ndarray, shape (K, n_classes)
+        The ``material.scores`` at each.
+    label : int
+        The final (accumulated) decision, an index into the model's ``classes_``.
+    material : int
+        That class (-1 without a decision).
+    wall_time, build_time : float
+        Wall-clock time of the simulation and of building the diagram (s).
+    t_signal, signal : ndarray, shape (S,)
+        The station's ``vibration.signal`` logged at the sensor rate (to compare the features the
+        classifier accumulated with those of the logged stroke).
+    counts : ndarray, shape (n_words,)
+        The word counts the classifier accumulated over the stroke.
+    """
 
     t: np.ndarray
     labels: np.ndarray
@@ -76,19 +97,44 @@ class ClassifiedStroke:
     counts: np.ndarray
 
 
-def acceptance_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetConfig:
-    """The small data set of the in-diagram acceptance (issue 6): the small preset's 4 materials
-    and 6 surfaces, 5 lines per surface 7 mm apart, each stroked ``n_repeats`` times, strokes of
-    3 cm (as in the full set) on 4.5 x 4 cm plates."""
+def heldout_stroke_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetConfig:
+    """A small data set to learn from before classifying held-out strokes in a diagram.
+
+    The small preset's 4 materials and 6 surfaces, 5 lines per surface 7 mm apart (leaving 4
+    held-out lines between them, :func:`held_out_starts`), each stroked ``n_repeats`` times,
+    strokes of 3 cm (as in the full set) on 4.5 x 4 cm plates.
+
+    Parameters
+    ----------
+    n_repeats : int
+        Strokes per learned line (they differ by the robot's vibrations).
+    processes : int
+        Worker processes of :func:`diagrams.tactile.build_dataset` (does not change the data).
+
+    Returns
+    -------
+    DatasetConfig
+
+    Examples
+    --------
+    >>> from diagrams.tactile import heldout_stroke_dataset, held_out_starts
+    >>> config = heldout_stroke_dataset(n_repeats=1)
+    >>> config.materials, config.n_regions, config.stroke_length
+    (('ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic'), 5, 0.03)
+    >>> [round(y, 4) for _, y in held_out_starts(config)]  # held-out lines (plate frame, m)
+    [-0.0105, -0.0035, 0.0035, 0.0105]
+    """
     return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.03,
                       plate_size=(0.045, 0.04), n_regions=5, n_repeats=n_repeats)
 
 
 def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None = None
                   ) -> PlateConfig:
-    """The plate ``"surface"`` of a planned data-set surface (same relief, size and resolution
-    as ``diagrams.tactile.simulate_surface`` strokes; ``xyz`` default: the bench's first
-    plate position)."""
+    """The plate ``"surface"`` of a planned data-set surface.
+
+    Same relief, size and resolution as the strokes of :func:`diagrams.tactile.simulate_surface`;
+    ``xyz`` (m) defaults to the bench's first plate position.
+    """
     if xyz is None:
         xyz = load_scenario("tactile_bench").plates[0].xyz
     return PlateConfig(
@@ -99,9 +145,11 @@ def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None 
 
 
 def held_out_starts(config) -> list[tuple[float, float]]:
-    """Stroke starts (plate frame, m) on lines halfway between the data set's regions: each is
-    ``region_spacing / 2`` from the nearest learned line, so (for spacing >= 2 pin diameters) the
-    pin never touches a learned track. ``n_regions - 1`` lines."""
+    """Stroke starts (plate frame, m) on the ``n_regions - 1`` lines between the learned ones.
+
+    Each line is ``region_spacing / 2`` from the nearest learned line, so (for a spacing of at
+    least 2 pin diameters) the pin never touches a learned track.
+    """
     ys = np.array([y for _, y in region_starts(config)])
     mids = 0.5 * (ys[:-1] + ys[1:])
     return [(-0.5 * config.stroke_length, float(y)) for y in mids]
@@ -117,9 +165,14 @@ def dataset_stroke(config, start: tuple[float, float]) -> StrokeConfig:
 
 
 def robot_noise(config, rng: np.random.Generator) -> dict:
-    """The robot's vibrations of one stroke drawn as the data set draws them: ``robot_hum_hz``,
-    ``robot_hum_amplitudes`` (N), ``robot_broadband_std`` (N), ``noise_seed`` (``VibrationConfig``
-    fields)."""
+    """The robot's vibrations of one stroke, drawn with ``rng`` as the data set draws them.
+
+    Returns
+    -------
+    dict
+        ``VibrationConfig`` fields: ``robot_hum_hz``, ``robot_hum_amplitudes`` (N),
+        ``robot_broadband_std`` (N) and ``noise_seed``.
+    """
     scale = rng.uniform(*config.noise_scale_range)
     return {
         "robot_hum_hz": float(rng.uniform(*config.hum_hz_range)),
@@ -210,15 +263,25 @@ def run_classified_stroke(
     scenario: Scenario | str = "tactile_bench", offset: float | None = None,
     accumulate: bool = True, period: float | None = None,
 ) -> ClassifiedStroke:
-    """Build (:func:`build_classified_stroke`) and simulate one stroke to its end; the final
-    decision is the classifier's state after the last window of the constant-speed part."""
+    """Build (:func:`build_classified_stroke`) and simulate one stroke to its end.
+
+    The parameters are those of :func:`build_classified_stroke`; the scenario's
+    ``simulator_config`` is applied to the ``Simulator``. The final decision is the classifier's
+    state after the last window of the constant-speed part.
+
+    Returns
+    -------
+    ClassifiedStroke
+    """
     wall = time.perf_counter()
     diagram, classifier, labels, scores, signal = build_classified_stroke(
         stroke, plate, model, noise, scenario, offset, accumulate, period)
     build = time.perf_counter() - wall
     simulator = Simulator(diagram)
+    base = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    ApplySimulatorConfig(base.simulator_config, simulator)
     context = simulator.get_context()
-    # one control period past the end, so the decision at the stroke's end time is taken
+    # 1 ms past the end, so that the decision at the stroke's end time is taken
     wall = time.perf_counter()
     simulator.AdvanceTo(stroke.stroke_window[1] + 1e-3)
     wall = time.perf_counter() - wall
@@ -234,10 +297,21 @@ def run_classified_stroke(
 
 
 def stroke_signal(result: ClassifiedStroke, stroke: StrokeConfig, n_samples: int) -> np.ndarray:
-    """The logged ``vibration.signal`` of a classified stroke cut as the data set cuts its strokes
-    (``diagrams.tactile.simulate_surface``): ``n_samples`` (the config's
-    ``n_stroke_samples``) from the first sample logged at or after the constant-speed part's
-    start. Shape (n_samples,)."""
+    """The logged ``vibration.signal`` of a classified stroke, cut as the data set cuts strokes.
+
+    As :func:`diagrams.tactile.simulate_surface` does: ``n_samples`` (the config's
+    ``n_stroke_samples``) from the first sample logged at or after the start of the
+    constant-speed part.
+
+    Returns
+    -------
+    ndarray, shape (n_samples,)
+
+    Raises
+    ------
+    ValueError
+        When fewer than ``n_samples`` samples were logged from that start.
+    """
     first = int(np.searchsorted(result.t_signal, stroke.stroke_window[0] - 1e-9))
     out = result.signal[first:first + int(n_samples)]
     if len(out) != int(n_samples):

@@ -1,10 +1,10 @@
-"""The simulated materials data set of seed section 6.4.1: strokes and images of textured plates.
+"""The simulated materials data set of [1]_: strokes and images of textured plates.
 
-What is made (materials, surfaces, lines, noise and image parameters) is planned in
-:mod:`diagrams.tactile` (:class:`DatasetConfig`, :func:`plan_surfaces`; re-exported
-here); this module simulates and caches it.
+What is made (materials, surfaces, lines, noise and image parameters) is planned by
+:class:`diagrams.tactile.DatasetConfig` and :func:`diagrams.tactile.plan_surfaces`; this module
+simulates and caches it.
 
-Touch (``diagrams.tactile.StrokeRig`` on the ``tactile_bench`` station, plant at the
+Touch (:class:`diagrams.tactile.StrokeRig` on the ``tactile_bench`` station, plant at the
 sensor's 5 kHz): each surface is a ``plate_size`` plate; ``n_regions`` parallel lines
 ``region_spacing`` apart, all with the same task-space motion (the pin starts ``approach_height``
 above the line, presses ``press_depth`` in ``press_time``, settles, strokes ``stroke_length`` at
@@ -15,18 +15,24 @@ chain: the sensor (``systems.tactile``) is linear, so they are filtered offline 
 ``simulate_sensor`` and added to the station's noise-free signal, exactly what the in-loop
 ``RobotNoise`` would give, but without rebuilding the station per stroke.
 
-Vision (``diagrams.tactile``): ``n_images`` grayscale images per surface from ``RgbdSensor``
-cameras (VTK, headless) with different in-plane rotations and light intensities, under a raking
-light; the robot's vibrations do not reach them.
+Vision (:func:`diagrams.tactile.render_plate_images`): ``n_images`` grayscale images per surface
+from ``RgbdSensor`` cameras (VTK, headless) with different in-plane rotations and light
+intensities, under a raking light; the robot's vibrations do not reach them.
 
 Output: one npz in the layout of ``models.tactile.DATASET_LAYOUT`` (``synthetic`` =
 False) plus JSON metadata (``models.persistence.save_model``, kind ``TactileMaterialsDataset``):
-material names and specs, surface colours and seeds, stroke parameters, per-stroke noise and
-per-image rotation and light. Cached under ``sdf.cache_dir() / "tactile_datasets"`` by a hash of
-the :class:`DatasetConfig`; generated in parallel (``multiprocessing`` spawn, one task per surface)
-with a progress bar.
+material names and specs, surface colours and seeds, stroke parameters, the bench scenario
+(:meth:`diagrams.scenario.Scenario.to_dict`), per-stroke noise and per-image rotation and light.
+Cached under ``sdf.cache_dir() / "tactile_datasets"`` by a hash of the :class:`DatasetConfig` and
+of the bench; generated in parallel (``multiprocessing`` spawn, one task per surface) with a
+progress bar.
 
 CLI: ``python -m diagrams.tactile --out PATH [--small] [--processes N] [--figure PNG]``.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
 """
 
 from __future__ import annotations
@@ -64,9 +70,26 @@ __all__ = [
 
 # --------------------------------------------------------------------------- one surface
 def robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
-    """The robot's own vibration force (N) over ``n`` samples at ``period`` (s), drawn from
-    ``config``'s distribution with ``rng`` (hum fundamental, level, broadband, phase seed), and
-    its parameters (a dict)."""
+    """The robot's own vibration force over ``n`` samples, drawn from ``config``'s distribution.
+
+    Parameters
+    ----------
+    config : DatasetConfig
+        The distribution (hum fundamental range, hum amplitudes, broadband level, their scale).
+    n : int
+        Number of samples.
+    period : float
+        Sample period (s).
+    rng : numpy.random.Generator
+        Draws the hum fundamental, level, broadband noise and phase seed.
+
+    Returns
+    -------
+    force : ndarray, shape (n,)
+        Force-equivalent at the sensor's input (N).
+    meta : dict
+        ``hum_hz``, ``hum_amplitudes``, ``broadband_std`` and ``hum_phase_seed``.
+    """
     from systems.tactile import RobotNoise, robot_hum
 
     scale = rng.uniform(*config.noise_scale_range)
@@ -84,8 +107,10 @@ def robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random
 
 
 def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dict:
-    """Strokes and images of one planned surface (see :func:`plan_surfaces`) on ``scenario``
-    (default: ``tactile_bench`` as loaded now; its plates and contact pairs are replaced).
+    """Strokes and images of one planned surface (see :func:`plan_surfaces`).
+
+    Simulated on ``scenario`` (default: ``tactile_bench`` as loaded now), whose plates and contact
+    pairs are replaced by the surface's plate.
 
     Returns
     -------
@@ -174,14 +199,38 @@ def _worker(args):
 
 
 # --------------------------------------------------------------------------- assemble
+# plant settings that the scenario once held as top-level fields: the bench key keeps them there
+# (and leaves out the Drake config fields at their defaults), so data sets cached for a bench
+# keep their keys while its physics stays the same
+_TOP_LEVEL_PLANT_FIELDS = (
+    "time_step", "discrete_contact_approximation", "contact_model",
+    "contact_surface_representation",
+)
+
+
 def _bench_key(scenario) -> str:
-    text = json.dumps(dc.asdict(scenario), sort_keys=True, default=float)
+    """An 8-hex-digit hash of everything in ``scenario`` that changes the simulated data."""
+    from pydrake.multibody.plant import MultibodyPlantConfig
+    from pydrake.systems.analysis import SimulatorConfig
+
+    bench = scenario.to_dict()
+    plant, simulator = bench.pop("plant_config"), bench.pop("simulator_config")
+    bench.update({k: plant.pop(k) for k in _TOP_LEVEL_PLANT_FIELDS})
+    for key, fields, default in (("plant_config", plant, MultibodyPlantConfig()),
+                                 ("simulator_config", simulator, SimulatorConfig())):
+        changed = {k: v for k, v in fields.items() if v != getattr(default, k)}
+        if changed:
+            bench[key] = changed
+    text = json.dumps(bench, sort_keys=True, default=float)
     return hashlib.sha1(text.encode()).hexdigest()[:8]
 
 
 def default_path(config: DatasetConfig, scenario=None) -> Path:
-    """Where :func:`build_dataset` caches ``config``'s data set on ``scenario`` (default: the
-    ``tactile_bench`` as it is now; a changed bench is a new data set)."""
+    """Where :func:`build_dataset` caches ``config``'s data set on ``scenario``.
+
+    ``scenario`` defaults to the ``tactile_bench`` as it is now; a bench that simulates
+    differently is a new data set.
+    """
     import sdf
     from diagrams.scenario import load_scenario
 
@@ -205,6 +254,11 @@ def build_dataset(
         Show a ``tqdm`` bar over surfaces.
     force : bool
         Regenerate even if cached.
+
+    Returns
+    -------
+    Path
+        ``path`` if given, else the cache file.
     """
     from tqdm import tqdm
 
@@ -275,7 +329,7 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
     metadata = {
         "config": config.to_dict(),
         "config_key": config.key(),
-        "bench": dc.asdict(scenario),
+        "bench": scenario.to_dict(),
         "material_names": list(config.materials),
         "material_specs": {m: list(DATASET_MATERIALS[m]) for m in config.materials},
         "surfaces": surfaces,
@@ -336,6 +390,7 @@ def plot_dataset(arrays: dict, meta: dict, path: str | Path) -> Path:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """The command line ``python -m diagrams.tactile`` (see the module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", required=True, help="npz path to write")
     parser.add_argument("--small", action="store_true", help="the small test data set")

@@ -1,5 +1,6 @@
-"""The plan of the simulated materials data set (seed section 6.4.1): materials, surfaces and
-the :class:`DatasetConfig` that defines a data set.
+"""The plan of the simulated materials data set of [1]_: materials, surfaces, configuration.
+
+:class:`DatasetConfig` defines a data set.
 
 Materials (:data:`DATASET_MATERIALS`, 17): procedurally generated reliefs (``sdf.surfaces``) with
 multi-scale textures: ridges of several periods and profiles, ridges with a grain, two ridge
@@ -13,8 +14,13 @@ Surfaces (:func:`plan_surfaces`): one per material, plus a second instance of th
 material has a clearly different hue), which only the camera sees. :func:`region_starts` places
 the ``n_regions`` parallel stroke lines of every surface.
 
-Pure planning (numpy only, no simulation): :mod:`diagrams.tactile` simulates the strokes
-and images of a plan and caches them.
+Pure planning (numpy only, no simulation): :func:`diagrams.tactile.build_dataset` simulates the
+strokes and images of a plan and caches them.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
 """
 
 from __future__ import annotations
@@ -152,8 +158,20 @@ class DatasetConfig:
 
     @classmethod
     def small(cls, seed: int = 0, processes: int = 2) -> DatasetConfig:
-        """4 materials (two with a second instance: 6 surfaces) x 3 regions, 1.5 cm strokes on
-        4 x 3 cm plates, 2 images of 96 px per surface: for tests."""
+        """The small data set of the tests.
+
+        4 materials (two with a second instance: 6 surfaces) x 3 regions, 1.5 cm strokes on
+        4 x 3 cm plates, 2 images of 96 px per surface.
+
+        Examples
+        --------
+        >>> from diagrams.tactile import DatasetConfig, plan_surfaces
+        >>> config = DatasetConfig.small()
+        >>> [s["material_name"] for s in plan_surfaces(config)]
+        ['ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic', 'studs', 'mosaic']
+        >>> config.n_stroke_samples  # 15 mm at 60 mm/s, 5 kHz
+        1250
+        """
         return cls(
             materials=("ridges_2mm", "studs", "sandpaper_coarse", "mosaic"),
             second_instances=("studs", "mosaic"),
@@ -168,6 +186,7 @@ class DatasetConfig:
         )
 
     def to_dict(self) -> dict:
+        """The fields that define the data (JSON-able; ``processes`` left out)."""
         d = dc.asdict(self)
         d.pop("processes")
         if d["n_repeats"] == 1:  # the default: earlier data sets keep their keys
@@ -187,9 +206,12 @@ class DatasetConfig:
 
 # --------------------------------------------------------------------------- plan
 def plan_surfaces(config: DatasetConfig) -> list[dict]:
-    """The surfaces of a data set, each a JSON-able dict: ``surface``, ``material`` (label),
-    ``material_name``, ``instance`` (0 or 1), ``kind``, ``params``, ``relief_seed``, ``color``
-    (RGB), ``albedo_variation``, ``texture_seed`` and ``seed`` (of its strokes and images)."""
+    """The surfaces of a data set, each a JSON-able dict.
+
+    Keys: ``surface``, ``material`` (label), ``material_name``, ``instance`` (0 or 1), ``kind``,
+    ``params``, ``relief_seed``, ``color`` (RGB), ``albedo_variation``, ``texture_seed`` and
+    ``seed`` (of its strokes and images).
+    """
     rng = np.random.default_rng([config.seed, 6401])
     surfaces = []
     base_hue = rng.uniform(0, 1, len(config.materials))
@@ -218,7 +240,15 @@ def plan_surfaces(config: DatasetConfig) -> list[dict]:
 
 
 def region_starts(config: DatasetConfig) -> list[tuple[float, float]]:
-    """Starts (plate frame, m) of the ``n_regions`` learned stroke lines, ``region_spacing``
-    apart and centred on the plate."""
+    """Starts (plate frame, m) of the ``n_regions`` learned stroke lines.
+
+    The lines are ``region_spacing`` apart and centred on the plate.
+
+    Examples
+    --------
+    >>> from diagrams.tactile import DatasetConfig, region_starts
+    >>> region_starts(DatasetConfig.small())
+    [(-0.0075, -0.007), (-0.0075, 0.0), (-0.0075, 0.007)]
+    """
     ys = (np.arange(config.n_regions) - 0.5 * (config.n_regions - 1)) * config.region_spacing
     return [(-0.5 * config.stroke_length, float(y)) for y in ys]

@@ -9,7 +9,7 @@ vibration signal and the pin's contact force; at the control rate: the pin's pos
 :func:`run_stroke` builds a station for one stroke. :class:`StrokeRig` builds it once for a plate
 and runs many strokes on it, each from a fresh Context whose arm posture, differential-IK state,
 desired-state interpolator and held hand command are set for that stroke's start (the same
-initial state a station built for that start has), which saves the build (~2-4 s) per stroke.
+initial state a station built for that start has), which saves a station build per stroke.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
@@ -48,7 +48,18 @@ class StrokeConfig:
     """A straight stroke on one plate (lengths in metres, times in seconds).
 
     ``start`` is the pin's start on the plate relative to the plate's top centre (plate frame);
-    the stroke runs ``length`` along ``angle_deg`` (plate frame, 0 = +x).
+    the stroke runs ``length`` along ``angle_deg`` (plate frame, 0 = +x) at ``speed`` (m/s). The
+    pin is pressed ``press_depth`` below the plate's top in ``press_time`` from
+    ``approach_height`` above it, held for ``settle_time``, and lifted in ``lift_time`` after the
+    stroke (0: no lift).
+
+    Examples
+    --------
+    >>> from diagrams.tactile import StrokeConfig
+    >>> stroke = StrokeConfig(length=0.03, speed=0.06, press_time=0.03, settle_time=0.03,
+    ...                       lift_time=0.0)
+    >>> print(f"{stroke.duration:.2f} s, constant speed from {stroke.stroke_window[0]:.2f} s")
+    0.56 s, constant speed from 0.06 s
     """
 
     plate: str = "ridges_2mm"
@@ -56,7 +67,7 @@ class StrokeConfig:
     angle_deg: float = 0.0
     length: float = 0.05
     speed: float = 0.05
-    press_depth: float = 1e-3  # on the 500 N/m sprung pin: ~0.5 N (0.3 mm gave ~0.12 N)
+    press_depth: float = 1e-3  # on the 500 N/m pin spring: a 0.5 N load at rest
     press_time: float = 0.08
     settle_time: float = 0.04
     lift_time: float = 0.03
@@ -72,6 +83,7 @@ class StrokeConfig:
 
     @property
     def duration(self) -> float:
+        """Total time of the motion, s."""
         return self.press_time + self.settle_time + self.length / self.speed + self.lift_time
 
     @property
@@ -83,9 +95,27 @@ class StrokeConfig:
 
 @dc.dataclass
 class StrokeResult:
-    """Logs of one stroke: ``t_sensor`` (Ts,), ``vibration`` (Ts,), ``force`` (Ts, 3) in N,
-    ``t`` (T,) and the pin position ``pin`` (T, 3); ``stroke_window`` = (start, end) time of the
-    constant-speed part; ``wall_time`` in s."""
+    """Logs of one stroke.
+
+    Attributes
+    ----------
+    t_sensor : ndarray, shape (Ts,)
+        Sample times of the sensor logs (s).
+    vibration : ndarray, shape (Ts,)
+        The ``vibration.signal`` output (newton-equivalents at the pin tip).
+    force : ndarray, shape (Ts, 3)
+        The ``pin.contact_force`` output (N).
+    t : ndarray, shape (T,)
+        Sample times of the pin position (s), at the control period.
+    pin : ndarray, shape (T, 3)
+        Pin tip position in the world (m), from the measured palm pose.
+    stroke_window : tuple of float
+        Start and end time of the constant-speed part (s).
+    rate_hz : float
+        Sensor rate (Hz).
+    wall_time : float
+        Wall-clock time of the simulation (s; NaN when not timed).
+    """
 
     t_sensor: np.ndarray
     vibration: np.ndarray
@@ -103,8 +133,17 @@ class StrokeResult:
 
 
 def pin_offset(hand_model: str = "hand.sdf") -> RigidTransform:
-    """Pose of the pin tip in the palm-contact frame (fingers closed, pin spring at rest), from
-    the hand model file in ``sdf/``."""
+    """Pose of the pin tip in the palm-contact frame (fingers closed, pin spring at rest).
+
+    Parameters
+    ----------
+    hand_model : str
+        A hand model file of ``sdf/`` with ``palm_contact`` and ``pin_tip`` frames.
+
+    Returns
+    -------
+    RigidTransform
+    """
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
@@ -136,8 +175,17 @@ def _palm_pose_for_pin(p_W_tip: np.ndarray, X_C_tip: RigidTransform) -> np.ndarr
 def stroke_scenario(
     config: StrokeConfig, scenario: Scenario | str = "tactile_bench", only_plate: bool = True
 ) -> Scenario:
-    """The scenario with the hand starting ``approach_height`` above the stroke's start (and, with
-    ``only_plate``, only the stroked plate loaded, which keeps the build fast)."""
+    """The scenario with the hand starting ``approach_height`` above the stroke's start.
+
+    With ``only_plate`` only the stroked plate is loaded, which keeps the build fast; the contact
+    pairs are moved to the stroked plate. ``scenario`` (a name or a ``Scenario``) is not
+    modified.
+
+    Raises
+    ------
+    ValueError
+        When the scenario has no plate named ``config.plate``.
+    """
     scenario = load_scenario(scenario) if isinstance(scenario, str) else dc.replace(scenario)
     plate = _plate(scenario, config.plate)
     X_C_tip = pin_offset(scenario.arms[0].hand_model)
@@ -265,8 +313,10 @@ class StrokeRig:
         )
 
     def initial_posture(self, config: StrokeConfig) -> tuple[np.ndarray, np.ndarray]:
-        """Arm joint positions (7,) and palm pose vector (7,) with the pin
-        ``approach_height`` above ``config``'s start (as the station solves it)."""
+        """Arm joint positions (7,) and palm pose vector (7,) for ``config``'s start.
+
+        The pin is then ``approach_height`` above the start, as the station solves it.
+        """
         from diagrams.arm_control import solve_initial_posture
 
         p0 = _plate_frame(self.plate) @ np.array(
@@ -279,7 +329,11 @@ class StrokeRig:
         return q, pose
 
     def prepare(self, config: StrokeConfig):
-        """Load ``config``'s motion and return a fresh root Context at its initial state."""
+        """Load ``config``'s motion and return a fresh root Context at its initial state.
+
+        The motion is loaded into the diagram's stroke source (so it changes the diagram); run
+        the returned Context with a ``Simulator`` and read the logs with :meth:`result`.
+        """
         if config.plate != self.plate.name:
             raise ValueError(f"config.plate must be {self.plate.name!r}, got {config.plate!r}")
         t, poses = stroke_poses(config, self.plate, self.X_C_tip, self.dt)
@@ -299,6 +353,7 @@ class StrokeRig:
         """Simulate one stroke from a fresh Context; see the module docstring."""
         context = self.prepare(config)
         simulator = Simulator(self.diagram, context)
+        ApplySimulatorConfig(self.scenario.simulator_config, simulator)
         wall = time.perf_counter()
         simulator.AdvanceTo(config.duration)
         wall = time.perf_counter() - wall
@@ -341,6 +396,7 @@ def run_stroke(
     config = config or StrokeConfig()
     rig = StrokeRig(config.plate, scenario, first=config, meshcat=meshcat)
     simulator = Simulator(rig.diagram)
+    ApplySimulatorConfig(rig.scenario.simulator_config, simulator)
     wall = time.perf_counter()
     simulator.AdvanceTo(config.duration)
     wall = time.perf_counter() - wall

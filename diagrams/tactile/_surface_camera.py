@@ -1,14 +1,19 @@
-"""Grayscale images of a textured plate from Drake ``RgbdSensor`` cameras (seed 6.4.1, vision side).
+"""Grayscale images of a textured plate from Drake ``RgbdSensor`` cameras (the vision side of [1]_).
 
 A camera looks straight down at the plate's top centre; the relief shows under a *raking*
 directional light (low elevation), and what the camera sees also depends on things touch does not
 feel: the plate's colour and its baked albedo pattern (``map_Kd``, see
 :func:`sdf.surfaces.write_surface_sdf`), the light's intensity and the camera's in-plane rotation.
 Each image gets its own VTK render engine (its own light) and its own camera in one
-``SceneGraph``; rendering is headless (``RenderEngineVtkParams(backend="EGL")``, DRAKE_NOTES).
+``SceneGraph``; rendering is headless (``RenderEngineVtkParams(backend="EGL")``).
 
 Only the plate's visual mesh is registered (no ``MultibodyPlant``, no collision geometry), so a
-scene costs the mesh load plus ~10-20 ms per image.
+scene costs the mesh load plus one render per image.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
 """
 
 from __future__ import annotations
@@ -86,7 +91,15 @@ class CameraConfig:
 
 
 def to_grayscale(rgba: np.ndarray) -> np.ndarray:
-    """Luma of an ``(H, W, 3 or 4)`` uint8 image, ``(H, W)`` uint8."""
+    """Luma of an ``(H, W, 3 or 4)`` uint8 image, ``(H, W)`` uint8.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from diagrams.tactile import to_grayscale
+    >>> to_grayscale(np.array([[[255, 0, 0, 255], [255, 255, 255, 255]]], dtype=np.uint8))
+    array([[ 76, 255]], dtype=uint8)
+    """
     rgba = np.asarray(rgba)
     if rgba.ndim != 3 or rgba.shape[2] < 3:
         raise ValueError(f"rgba must have shape (H, W, 3 or 4), got {rgba.shape}")

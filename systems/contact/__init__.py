@@ -2,10 +2,7 @@
 
 from systems.contact._distribution import (
     ContactDistributions,
-    ContactPair,
     add_contact_distributions,
-    points_in_frame,
-    resolve_body,
 )
 from systems.contact._hydroelastic_faces import (
     polygon_moments,
@@ -20,6 +17,11 @@ from systems.contact._moments import (
     ROW_SIZE,
     pool_surface_rows,
     weighted_row,
+)
+from systems.contact._pairs import (
+    ContactPair,
+    points_in_frame,
+    resolve_body,
 )
 from systems.contact._pin_force import (
     PinContactForce,

@@ -1,20 +1,21 @@
 """Contact distributions from a ``MultibodyPlant``'s contact results, one output port per body pair.
 
 For each configured :class:`ContactPair` the :class:`ContactDistributions` system outputs the
-15-vector of ``docs/ports.md``::
+15-vector of ``docs/ports.md`` (the contact distribution of [1]_)::
 
     [active, normal_force_N, area_m2, mean (3), cov (3x3 row-major)]
 
-- Hydroelastic contact: the points are the centroids ``c_f`` of the contact-surface polygons (or
-  triangles), weighted by ``p_f A_f`` (pressure at the centroid x face area, newtons); mean and
-  covariance are the weighted moments (:func:`models.contact_kernel.weighted_moments`), so the
-  covariance describes the spread of the pressure over the patch (it omits the within-face spread,
-  ``~h^2/12`` for faces of size ``h``); ``area = sum_f A_f``.
-  ``normal_force = F_Ac_W . n``: the contact solver's total force on the patch (elastic + damping)
-  projected on the patch's pressure-weighted mean normal ``n`` (friction excluded). Not
-  ``sum_f p_f A_f``: that geometric pressure integral matches ``F_Ac_W`` for a compliant box on a
-  rigid table (0.3 %), but measured 12 % low for a compliant 2 cm ball at rest under SAP (the
-  solver's per-face force model differs from the field sampled at the reported configuration).
+- Hydroelastic contact [2]_: the points are the centroids ``c_f`` of the contact-surface polygons
+  (or triangles), weighted by ``p_f A_f`` (pressure at the centroid x face area, newtons); mean
+  and covariance are the weighted moments (:func:`systems.contact.weighted_row`, pooled over the
+  surfaces of a pair by :func:`systems.contact.pool_surface_rows`), so the covariance describes
+  the spread of the pressure over the patch (it omits the within-face spread, ``h^2/12`` for
+  faces of size ``h``); ``area = sum_f A_f``.
+  ``normal_force = F_Ac_W . n``: the contact solver's total force on the patch (elastic +
+  damping) projected on the patch's pressure-weighted mean normal ``n`` (friction excluded). Not
+  ``sum_f p_f A_f``: that geometric pressure integral can differ from the force the discrete
+  solver applies (its per-face force model differs from the pressure field sampled at the
+  reported configuration).
 - Point contact (the ``hydroelastic_with_fallback`` pairs): a point mass at the contact point with
   weight and force equal to the normal force ``|f_Bc_W . n|``; its area counts as 0.
 - Several surfaces of one pair (e.g. a body with two collision geometries) are pooled.
@@ -28,26 +29,32 @@ plant's whole list of body poses); it may stay unconnected if every pair uses ``
 :class:`systems.contact.PinContactForce` is the light sibling: the net contact force (3)
 on one body (the tactile pin), one ``F_Ac_W`` per surface, for the vibration sensor.
 
-Cost: pydrake exposes no bulk accessor for contact-surface faces; reading them one by one from
-``ContactResults`` takes three pybind calls per face (``centroid``, ``area``, pressure
-``EvaluateCartesian``), ~1.2-1.5 us per face. :func:`add_contact_distributions` therefore also adds
-Drake's C++ ``ContactResultsToLcmSystem`` and feeds its message to the ``contact_results_lcm``
-input that ``bulk=True`` declares: one C++ serialisation, then one compiled pass over the message
-bytes (:func:`systems.contact.message_surface_rows`) reduces every wanted surface to its
-moments, and one compiled call pools them per pair
-(:func:`systems.contact.pool_surface_rows`).
-With ``bulk=False`` the face-by-face path reads the faces and pools them with the same functions.
-The two paths give the same means, covariances and areas to 1e-9; normal forces agree to ~1e-3,
-because the face-by-face path takes the patch normal from its ``_NORMAL_FACES`` most loaded faces
-(to save pybind calls) and the bulk path from all faces.
+Two extraction paths. pydrake exposes no bulk accessor for contact-surface faces: reading them
+one by one from ``ContactResults`` takes three pybind calls per face (``centroid``, ``area``,
+pressure ``EvaluateCartesian``). :func:`add_contact_distributions` therefore also adds Drake's C++
+``ContactResultsToLcmSystem`` and feeds its message to the ``contact_results_lcm`` input that
+``bulk=True`` declares: one C++ serialisation, then one compiled pass over the message bytes
+(:func:`systems.contact.message_surface_rows`) reduces every wanted surface to its moments, and
+one compiled call pools them per pair (:func:`systems.contact.pool_surface_rows`). With
+``bulk=False`` the face-by-face path reads the faces and pools them with the same functions.
+The two paths give the same means, covariances and areas up to rounding; their normal forces
+differ slightly, because the face-by-face path takes the patch normal from its ``_NORMAL_FACES``
+most loaded faces (to save pybind calls) and the bulk path from all faces.
 All pairs share one pass through a cache entry, so evaluating every output costs one extraction;
 ``update_period`` samples it less often.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Chapter 3.
+.. [2] R. Elandt, E. Drumwright, M. Sherman and A. Ruina, "A pressure field model for fast,
+   robust approximation of net contact force and moment between nominally rigid objects",
+   IROS 2019.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -67,6 +74,7 @@ from models.contact_kernel import (
 from systems.contact._hydroelastic_faces import read_surface_faces
 from systems.contact._message import body_name_table, message_surface_rows
 from systems.contact._moments import MAX_PAIRS, ROW_SIZE, pool_surface_rows, weighted_row
+from systems.contact._pairs import WORLD_FRAME, ContactPair, _resolve_side, resolve_body
 
 try:  # pydrake's C++ serializer of the contact-results LCM message (one call -> bytes)
     from drake import lcmt_contact_results_for_viz
@@ -76,82 +84,9 @@ try:  # pydrake's C++ serializer of the contact-results LCM message (one call ->
 except (ImportError, KeyError, TypeError):  # pragma: no cover - other pydrake builds
     _LCM_SERIALIZER = None
 
-__all__ = [
-    "ContactDistributions",
-    "ContactPair",
-    "add_contact_distributions",
-    "points_in_frame",
-    "resolve_body",
-]
+__all__ = ["ContactDistributions", "add_contact_distributions"]
 
-WORLD_FRAME = "world"
 _NORMAL_FACES = 8  # faces read to find a patch's mean normal
-
-
-@dataclass(frozen=True)
-class ContactPair:
-    """One pair of bodies whose contact is summarised.
-
-    Attributes
-    ----------
-    name : str
-        Pair name; the output port is ``contact.<name>`` (e.g. ``left_hand.box``).
-    body_a, body_b : str or tuple of str
-        Body names, either plain (must be unique in the plant) or scoped ``"model::body"``; a tuple
-        makes one side a group of bodies (e.g. a hand's palm and fingers), whose contacts with the
-        other side are pooled.
-    frame : str or None
-        Frame of the mean and covariance: ``None`` for the frame of ``body_b`` (its first body),
-        ``"world"``, or a body name.
-    """
-
-    name: str
-    body_a: str | tuple[str, ...]
-    body_b: str | tuple[str, ...]
-    frame: str | None = None
-
-
-def resolve_body(plant: MultibodyPlant, name: str, what: str = "body"):
-    """Return the body called ``name`` (plain or ``"model::body"``); ``ValueError`` if unknown.
-
-    Raises
-    ------
-    ValueError
-        Naming ``name`` when no body, or more than one body (in several model instances), has it.
-    """
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"{what} must be a non-empty body name, got {name!r}")
-    if "::" in name:
-        model_name, body_name = name.rsplit("::", 1)
-        if not plant.HasModelInstanceNamed(model_name):
-            raise ValueError(f"{what}: unknown model instance {model_name!r} in {name!r}")
-        model = plant.GetModelInstanceByName(model_name)
-        if not plant.HasBodyNamed(body_name, model):
-            raise ValueError(f"{what}: unknown body {name!r}")
-        return plant.GetBodyByName(body_name, model)
-    matches = [
-        plant.get_body(BodyIndex(i))
-        for i in range(plant.num_bodies())
-        if plant.get_body(BodyIndex(i)).name() == name
-    ]
-    if not matches:
-        raise ValueError(f"{what}: unknown body {name!r} (no body of the plant has this name)")
-    if len(matches) > 1:
-        raise ValueError(
-            f"{what}: body name {name!r} is ambiguous (in {len(matches)} model instances); "
-            "use 'model::body'"
-        )
-    return matches[0]
-
-
-def _resolve_side(plant: MultibodyPlant, names: str | Sequence[str], what: str) -> list:
-    """Resolve one side of a pair (a body name or a non-empty tuple of names) to bodies."""
-    if isinstance(names, str):
-        return [resolve_body(plant, names, what)]
-    names = list(names)
-    if not names:
-        raise ValueError(f"{what} must name at least one body")
-    return [resolve_body(plant, name, what) for name in names]
 
 
 class ContactDistributions(LeafSystem):
@@ -167,7 +102,7 @@ class ContactDistributions(LeafSystem):
         ``None`` (default): outputs are computed from the current contact results whenever they are
         evaluated (once per context change, shared by all ports). A period in seconds (e.g. 0.005):
         the distributions are sampled by a periodic discrete update and held in the discrete state
-        (``n_pairs x 15`` numbers), so a 1 ms simulation pays the extraction only every
+        (``n_pairs x 15`` numbers), so a plant stepping faster pays the extraction only every
         ``update_period`` (outputs lag by up to one period).
     name : str
         System name (unique within a diagram: give a second instance another name).
@@ -188,6 +123,42 @@ class ContactDistributions(LeafSystem):
         For an unknown or ambiguous body name (named in the message), a duplicate pair name, a
         pair whose bodies are equal, a pair body without collision geometry, more than 62 pairs,
         or a non-positive ``update_period``.
+
+    Examples
+    --------
+    A compliant 10 cm box of 1 kg resting on a rigid ground for 0.3 s:
+
+    >>> from pydrake.geometry import (AddCompliantHydroelasticProperties,
+    ...     AddRigidHydroelasticProperties, Box, ProximityProperties)
+    >>> from pydrake.math import RigidTransform
+    >>> from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    >>> from pydrake.multibody.tree import SpatialInertia
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from systems.contact import ContactPair, add_contact_distributions
+    >>> builder = DiagramBuilder()
+    >>> plant, _ = AddMultibodyPlant(
+    ...     MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder)
+    >>> box = plant.AddRigidBody("box", SpatialInertia.SolidBoxWithMass(1.0, 0.1, 0.1, 0.1))
+    >>> soft, hard = ProximityProperties(), ProximityProperties()
+    >>> AddCompliantHydroelasticProperties(0.01, 1e6, soft)
+    >>> AddRigidHydroelasticProperties(hard)
+    >>> _ = plant.RegisterCollisionGeometry(box, RigidTransform(), Box(0.1, 0.1, 0.1), "box", soft)
+    >>> _ = plant.RegisterCollisionGeometry(
+    ...     plant.world_body(), RigidTransform([0, 0, -0.05]), Box(1, 1, 0.1), "ground", hard)
+    >>> plant.Finalize()
+    >>> plant.SetDefaultFloatingBaseBodyPose(box, RigidTransform([0, 0, 0.0495]))
+    >>> pair = ContactPair("box.ground", body_a="box", body_b="world", frame="world")
+    >>> contacts = add_contact_distributions(builder, plant, [pair])
+    >>> diagram = builder.Build()
+    >>> simulator = Simulator(diagram)
+    >>> _ = simulator.AdvanceTo(0.3)
+    >>> port = contacts.get_pair_output_port("box.ground")
+    >>> port.get_name(), port.size()
+    ('contact.box.ground', 15)
+    >>> d = port.Eval(contacts.GetMyContextFromRoot(simulator.get_context()))
+    >>> print(f"active {d[0]:.0f}, force {d[1]:.2f} N, area {d[2] * 1e4:.0f} cm^2")
+    active 1, force 9.81 N, area 100 cm^2
     """
 
     def __init__(
@@ -325,9 +296,11 @@ class ContactDistributions(LeafSystem):
         return list(self._pairs)
 
     def get_contact_results_input_port(self):
+        """The ``contact_results`` input (abstract ``ContactResults``)."""
         return self._contact_port
 
     def get_query_object_input_port(self):
+        """The ``query_object`` input (abstract ``QueryObject``, for the pair frames)."""
         return self._query_port
 
     def get_contact_results_lcm_input_port(self):
@@ -344,9 +317,11 @@ class ContactDistributions(LeafSystem):
 
     # ------------------------------------------------------------------ extraction
     def _compile_kernels(self) -> None:
-        """Compile the numba kernels (or load them from numba's cache) now, with the argument
-        types of a simulation, so that the first simulated step does not pay for it (~0.5 s from
-        the cache, ~10 s on a fresh clone)."""
+        """Compile the numba kernels now (or load them from numba's cache).
+
+        They are called with the argument types of a simulation, so that the first simulated
+        step does not pay for the compilation.
+        """
         rows, masks = np.zeros((0, ROW_SIZE)), np.zeros(0, dtype=np.int64)
         if self._serializer is not None:  # an empty message: fingerprint, time, no contacts
             rows, masks, _, _ = message_surface_rows(
@@ -432,14 +407,6 @@ class ContactDistributions(LeafSystem):
             masks = np.concatenate([masks, point_masks])
             active |= int(np.bitwise_or.reduce(point_masks)) if len(point_masks) else 0
         return pool_surface_rows(rows, masks, self._frames(context, active))
-
-
-def points_in_frame(p_W: np.ndarray, X_WF) -> np.ndarray:
-    """World points (F, 3) expressed in frame F of pose ``X_WF`` (a ``RigidTransform``), (F, 3).
-
-    Row-wise ``p_F = R_WF' (p_W - p_WF)``: one matrix product for all points.
-    """
-    return (p_W - X_WF.translation()) @ X_WF.rotation().matrix()
 
 
 def _normal_force(f_Ac_W: np.ndarray, surface, weights: np.ndarray) -> float:

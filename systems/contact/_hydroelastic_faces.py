@@ -17,7 +17,14 @@ __all__ = ["polygon_moments", "polygon_starts", "read_surface_faces"]
 
 
 def polygon_starts(poly_data) -> list[int]:
-    """Positions of the vertex counts in Drake's polygon encoding (~0.1 us per polygon)."""
+    """Positions of the vertex counts in Drake's polygon encoding ``[c_0, v_00, ..., c_1, ...]``.
+
+    Examples
+    --------
+    >>> from systems.contact import polygon_starts
+    >>> polygon_starts([3, 0, 1, 2, 4, 0, 2, 3, 4])  # a triangle, then a quadrilateral
+    [0, 4]
+    """
     pd = poly_data.tolist() if isinstance(poly_data, np.ndarray) else list(poly_data)
     starts = []
     i = 0
@@ -50,7 +57,25 @@ def polygon_moments(
 
     Returns
     -------
-    centroids (F, 3), areas (F,), pressure (F,), normals (F, 3)
+    centroids : ndarray, shape (F, 3)
+        Area centroids (units of ``vertices``).
+    areas : ndarray, shape (F,)
+        Polygon areas.
+    pressure : ndarray, shape (F,)
+        The field at the centroids.
+    normals : ndarray, shape (F, 3)
+        Unit normals (right-hand rule on the vertex order; zero for a degenerate polygon).
+
+    Examples
+    --------
+    A unit square in the plane z = 0 with a pressure rising along x:
+
+    >>> import numpy as np
+    >>> from systems.contact import polygon_moments
+    >>> vertices = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    >>> c, a, p, n = polygon_moments(vertices, np.array([0.0, 2, 2, 0]), np.array([4, 0, 1, 2, 3]))
+    >>> c, a, p, n
+    (array([[0.5, 0.5, 0. ]]), array([1.]), array([1.]), array([[0., 0., 1.]]))
     """
     if starts is None:
         starts = polygon_starts(poly_data)

@@ -17,8 +17,8 @@ rows is exact: it equals the moments of all the pooled faces at once (to roundin
 equal-weight fallback when every pooled weight is 0.
 
 The functions are compiled with numba (``cache=True``: compiled once, then loaded from
-``__pycache__``): a contact-distribution evaluation is a handful of Python calls instead of ~60
-numpy calls (see ``benchmarks/contact_extraction.py``).
+``__pycache__``), so that a contact-distribution evaluation is a handful of Python calls instead
+of a long sequence of small numpy calls.
 """
 
 from __future__ import annotations
@@ -48,6 +48,17 @@ def weighted_row(centroids, weights, area, normal_force, row):
         The surface's normal force (N).
     row : ndarray, shape (16,)
         Output surface row (see the module docstring); all zeros when ``F == 0``.
+
+    Examples
+    --------
+    Two faces 2 cm apart along x, the second carrying three times the weight:
+
+    >>> import numpy as np
+    >>> from systems.contact import ROW_SIZE, weighted_row
+    >>> row = np.empty(ROW_SIZE)
+    >>> weighted_row(np.array([[0.0, 0, 0], [0.02, 0, 0]]), np.array([1.0, 3.0]), 4e-4, 4.0, row)
+    >>> row[:5]  # points, area (m^2), weight (N), normal force (N), mean x (m)
+    array([2.    , 0.0004, 4.    , 4.    , 0.015 ])
     """
     row[:] = 0.0
     n = weights.shape[0]
@@ -109,6 +120,21 @@ def pool_surface_rows(rows, masks, X_WF):
     -------
     ndarray, shape (K, 15)
         One 15-vector per pair, all zeros for a pair without contact.
+
+    Examples
+    --------
+    Two single-point rows of pair 0 (weights 1 N and 3 N), none of pair 1:
+
+    >>> import numpy as np
+    >>> from systems.contact import ROW_SIZE, pool_surface_rows
+    >>> rows = np.zeros((2, ROW_SIZE))
+    >>> rows[:, 0], rows[:, 2], rows[:, 3] = 1.0, [1.0, 3.0], [1.0, 3.0]
+    >>> rows[1, 4] = 0.02
+    >>> out = pool_surface_rows(rows, np.array([1, 1]), np.tile(np.eye(4), (2, 1, 1)))
+    >>> out[0, :4]  # active, normal force (N), area (m^2), mean x (m)
+    array([1.   , 4.   , 0.   , 0.015])
+    >>> print(f"cov xx {out[0, 6]:.2e} m^2; pair 1 active: {bool(out[1, 0])}")
+    cov xx 7.50e-05 m^2; pair 1 active: False
     """
     n_pairs = X_WF.shape[0]
     out = np.zeros((n_pairs, 15))

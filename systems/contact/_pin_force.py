@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from systems.contact._distribution import resolve_body
+from systems.contact._pairs import resolve_body
 
 __all__ = ["PinContactForce"]
 
@@ -30,7 +30,41 @@ class PinContactForce(LeafSystem):
 
     Ports
     -----
-    Input ``contact_results`` (abstract); output ``pin.contact_force`` (3).
+    Input ``contact_results`` (abstract ``ContactResults``); output ``pin.contact_force`` (3, N,
+    world frame).
+
+    Examples
+    --------
+    The ground's push on a compliant 1 kg box resting on it for 0.3 s:
+
+    >>> from pydrake.geometry import (AddCompliantHydroelasticProperties,
+    ...     AddRigidHydroelasticProperties, Box, ProximityProperties)
+    >>> from pydrake.math import RigidTransform
+    >>> from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    >>> from pydrake.multibody.tree import SpatialInertia
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from systems.contact import PinContactForce
+    >>> builder = DiagramBuilder()
+    >>> plant, _ = AddMultibodyPlant(
+    ...     MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"), builder)
+    >>> box = plant.AddRigidBody("box", SpatialInertia.SolidBoxWithMass(1.0, 0.1, 0.1, 0.1))
+    >>> soft, hard = ProximityProperties(), ProximityProperties()
+    >>> AddCompliantHydroelasticProperties(0.01, 1e6, soft)
+    >>> AddRigidHydroelasticProperties(hard)
+    >>> _ = plant.RegisterCollisionGeometry(box, RigidTransform(), Box(0.1, 0.1, 0.1), "box", soft)
+    >>> _ = plant.RegisterCollisionGeometry(
+    ...     plant.world_body(), RigidTransform([0, 0, -0.05]), Box(1, 1, 0.1), "ground", hard)
+    >>> plant.Finalize()
+    >>> plant.SetDefaultFloatingBaseBodyPose(box, RigidTransform([0, 0, 0.0495]))
+    >>> pin = builder.AddSystem(PinContactForce(plant, "box"))
+    >>> builder.Connect(plant.get_contact_results_output_port(), pin.get_input_port())
+    >>> simulator = Simulator(builder.Build())
+    >>> _ = simulator.AdvanceTo(0.3)
+    >>> force = pin.GetOutputPort("pin.contact_force").Eval(
+    ...     pin.GetMyContextFromRoot(simulator.get_context()))
+    >>> print(f"vertical force {force[2]:.2f} N")
+    vertical force 9.81 N
     """
 
     def __init__(self, plant: MultibodyPlant, body_name: str, name: str = "pin_contact_force"):
@@ -49,10 +83,11 @@ class PinContactForce(LeafSystem):
         self.set_name(name)
 
     def get_contact_results_input_port(self):
+        """The ``contact_results`` input (abstract ``ContactResults``)."""
         return self._port
 
     def force(self, context: Context) -> np.ndarray:
-        """The net contact force on the body, shape (3,)."""
+        """The net contact force on the body (N, world frame), shape (3,), from ``context``."""
         results: ContactResults = self._port.Eval(context)
         F = np.zeros(3)
         geoms = self._geoms

@@ -1,4 +1,4 @@
-"""PhaseEstimator: online STARHMM phase filtering as a Drake LeafSystem.
+"""PhaseEstimator: online STARHMM phase filtering ([1]_) as a Drake LeafSystem.
 
 Ports (docs/ports.md): inputs ``state`` (ds), ``action`` (da) and, only if the model was fit
 with separate features, ``features`` (df); outputs ``phase.belief`` (K) and
@@ -20,6 +20,11 @@ All mutable state lives in the Context (one discrete-state vector):
 ``[log_belief (K), previous state (ds), previous action (da), previous features (df), started]``.
 A new episode: call ``estimator.reset(context_of_estimator)`` (optionally with a belief), or
 create a fresh context; the next update restarts the filter.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Chapter 4.
 """
 
 from __future__ import annotations
@@ -49,6 +54,44 @@ class PhaseEstimator(LeafSystem):
         the state's first sample is not valid (``models.phase.FIRST_SAMPLE``).
     name : str
         System name.
+
+    Examples
+    --------
+    A two-phase model of a 1-D state that rises, then falls once above 1; the belief after the
+    last update of a sampled episode is the last row of the offline filter:
+
+    >>> import numpy as np
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from pydrake.systems.primitives import TrajectorySource
+    >>> from pydrake.trajectories import PiecewisePolynomial
+    >>> from models.phase import STARHMM
+    >>> from systems.phase import PhaseEstimator
+    >>> rng = np.random.default_rng(0)
+    >>> def episode():
+    ...     s = [0.0]
+    ...     for _ in range(59):
+    ...         s.append(s[-1] + (0.05 if s[-1] < 1.0 else -0.02) + rng.normal(0, 0.005))
+    ...     return np.array(s)[:, None], np.zeros((60, 1))
+    >>> episodes = [episode() for _ in range(4)]
+    >>> model = STARHMM(2, n_restarts=1, max_iter=30, random_state=0).fit(episodes)
+    >>> states, actions = episodes[0]
+    >>> period = 0.01
+    >>> times = period * np.arange(len(states))
+    >>> builder = DiagramBuilder()
+    >>> estimator = builder.AddSystem(PhaseEstimator(model, period))
+    >>> for name, values in (("state", states), ("action", actions)):
+    ...     source = builder.AddSystem(
+    ...         TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, values.T)))
+    ...     builder.Connect(source.get_output_port(), estimator.GetInputPort(name))
+    >>> simulator = Simulator(builder.Build())
+    >>> _ = simulator.AdvanceTo(times[-1] + 0.5 * period)  # the update at times[-1] has run
+    >>> context = estimator.GetMyContextFromRoot(simulator.get_context())
+    >>> belief = estimator.GetOutputPort("phase.belief").Eval(context)
+    >>> bool(np.allclose(belief, model.filter(states, actions)[-1]))
+    True
+    >>> [estimator.get_output_port(i).get_name() for i in range(estimator.num_output_ports())]
+    ['phase.belief', 'phase.most_likely']
     """
 
     def __init__(
@@ -95,6 +138,7 @@ class PhaseEstimator(LeafSystem):
 
     @property
     def n_phases(self) -> int:
+        """Number of phases K (the size of ``phase.belief``)."""
         return self._filter.n_phases
 
     def _check_belief(self, belief: np.ndarray | None) -> np.ndarray:
@@ -107,8 +151,11 @@ class PhaseEstimator(LeafSystem):
             return np.log(b)
 
     def reset(self, context: Context, belief: np.ndarray | None = None) -> None:
-        """Start a new episode in ``context`` (this system's context): the next update keeps
-        ``belief`` (default: the constructor's initial belief) and stores the inputs."""
+        """Start a new episode in ``context`` (this system's context).
+
+        The next update keeps ``belief`` (default: the constructor's initial belief) and stores
+        the inputs, as the first update after context creation does.
+        """
         log_b = self._initial_log_belief if belief is None else self._check_belief(belief)
         x = np.zeros(context.get_discrete_state(self._xd_index).size())
         x[self._slices["log_belief"]] = log_b

@@ -29,14 +29,15 @@ __all__ = ["TactileClassifier"]
 
 
 class TactileClassifier(LeafSystem):
-    """Periodic touch-only material classification (thesis Algorithm 6, 1-NN branch).
+    """Periodic touch-only material classification (the 1-NN branch of Algorithm 6 of [1]_).
 
     Parameters
     ----------
     model : MaterialClassifier or path
         A fitted classifier, or the npz written by ``MaterialClassifier.save``.
     window_size : int
-        N, the length of the ``vibration.window`` input (>= one 50 ms segment at the model's fs).
+        N, the length of the ``vibration.window`` input: at least one segment of the model
+        (``segment_duration * fs`` samples).
     period : float
         Seconds between classifications.
     offset : float
@@ -48,6 +49,39 @@ class TactileClassifier(LeafSystem):
         A window with RMS <= this is silence (no stroke).
     name : str
         System name.
+
+    References
+    ----------
+    .. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact
+       Distributions", PhD thesis, TU Darmstadt, 2015. Chapter 6.
+
+    Examples
+    --------
+    A classifier of two synthetic "materials" (100 Hz and 400 Hz vibrations), fed a constant
+    window of the second:
+
+    >>> import numpy as np
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from pydrake.systems.primitives import ConstantVectorSource
+    >>> from models.tactile import MaterialClassifier
+    >>> from systems.tactile import TactileClassifier
+    >>> fs, rng = 5000.0, np.random.default_rng(0)
+    >>> t = np.arange(1000) / fs
+    >>> strokes = [np.sin(2 * np.pi * f * t) + 0.1 * rng.standard_normal(t.size)
+    ...            for f in (100.0, 400.0) for _ in range(3)]
+    >>> model = MaterialClassifier(fs, method="naive", n_words=4, random_state=0).fit(
+    ...     strokes, [0, 0, 0, 1, 1, 1])
+    >>> builder = DiagramBuilder()
+    >>> classifier = builder.AddSystem(TactileClassifier(model, window_size=250, period=0.05))
+    >>> window = builder.AddSystem(ConstantVectorSource(np.sin(2 * np.pi * 400.0 * t[:250])))
+    >>> builder.Connect(window.get_output_port(), classifier.GetInputPort("vibration.window"))
+    >>> simulator = Simulator(builder.Build())
+    >>> _ = simulator.AdvanceTo(0.01)  # the decision at t = 0 has run
+    >>> context = classifier.GetMyContextFromRoot(simulator.get_context())
+    >>> label = classifier.GetOutputPort("material.label").Eval(context)[0]
+    >>> int(label), classifier.classes.tolist()
+    (1, [0, 1])
     """
 
     def __init__(self, model: MaterialClassifier | str | Path, window_size: int,

@@ -1,10 +1,10 @@
 """The noiseless vibration sensor built from Drake C++ primitives (no Python in the loop).
 
-:class:`systems.tactile.VibrationSensor` runs its filter in a Python discrete update: at
-the plant's 1 kHz (``bimanual_box``) that update costs ~80-110 us per step in a full station
-(Python dispatch, input evaluation, small-array numpy), about a fifth of the step. Without robot or
-sensor noise the sensor is linear and time-invariant, so the same model is one discrete
-``LinearSystem`` whose state is the filter state followed by the window as a shift register:
+:class:`systems.tactile.VibrationSensor` (the sensor of [1]_) runs its filter in a Python
+discrete update, whose dispatch, input evaluation and small-array numpy work are paid at every
+sample (every plant step in ``bimanual_box``). Without robot or sensor noise the sensor is linear
+and time-invariant, so the same model is one discrete ``LinearSystem`` whose state is the filter
+state followed by the window as a shift register:
 
 ``x+ = A_k x + B_k u``, ``b+_i = b_{i+1}`` (``i < N-1``), ``b+_{N-1} = C x + D u = y``,
 
@@ -12,11 +12,16 @@ with ``[A_k, B_k; C, D]`` the matrix of :func:`systems.tactile.discrete_sensor_m
 and ``u = a . F`` (a C++ ``MatrixGain``). The outputs are the last written sample (``y`` of the
 latest update, like ``VibrationSensor``'s ``vibration.signal``) and the window oldest first, so
 both implementations give the same numbers (same matrix, same order of operations up to the
-floating-point summation order of one dense product: ~1e-15 relative).
+floating-point summation order of one dense product).
 
 Only the linear sensing of a fixed axis is supported (``|F|`` is not linear, noise tables are not
 primitives): :func:`make_vibration_sensor` picks this diagram when it applies and the Python
 system otherwise.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
 """
 
 from __future__ import annotations
@@ -102,8 +107,32 @@ def make_linear_vibration_sensor(
     Returns
     -------
     Diagram
-        Input ``pin.contact_force`` (3, N); outputs ``vibration.signal`` (1) and
+        Input ``pin.contact_force`` (3, newtons); outputs ``vibration.signal`` (1) and
         ``vibration.window`` (N samples, oldest first), as ``VibrationSensor``.
+
+    Examples
+    --------
+    The same numbers as the Python ``VibrationSensor`` for a 1 N press held from t = 0:
+
+    >>> import numpy as np
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from pydrake.systems.primitives import ConstantVectorSource
+    >>> from systems.tactile import VibrationSensor, make_linear_vibration_sensor
+    >>> windows = []
+    >>> for make in (make_linear_vibration_sensor, VibrationSensor):
+    ...     builder = DiagramBuilder()
+    ...     sensor = builder.AddSystem(make(5000.0, 0.01))
+    ...     press = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 1.0]))
+    ...     builder.Connect(press.get_output_port(), sensor.GetInputPort("pin.contact_force"))
+    ...     simulator = Simulator(builder.Build())
+    ...     _ = simulator.AdvanceTo(0.01)
+    ...     context = sensor.GetMyContextFromRoot(simulator.get_context())
+    ...     windows.append(sensor.GetOutputPort("vibration.window").Eval(context).copy())
+    >>> sensor.get_name(), windows[0].shape
+    ('vibration_sensor', (50,))
+    >>> bool(np.allclose(windows[0], windows[1], rtol=0, atol=1e-12))
+    True
     """
     rate_hz = float(check_positive(rate_hz, "rate_hz"))
     window_seconds = float(check_positive(window_seconds, "window_seconds"))
@@ -151,7 +180,22 @@ def make_vibration_sensor(
     Without robot noise, sensor noise or ``|F|`` sensing (``axis=None``): the C++ diagram of
     :func:`make_linear_vibration_sensor`; otherwise the Python ``VibrationSensor`` (which also has
     the ``robot.vibration`` input). Both have the input ``pin.contact_force`` and the outputs
-    ``vibration.signal`` and ``vibration.window``.
+    ``vibration.signal`` and ``vibration.window``. The parameters are those of
+    ``VibrationSensor``.
+
+    Returns
+    -------
+    Diagram or VibrationSensor
+
+    Examples
+    --------
+    >>> from systems.tactile import RobotNoise, make_vibration_sensor
+    >>> type(make_vibration_sensor(1000.0)).__name__
+    'Diagram'
+    >>> type(make_vibration_sensor(1000.0, robot_noise=RobotNoise())).__name__
+    'VibrationSensor'
+    >>> type(make_vibration_sensor(1000.0, axis=None)).__name__
+    'VibrationSensor'
     """
     params = params or SensorParameters()
     if robot_noise is None and params.noise_std == 0 and axis is not None:

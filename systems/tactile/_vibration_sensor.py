@@ -1,4 +1,4 @@
-"""The dynamic tactile sensor of seed section 6.4.1: a compliant pin on a microphone membrane.
+"""The dynamic tactile sensor of [1]_: a compliant pin on a microphone membrane.
 
 The real sensor (Kroemer's PA-10 setup) is a compliant plastic pin whose tip strokes the surface;
 its vibrations reach the membrane of a capacitor microphone sampled at 44.1 kHz (an FA-II-like
@@ -30,19 +30,24 @@ Stages (continuous time; default parameters in :class:`SensorParameters`, with j
 The sensing axis ``a`` (world frame; default ``+z``, a vertical pin pressed on a horizontal surface,
 whose membrane senses axial load) projects the 3-D contact force; ``axis=None`` uses ``|F|``.
 
-**Robot vibrations** (:class:`RobotNoise`, needed by issue 6): a motor hum at a fundamental plus
-harmonics and broadband noise, as a force-equivalent added to ``u`` (they reach the sensor through
-the arm, so they pass the same pin/membrane/high-pass chain), plus an optional ``robot.vibration``
-input port for a vibration signal computed elsewhere (e.g. from joint accelerations). All noise is
+**Robot vibrations** (:class:`RobotNoise`): a motor hum at a fundamental plus harmonics and
+broadband noise, as a force-equivalent added to ``u`` (they reach the sensor through the arm, so
+they pass the same pin/membrane/high-pass chain), plus an optional ``robot.vibration`` input port
+for a vibration signal computed elsewhere (e.g. from joint accelerations). All noise is
 deterministic given ``seed``: white sequences are tables drawn once from a seeded
 ``numpy.random.Generator`` at construction and read by the sample counter held in the Context.
 
 At update rates below twice a resonance (e.g. 1 kHz in ``bimanual_box``) the bilinear map compresses
 that resonance towards Nyquist: stable and alias-free, which is what sensing making/breaking contact
 needs. ``oversample`` (default 4) runs the filter at ``oversample x`` the update rate with the
-input held (free at run time: the sub-steps are folded into one matrix at construction); at 10 kHz
-it brings the response at 2.5-3 kHz to within 2 % of the continuous model times the input hold's
-``sinc(f T)`` (single-step Tustin: -40 %).
+input held (free at run time: the sub-steps are folded into one matrix at construction), which
+keeps the response near the membrane resonance close to the continuous model times the input
+hold's ``sinc(f T)``, where a single Tustin step per sample would compress it.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 6.4.1.
 """
 
 from __future__ import annotations
@@ -321,6 +326,30 @@ class VibrationSensor(LeafSystem):
 
     Context state: one discrete group ``[filter state (5), window ring buffer (N), write index,
     sample counter, last signal]``.
+
+    Examples
+    --------
+    The response to a 1 N press held from t = 0, sampled at 5 kHz into a 10 ms window:
+
+    >>> import numpy as np
+    >>> from pydrake.systems.analysis import Simulator
+    >>> from pydrake.systems.framework import DiagramBuilder
+    >>> from pydrake.systems.primitives import ConstantVectorSource
+    >>> from systems.tactile import VibrationSensor, simulate_sensor
+    >>> builder = DiagramBuilder()
+    >>> sensor = builder.AddSystem(VibrationSensor(rate_hz=5000.0, window_seconds=0.01))
+    >>> press = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 1.0]))
+    >>> builder.Connect(press.get_output_port(), sensor.GetInputPort("pin.contact_force"))
+    >>> simulator = Simulator(builder.Build())
+    >>> _ = simulator.AdvanceTo(0.01)
+    >>> window = sensor.GetOutputPort("vibration.window").Eval(
+    ...     sensor.GetMyContextFromRoot(simulator.get_context()))
+    >>> window.shape, sensor.window_size
+    ((50,), 50)
+    >>> print(f"peak {window.max():.2f} N-equivalent at sample {window.argmax()}")
+    peak 1.69 N-equivalent at sample 2
+    >>> bool(np.allclose(window, simulate_sensor(np.ones(50), sensor.period)))
+    True
     """
 
     def __init__(
@@ -398,6 +427,7 @@ class VibrationSensor(LeafSystem):
 
     @property
     def params(self) -> SensorParameters:
+        """The sensor model."""
         return self._params
 
     def _input_force(self, context: Context) -> float:

@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
-from pydrake.systems.analysis import Simulator
+from pydrake.multibody.plant import (
+    ContactModel,
+    DiscreteContactApproximation,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.analysis import Simulator, SimulatorConfig
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.playback import play_through_station
@@ -20,10 +25,52 @@ def test_builtin_scenarios_load():
     names = scenario_names()
     assert {"bimanual_box", "tactile_bench"} <= set(names)
     s = load_scenario("bimanual_box")
-    assert s.time_step == 1e-3 and s.discrete_contact_approximation == "sap"
-    assert s.contact_model == "hydroelastic_with_fallback"
-    assert s.contact_surface_representation == "polygon"
+    plant = s.plant_config
+    assert plant.time_step == 1e-3 and plant.discrete_contact_approximation == "sap"
+    assert plant.contact_model == "hydroelastic_with_fallback"
+    assert plant.contact_surface_representation == "polygon"
+    # the fields the YAML omits keep Drake's defaults
+    drake = MultibodyPlantConfig()
+    assert plant.penetration_allowance == drake.penetration_allowance
+    assert plant.sap_near_rigid_threshold == drake.sap_near_rigid_threshold
+    assert s.simulator_config.integration_scheme == SimulatorConfig().integration_scheme
     assert [a.name for a in s.arms] == ["left_arm", "right_arm"]
+    assert load_scenario("tactile_bench").plant_config.time_step == 2e-4
+
+
+def test_scenario_pickles_and_converts_to_plain_values():
+    """A scenario crosses process boundaries (``multiprocessing``) and serialises to JSON."""
+    import json
+    import pickle
+
+    s = load_scenario("tactile_bench")
+    s.plant_config.penetration_allowance = 2e-3
+    s.simulator_config.target_realtime_rate = 1.0
+    copy = pickle.loads(pickle.dumps(s))
+    assert copy.plant_config.time_step == 2e-4
+    assert copy.plant_config.penetration_allowance == 2e-3
+    assert copy.simulator_config.target_realtime_rate == 1.0
+    assert copy.to_dict() == s.to_dict()
+    plain = json.loads(json.dumps(s.to_dict()))
+    assert plain["plant_config"]["discrete_contact_approximation"] == "sap"
+    assert plain["vibration"]["rate_hz"] == 5000.0
+
+
+def test_station_plant_follows_the_plant_config(tmp_path):
+    """``plant_config`` reaches the plant as Drake's ``AddMultibodyPlant`` applies it."""
+    scenario = load_scenario("bimanual_box")
+    scenario.boxes, scenario.contact_pairs, scenario.vibration = [], [], None
+    scenario.plant_config.time_step = 2e-3
+    scenario.plant_config.contact_model = "point"
+    plant = make_station(scenario).GetSubsystemByName("plant")
+    assert plant.time_step() == 2e-3
+    assert plant.get_contact_model() == ContactModel.kPoint
+    assert plant.get_discrete_contact_approximation() == DiscreteContactApproximation.kSap
+    # a partial plant_config in YAML keeps the scenario defaults of the fields it omits
+    path = tmp_path / "partial.yaml"
+    path.write_text("name: partial\nplant_config: {time_step: 0.002}\ncontact_pairs: []\n")
+    partial = load_scenario(path).plant_config
+    assert partial.time_step == 2e-3 and partial.discrete_contact_approximation == "sap"
 
 
 def test_ports_have_dotted_names_and_sizes(bimanual):
@@ -135,8 +182,19 @@ def test_bad_scenarios_give_clear_errors(tmp_path):
         load_scenario(bad)
     with pytest.raises(ValueError, match="unknown scenario 'nope'"):
         load_scenario("nope")
-    with pytest.raises(ValueError, match="time_step"):
-        load_scenario("bimanual_box", time_step=0.0)
+    with pytest.raises(ValueError, match="plant_config.time_step"):
+        load_scenario("bimanual_box", plant_config=MultibodyPlantConfig(time_step=0.0))
+    with pytest.raises(ValueError, match="unknown Scenario field 'time_step'"):
+        load_scenario("bimanual_box", time_step=1e-3)
+    with pytest.raises(ValueError, match="discrete_contact_approximation"):
+        load_scenario("bimanual_box", plant_config=MultibodyPlantConfig(
+            time_step=1e-3, discrete_contact_approximation="tamsi"))
+    with pytest.raises(ValueError, match="integration_scheme"):
+        load_scenario("bimanual_box",
+                      simulator_config=SimulatorConfig(integration_scheme="no_such_scheme"))
+    bad.write_text("name: x\nplant_config: {time_step: 0.001, bogus_plant_field: 1}\n")
+    with pytest.raises(ValueError, match="bogus_plant_field"):
+        load_scenario(bad)
     s = load_scenario("bimanual_box")
     s.arms[0].arm_model = "missing_arm.sdf"
     with pytest.raises(FileNotFoundError, match="missing_arm.sdf"):

@@ -1,50 +1,26 @@
-"""Issue 6 acceptance, in a diagram: the hand strokes surface lines never used for learning and
-the ``TactileClassifier`` (fed by the station's ``vibration.window``) names the material.
+"""Material classification in a diagram: the hand strokes surface lines never used for learning
+and the ``TactileClassifier`` (fed by the station's ``vibration.window``) names the material.
 
-A small simulated data set (``DATASET``: the small preset's 4 materials and 6 surfaces, 5 lines
-per surface, each stroked ``n_repeats`` = 3 times, strokes of ``STROKE_LENGTH`` = 3 cm as in the
-full set) is built once and cached (``sdf.cache_dir()``, keyed by its config and the bench), a
-uMCA ``MaterialClassifier`` is learned from all its strokes and images and saved; then each
-surface is stroked in a new station diagram on the 4 lines halfway between the learned ones,
-with the robot's vibrations in the loop drawn from the data set's distribution (seed 61, as
-before). The issue's acceptance: the final accumulated label is right for >= 90% of those strokes.
+A small simulated data set (``DATASET``, :func:`diagrams.tactile.heldout_stroke_dataset`: the
+small preset's 4 materials and 6 surfaces, 5 lines per surface, each stroked ``n_repeats`` = 3
+times, strokes of ``STROKE_LENGTH`` = 3 cm as in the full set) is built once and cached
+(``sdf.cache_dir()``, keyed by its config and the bench), a uMCA ``MaterialClassifier`` is learned
+from all its strokes and images and saved; then each surface is stroked in a new station diagram
+on the 4 lines halfway between the learned ones, with the robot's vibrations in the loop drawn
+from the data set's distribution (seed 61). The final accumulated label must be right for at
+least 90% of those strokes.
 
-Why the diagram was below the offline estimate (21/24 = 87.5% against 93% leaving one learned
-line out), measured (``benchmarks/tactile_heldout_diagnosis.py``, results in
-``benchmarks/results/tactile_heldout_diagnosis.md``):
-- the pipeline was not the cause: the word counts the classifier accumulates in the loop are
-  exactly the model's ``word_counts`` of the logged stroke (tested below), except that its
-  windows were one sensor sample late (the sample logged at ``t`` is the sensor's output before
-  its update at ``t``). That shift is a bug (fixed: the first decision is now at
-  ``t2 + window - 1.5 / rate`` and the period defaults to the model's segment hop, 5 ms) but
-  not the cause either: a one-sample shift changes the word of 44-75 of a stroke's 90 segments
-  (the words are that fine-grained), so it gives another sample of the same histogram
-  distribution; it flipped 1 of the 24 decisions.
-- the robot noise in the loop is the data set's (same distribution): the held-out lines stroked
-  through the data set's own pipeline (noise-free rig + offline noise) gave 23/24 with the same
-  model, and over 20 robot-noise draws per held-out stroke its expected accuracy was 94.0-95.0%
-  (3 codebook seeds). The 87.5% was one unlucky draw on a few borderline strokes.
-- the borderline strokes come from the held-out lines' relief: the lines at y = +-10.5 mm run
-  between two rows of the 3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the
-  studs (relief under the pin 11-16 um std against 63-137 um on every learned studs line); the
-  worst of them (studs, y = +10.5 mm) is named right in half of the noise draws.
+The repeats of a learned line share one simulated contact signal and differ by the robot's
+vibrations (a new draw per stroke), so the classifier learns how those vibrations spread a
+line's histograms. The classifier's hyper-parameters (``CLASSIFIER``) were chosen by 5-fold
+cross-validation over the learned lines only (``fold_accuracy``, lines as folds so the repeats
+of a line stay together, 4 codebook seeds), never on the held-out strokes: the grid
+``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components), rule: best mean, ties to
+fewer words then fewer components. The slow test below re-runs the selection.
 
-What changed. The diagnosis (misses depend on the noise draw) motivated more learned data:
-each learned line stroked 3 times (``n_repeats``; the robot's vibrations differ between the
-repeats, the simulated contact is deterministic). Its benefit and every hyper-parameter were
-judged only by 5-fold cross-validation over the learned lines (``fold_accuracy``, lines as
-folds so the repeats of a line stay together, 4 codebook seeds), never on the held-out strokes:
-the grid ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components, the 45 ms overlap
-of the earlier selection), rule: best mean, ties to fewer words then fewer components. Best:
-uMCA, 2 components, 32 words, 98.9% (next: WMCA 4 components 32 words 98.1%, uMCA 2/24 and
-2/48 97.8%); with one stroke per line the best was 96.1% (uMCA 2/24 and 2/32, 6 seeds). The
-slow test below re-runs the selection.
-
-Measured in the diagram with that model: 22 of 24 held-out strokes named right (91.7%; the two
-misses are the between-rows studs lines, one on each studs surface, both named ridges_2mm), so
-the 90% criterion is met. Over 20 noise draws the same model's expected held-out accuracy is
-97.3% (seeds 1, 2: 94.8%, 97.7%); the between-rows line at y = +10.5 mm stays a coin flip
-(the learned lines never run between stud rows).
+The hardest held-out lines are the studs lines at y = +-10.5 mm, which run between two rows of the
+3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the studs; no learned line runs
+between stud rows. ``benchmarks/tactile_heldout_diagnosis.py`` studies these strokes.
 """
 
 import numpy as np
@@ -52,10 +28,10 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from diagrams.tactile import (
-    acceptance_dataset,
     build_dataset,
     dataset_stroke,
     held_out_starts,
+    heldout_stroke_dataset,
     load_tactile_dataset,
     robot_noise,
     run_classified_stroke,
@@ -64,7 +40,7 @@ from diagrams.tactile import (
 )
 from models.tactile import MaterialClassifier, fold_accuracy
 
-DATASET = acceptance_dataset(n_repeats=3)
+DATASET = heldout_stroke_dataset(n_repeats=3)
 STROKE_LENGTH = DATASET.stroke_length
 LINES = held_out_starts(DATASET)  # the 4 lines halfway between the 5 learned ones
 # chosen by 5-fold cross-validation over the learned lines (module docstring; slow test below)
@@ -110,12 +86,8 @@ def test_held_out_lines_never_touch_the_learned_tracks():
         assert np.min(np.abs(ys_learned - y)) == pytest.approx(0.5 * DATASET.region_spacing)
 
 
-def test_acceptance_ninety_percent_of_held_out_strokes(learned, held_out_strokes):
-    """Issue 6: >= 90% of the held-out strokes named right in the diagram. Measured: 22 of 24
-    (91.7%); the two misses are the studs lines at y = +-10.5 mm between two stud rows (one per
-    studs surface), both named ridges_2mm. Over 20 robot-noise draws per held-out stroke (offline,
-    the data set's noise on the noise-free held-out strokes) the same model's expected accuracy
-    is 97.3% (codebook seeds 1 and 2: 94.8%, 97.7%)."""
+def test_ninety_percent_of_held_out_strokes_are_named_right(learned, held_out_strokes):
+    """At least 90% of the held-out strokes are named right in the diagram."""
     _, meta, _, _ = learned
     truth = np.array([s["material"] for s, _, _ in held_out_strokes])
     named = np.array([r.material for _, _, r in held_out_strokes])
