@@ -6,7 +6,7 @@ Usage::
 
 Without ``--data`` it runs on SYNTHETIC stand-in demonstrations (kinematic simulation of
 ``models/phase/_demonstration_data.py``); with ``--data DIR`` it loads the station's
-``*.npz`` demonstrations. Every model gets the same states (14 numbers per step, see
+``*.npz`` demonstrations. Every model gets the same states (16 numbers per step, see
 ``models.phase.STATE_NAMES``) and the same number of phases (5). Ground-truth phases
 are used only to score: per-step accuracy after Hungarian matching (Viterbi and causal
 filter), transition detection delay of the causal filter, held-out log-likelihood, fit time

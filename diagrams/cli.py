@@ -1,10 +1,19 @@
-"""The ``multiphase`` command line: run the demo, simulate a scenario, make demonstrations."""
+"""The ``multiphase`` command line: the learned task system end to end, and its parts.
+
+``multiphase demo`` is the main job: scripted demonstrations (generated once, then cached),
+learning the phase model, the primitive library and the task policies (cached too), then the
+lift task with the box on the left and on the right and the push-left task once, printed and
+recorded as a Meshcat replay. ``learn``, ``run`` and ``evaluate`` are its steps one at a time;
+``teach`` plays one scripted demonstration.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+
+import numpy as np
 
 __all__ = ["main"]
 
@@ -16,7 +25,113 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
+def _meshcat_showing_both_arms():
+    from pydrake.geometry import StartMeshcat
+
+    meshcat = StartMeshcat()
+    # in front of the table, looking back at both arms and the box
+    meshcat.SetCameraPose(np.array([1.9, 0.0, 1.55]), np.array([0.35, 0.0, 0.85]))
+    return meshcat
+
+
+def _write_replay(meshcat, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    print(f"replay written to {path}")
+
+
+def _bundle(args: argparse.Namespace):
+    from diagrams.bimanual import default_bundle_path
+    from models.sequencing import TaskBundle
+
+    path = Path(args.model) if args.model else default_bundle_path()
+    if not path.exists():
+        raise SystemExit(f"error: no learned bundle at {path}: run `make demo` or "
+                         f"`multiphase learn DEMOS --out {path}` first")
+    return TaskBundle.load(path, scenario="bimanual_box")
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
+    from diagrams.bimanual import (
+        TrialConfig,
+        cached_demonstrations,
+        default_bundle_path,
+        learn_from_directory,
+        run_trial,
+    )
+    from models.sequencing import TaskBundle
+
+    demos = cached_demonstrations(args.demonstrations, seed=args.seed)
+    print(f"demonstrations: {demos}")
+    path = default_bundle_path()
+    stamp = path.with_suffix(".source")
+    if path.exists() and stamp.exists() and stamp.read_text() == demos.name:
+        bundle = TaskBundle.load(path, scenario="bimanual_box")
+        print(f"learned bundle (cached): {path}")
+    else:
+        bundle = learn_from_directory(demos)
+        bundle.save(path)
+        stamp.write_text(demos.name)
+        print(f"learned bundle written to {path}")
+    print(bundle.describe())
+    trials = [TrialConfig("lift", box_y=0.08), TrialConfig("lift", box_y=-0.08),
+              TrialConfig("push-left", box_y=-0.05)]
+    ok = True
+    for k, config in enumerate(trials):
+        meshcat = _meshcat_showing_both_arms() if args.record else None
+        result = run_trial(bundle, config, meshcat=meshcat, record=meshcat is not None)
+        print(result.summary())
+        ok &= bool(result.meta["success"])
+        if meshcat is not None:
+            out = Path(args.record)
+            if k:
+                out = out.with_name(f"{out.stem}_{k}_{config.task}{out.suffix}")
+            _write_replay(meshcat, out)
+    return 0 if ok else 1
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from diagrams.bimanual import learn_from_directory
+
+    bundle = learn_from_directory(args.demonstrations, random_state=args.seed)
+    print(bundle.describe())
+    print(f"bundle written to {bundle.save(args.out)}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from diagrams.bimanual import TrialConfig, run_trial
+
+    bundle = _bundle(args)
+    meshcat = _meshcat_showing_both_arms() if args.record else None
+    result = run_trial(bundle, TrialConfig(args.task, box_y=args.box_y), meshcat=meshcat,
+                       record=meshcat is not None)
+    print(result.summary())
+    if meshcat is not None:
+        _write_replay(meshcat, Path(args.record))
+    return 0 if result.meta["success"] else 1
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from diagrams.bimanual import evaluate
+
+    bundle = _bundle(args)
+    results = evaluate(bundle, args.task, trials=args.trials, seed=args.seed)
+    records = [r.record() for r in results]
+    n_ok = sum(r["success"] for r in records)
+    print(f"{args.task}: {n_ok} of {len(records)} trials succeeded")
+    for r in results:
+        print(r.summary())
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(records, indent=1))
+        print(f"trials written to {args.json}")
+    return 0
+
+
+def _cmd_teach(args: argparse.Namespace) -> int:
     from diagrams.bimanual import DemonstrationConfig, run_demonstration
 
     meshcat = None
@@ -84,11 +199,39 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("demo", help="scripted bimanual grasp-and-lift, headless")
+    p = sub.add_parser("demo", help="learn the bimanual task from demonstrations, run both tasks")
+    p.add_argument("--demonstrations", type=int, default=30, help="number of demonstrations")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first demonstration")
+    p.add_argument("--record", metavar="OUT.html", help="write self-contained Meshcat replays")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("learn", help="learn a task bundle from saved demonstrations")
+    p.add_argument("demonstrations", help="directory of demonstration .npz files")
+    p.add_argument("--out", required=True, metavar="BUNDLE.npz")
+    p.add_argument("--seed", type=int, default=0, help="learning seed")
+    p.set_defaults(func=_cmd_learn)
+
+    for name, helptext in (("run", "one closed-loop trial of a task"),
+                           ("evaluate", "trials of a task, boxes left and right")):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("task", choices=["lift", "push-left"])
+        p.add_argument("--model", metavar="BUNDLE.npz",
+                       help="learned bundle (default: the one `make demo` learned)")
+        if name == "run":
+            p.add_argument("--box-y", type=float, default=0.08, help="box start y (m, left +)")
+            p.add_argument("--record", metavar="OUT.html", help="write a Meshcat replay")
+            p.set_defaults(func=_cmd_run)
+        else:
+            p.add_argument("--trials", type=int, default=20)
+            p.add_argument("--seed", type=int, default=0, help="seed of the box positions")
+            p.add_argument("--json", metavar="OUT.json", help="write the trials as JSON")
+            p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("teach", help="one scripted bimanual grasp-and-lift, headless")
     p.add_argument("--seed", type=int, default=0, help="randomisation seed (box pose, timing)")
     p.add_argument("--record", metavar="OUT.html", help="write a self-contained Meshcat replay")
     p.add_argument("--save", metavar="OUT.npz", help="save the logged demonstration")
-    p.set_defaults(func=_cmd_demo)
+    p.set_defaults(func=_cmd_teach)
 
     p = sub.add_parser("simulate", help="simulate a scenario holding its posture")
     p.add_argument("scenario", help="built-in scenario name or YAML path")

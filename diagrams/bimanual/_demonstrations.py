@@ -1,15 +1,23 @@
-"""Scripted demonstrations of the bimanual grasp-and-lift (seed 5.5.2), logged as arrays.
+"""Scripted demonstrations of the bimanual grasp-and-lift of the thesis [1]_, logged as arrays.
 
 A demonstration plays a :mod:`diagrams.bimanual` plan through the ``bimanual_box`` station with a
-randomised box (pose, size, mass), timing and way-point noise, and logs at the control period:
+randomised box (position left or right of the table centre, yaw, size, mass), hand order, push
+distance, timing and way-point noise, and logs at the control period (both palms start in the
+teacher's orientation ``PALM_RPY_DEG``, whatever the scenario says, and the run may replace the
+scenario's contact approximation, see :class:`DemonstrationConfig`):
 
 ``t`` (T,), palm poses ``left_pose`` / ``right_pose`` (T, 7), palm positions relative to the box in
 the box frame ``left_rel`` / ``right_rel`` (T, 3), the commanded palm velocities ``action`` (T, 6),
 ``box_pose`` (T, 7), the contact distributions ``contact.<pair>`` (T, 15), the vibration signal's
 RMS over each log period ``vibration`` (T,) and the signal itself ``vibration_signal`` (Tv,) at
-``meta["vibration_rate"]``, and the
-ground-truth contact ``phase`` (T,) in {0 no contact, 1 left hand, 2 right hand, 3 both hands,
-4 lifted}, derived from which body pairs touch. The phase is for evaluation only.
+``meta["vibration_rate"]``, and the ground-truth contact ``phase`` (T,) in {0 no contact, 1 left
+hand, 2 right hand, 3 both hands, 4 lifted}, derived from which body pairs touch. The phase is for
+evaluation only.
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015. Section 5.5.2.
 """
 
 from __future__ import annotations
@@ -23,7 +31,13 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.bimanual._teacher import PHASE_NAMES, TeacherConfig, plan_grasp_and_lift
+from diagrams.bimanual._teacher import (
+    PALM_RPY_DEG,
+    PHASE_NAMES,
+    SEGMENT_NAMES,
+    TeacherConfig,
+    plan_grasp_and_lift,
+)
 from diagrams.playback import play_through_station
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
@@ -35,6 +49,7 @@ __all__ = [
     "CONTACT_PAIRS",
     "Demonstration",
     "DemonstrationConfig",
+    "demonstration_scenario",
     "generate_demonstrations",
     "ground_truth_phase",
     "run_demonstration",
@@ -47,20 +62,51 @@ _SCHEMA = 1
 
 @dc.dataclass
 class DemonstrationConfig:
-    """Randomisation of one demonstration (metres, kilograms, degrees)."""
+    """Randomisation of one demonstration; every range is sampled uniformly.
+
+    Attributes
+    ----------
+    seed : int
+        Seeds the demonstration's ``numpy.random.Generator`` (box, teacher).
+    scenario : str
+        Scenario name or path (:func:`diagrams.scenario.load_scenario`).
+    box_x : (float, float)
+        Box centre x range (world, m).
+    box_abs_y : (float, float)
+        Range of the box centre's distance from the table centre line y = 0 (m); the side (left
+        +y or right -y) is drawn with probability 0.5.
+    box_yaw_deg : (float, float)
+        Box yaw range (deg).
+    box_size_x, box_size_y, box_size_z : (float, float)
+        Box extent ranges (m); ``box_size_y`` is the width between the grasped faces.
+    box_mass : (float, float)
+        Box mass range (kg).
+    teacher : TeacherConfig
+        The teacher's plan settings (hand order, push, depths, timing).
+    contact_on_force, contact_off_force : float
+        A pair starts touching above ``contact_on_force`` and stops below ``contact_off_force``
+        (N; hysteresis against stick-slip) in the ground-truth phase.
+    contact_approximation : str
+        Drake's discrete contact approximation for the run (``"sap"``, ``"lagged"`` or
+        ``"similar"``; it replaces the scenario's ``plant_config`` entry, empty keeps it).
+        ``"lagged"``: the convex SAP and similar approximations add a "gliding" normal velocity
+        to sliding contact (Drake's ``DiscreteContactApproximation`` notes), which makes a box
+        pushed across the table hop and lose its table contact over much of the push.
+    """
 
     seed: int = 0
     scenario: str = "bimanual_box"
     box_x: tuple[float, float] = (0.57, 0.63)
-    box_y: tuple[float, float] = (-0.06, 0.06)
-    box_yaw_deg: tuple[float, float] = (-8.0, 8.0)
+    box_abs_y: tuple[float, float] = (0.03, 0.12)
+    box_yaw_deg: tuple[float, float] = (-5.0, 5.0)
     box_size_x: tuple[float, float] = (0.16, 0.22)
-    box_size_y: tuple[float, float] = (0.26, 0.32)
+    box_size_y: tuple[float, float] = (0.28, 0.30)
     box_size_z: tuple[float, float] = (0.12, 0.16)
     box_mass: tuple[float, float] = (0.5, 1.5)
     teacher: TeacherConfig = dc.field(default_factory=TeacherConfig)
-    contact_on_force: float = ON_FORCE  # N: a pair starts touching above it ...
-    contact_off_force: float = OFF_FORCE  # N: ... and stops below it (hysteresis, stick-slip)
+    contact_on_force: float = ON_FORCE
+    contact_off_force: float = OFF_FORCE
+    contact_approximation: str = "lagged"
 
 
 @dc.dataclass
@@ -79,10 +125,14 @@ class Demonstration:
         return z - z[0]
 
     def succeeded(self, min_lift: float = 0.08, hold: float = 1.0) -> bool:
-        """Whether the box stayed >= ``min_lift`` above its start for the last ``hold`` s."""
+        """Whether the box stayed >= ``min_lift`` above its start for the last ``hold`` s of the
+        teacher's hold segment (the end of the demonstration when it ends holding)."""
         t = self.arrays["t"]
-        last = t >= t[-1] - hold
-        return bool(np.all(self.lift_height()[last] >= min_lift))
+        knots = self.meta.get("segment_times")
+        end = float(knots[SEGMENT_NAMES.index("hold") + 1]) if knots is not None and len(
+            knots) > SEGMENT_NAMES.index("hold") + 1 else float(t[-1])
+        window = (t >= end - hold) & (t <= end)
+        return bool(np.any(window) and np.all(self.lift_height()[window] >= min_lift))
 
     def table_penetration(self) -> float:
         """Deepest box corner below the table top over the run (m, >= 0)."""
@@ -94,7 +144,11 @@ class Demonstration:
         names = " -> ".join(PHASE_NAMES[p] for p in order)
         return (
             f"demonstration seed {self.meta['seed']}: first hand {self.meta['first_hand']}, "
-            f"box mass {self.meta['box_mass']:.2f} kg\n"
+            f"box mass {self.meta['box_mass']:.2f} kg at y = {self.meta['box_xyz'][1]:+.3f} m\n"
+            f"  push {100 * self.meta['push_distance']:.1f} cm planned, "
+            f"{100 * self.meta['box_displacement']:.1f} cm achieved, "
+            f"{self.meta['push_force']:.1f} N, box tilt <= {self.meta['push_max_tilt_deg']:.2f} "
+            f"deg, rise <= {1000 * self.meta['push_max_rise']:.1f} mm\n"
             f"  phases seen: {names}\n"
             f"  box lifted {100 * self.lift_height()[-1]:.1f} cm (held: {self.succeeded()}), "
             f"max table penetration {1000 * self.table_penetration():.2f} mm, "
@@ -149,8 +203,35 @@ def ground_truth_phase(
     return np.where((phase == 3) & ~tt, 4, phase).astype(np.int64)
 
 
-def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) -> Scenario:
+def demonstration_scenario(config: DemonstrationConfig | None = None) -> Scenario:
+    """The scenario the demonstrations run in, before the box is randomised.
+
+    ``config.scenario`` loaded, both arms' ``initial_hand_rpy_deg`` set to the teacher's palm
+    orientation ``PALM_RPY_DEG`` (so a plan starts without a wrist turn) and, unless
+    ``config.contact_approximation`` is empty, the plant's discrete contact approximation
+    replaced. A run that reproduces the demonstrations (e.g. learned primitives) should start
+    from the same scenario.
+
+    Parameters
+    ----------
+    config : DemonstrationConfig, optional
+        Only ``scenario`` and ``contact_approximation`` are read.
+
+    Returns
+    -------
+    Scenario
+    """
+    config = config or DemonstrationConfig()
     scenario = load_scenario(config.scenario)
+    for arm in scenario.arms:
+        arm.initial_hand_rpy_deg = list(PALM_RPY_DEG)
+    if config.contact_approximation:
+        scenario.plant_config.discrete_contact_approximation = config.contact_approximation
+    return scenario.validate()
+
+
+def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) -> Scenario:
+    scenario = demonstration_scenario(config)
     box = scenario.boxes[0]
     size = [
         rng.uniform(*config.box_size_x),
@@ -160,7 +241,9 @@ def _randomised_scenario(config: DemonstrationConfig, rng: np.random.Generator) 
     table_z = scenario.table.top_xyz[2] if scenario.table else 0.0
     box.size = size
     box.mass = float(rng.uniform(*config.box_mass))
-    box.xyz = [rng.uniform(*config.box_x), rng.uniform(*config.box_y), table_z + 0.5 * size[2]]
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    y = side * rng.uniform(*config.box_abs_y)
+    box.xyz = [rng.uniform(*config.box_x), y, table_z + 0.5 * size[2]]
     box.yaw_deg = float(rng.uniform(*config.box_yaw_deg))
     return scenario
 
@@ -170,6 +253,33 @@ def _box_corners_min_z(box_pose: np.ndarray, R_WB: np.ndarray, size: np.ndarray)
     signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
     corners = 0.5 * signs * size  # (8, 3)
     return box_pose[:, 2] + (R_WB[:, 2, :] @ corners.T).min(axis=1)
+
+
+def _push_summary(arrays: dict[str, np.ndarray], plan, R_WB: np.ndarray) -> dict[str, float]:
+    """What the first hand's push did (metadata of :func:`run_demonstration`).
+
+    ``push_distance`` the planned box displacement (m); ``box_displacement`` the achieved one
+    along the push direction at the end of the push segment (m); ``push_force`` the first hand's
+    mean normal force over the push segment (N); over everything before the squeeze, the box's
+    largest tilt from upright ``push_max_tilt_deg`` (deg) and rise above its start
+    ``push_max_rise`` (m).
+    """
+    t, box = arrays["t"], arrays["box_pose"]
+    knots = plan.segment_times  # pre-approach, first hand, push, second hand, squeeze, ...
+    k_push = (t >= knots[2]) & (t < knots[3])
+    end = int(np.clip(np.searchsorted(t, knots[3]), 0, len(t) - 1))
+    before = t < knots[4]
+    pair = f"contact.{plan.first_hand}_hand.box"
+    force = np.where(arrays[pair][:, 0] > 0, arrays[pair][:, 1], 0.0)
+    tilt = np.degrees(np.arccos(np.clip(R_WB[:, 2, 2], -1.0, 1.0)))
+    return {
+        "push_distance": float(plan.push_distance),
+        "push_direction": list(map(float, plan.push_direction)),
+        "box_displacement": float((box[end, :3] - box[0, :3]) @ plan.push_direction),
+        "push_force": float(force[k_push].mean()) if k_push.any() else 0.0,
+        "push_max_tilt_deg": float(tilt[before].max()),
+        "push_max_rise": float((box[before, 2] - box[0, 2]).max()),
+    }
 
 
 def run_demonstration(
@@ -271,8 +381,10 @@ def run_demonstration(
         config.contact_off_force,
     )
     table_z = scenario.table.top_xyz[2]
-    lowest = _box_corners_min_z(box_pose, quat_to_matrix(box_pose[:, 3:]), np.array(box_cfg.size))
+    R_WB = quat_to_matrix(box_pose[:, 3:])
+    lowest = _box_corners_min_z(box_pose, R_WB, np.array(box_cfg.size))
     penetration = max(0.0, float(table_z - lowest.min()))
+    push = _push_summary(arrays, plan, R_WB)
     meta = {
         "seed": config.seed,
         "first_hand": plan.first_hand,
@@ -284,6 +396,7 @@ def run_demonstration(
         "control_period": period,
         "vibration_rate": float(scenario.vibration.rate_hz) if has_vibration else 0.0,
         "max_table_penetration": penetration,
+        **push,
         "real_time_factor": float(plan.t[-1] / wall),
         "cpu_real_time_factor": float(plan.t[-1] / cpu),
         "phase_names": list(PHASE_NAMES),
@@ -291,24 +404,48 @@ def run_demonstration(
     return Demonstration(arrays, meta)
 
 
-def _run_and_save(args: tuple[int, str]) -> str:
-    seed, out = args
-    demo = run_demonstration(DemonstrationConfig(seed=seed))
+def _run_and_save(args: tuple[int, str, DemonstrationConfig]) -> str:
+    seed, out, config = args
+    demo = run_demonstration(dc.replace(config, seed=seed))
     return str(demo.save(Path(out) / f"demo_{seed:04d}.npz"))
 
 
 def generate_demonstrations(
-    out: str | Path, n: int = 30, seed: int = 0, processes: int = 2
+    out: str | Path, n: int = 30, seed: int = 0, processes: int = 2,
+    config: DemonstrationConfig | None = None,
 ) -> list[Path]:
-    """Run ``n`` demonstrations (seeds ``seed`` to ``seed + n - 1``) in parallel into ``out``."""
+    """Run ``n`` demonstrations in parallel and save them into ``out``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Directory (created); demonstration ``s`` is written as ``demo_<s:04d>.npz``
+        (:meth:`Demonstration.save`, read back with :meth:`Demonstration.load` or
+        :func:`models.phase.load_demonstrations`).
+    n : int
+        Number of demonstrations: seeds ``seed`` to ``seed + n - 1``.
+    seed : int
+        The first seed.
+    processes : int
+        Worker processes.
+    config : DemonstrationConfig, optional
+        The randomisation of every run (its ``seed`` is replaced); default
+        ``DemonstrationConfig()``.
+
+    Returns
+    -------
+    list of Path
+        The written files, in seed order.
+    """
     from multiprocessing import get_context
 
     from tqdm import tqdm
 
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
+    config = config or DemonstrationConfig()
     Path(out).mkdir(parents=True, exist_ok=True)
-    jobs = [(seed + i, str(out)) for i in range(n)]
+    jobs = [(seed + i, str(out), config) for i in range(n)]
     with get_context("spawn").Pool(processes) as pool:
         paths = list(tqdm(pool.imap(_run_and_save, jobs), total=n, desc="demonstrations"))
     return [Path(p) for p in paths]

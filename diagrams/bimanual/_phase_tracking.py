@@ -40,7 +40,7 @@ def add_phase_estimation(
         box-table contact pairs and a vibration sensor).
     station : Diagram
     model : STARHMM
-        Fitted on :func:`models.phase.demonstration_sequence` states (14) and actions (6).
+        Fitted on :func:`models.phase.demonstration_sequence` states (16) and actions (6).
     period : float
         Control period (s): the demonstrations' sampling period.
     vibration_rate : float
@@ -77,7 +77,7 @@ def run_tracked_demonstration(
 
     Returns the demonstration with three more logged arrays (control-period samples, the same
     times as ``t``): ``phase.action`` (T, 6) the estimator's action input, ``phase.state``
-    (T, 14) the online state, ``phase.belief`` (T, K) and
+    (T, 16) the online state, ``phase.belief`` (T, K) and
     ``phase.most_likely`` (T,). A periodic log at ``t_k`` sees the estimator before its update
     at ``t_k``: row ``k + 1`` of the beliefs is the filter's estimate for sample ``k``.
     """

@@ -6,7 +6,9 @@ name: bimanual_box
 # simulator_config, Drake's SimulatorConfig, is Drake's default)
 plant_config:
   time_step: 0.001
-  discrete_contact_approximation: sap
+  # lagged: SAP's and "similar"'s convex approximations add a gliding normal velocity to
+  # sliding contact, which makes a box pushed across the table hop off it
+  discrete_contact_approximation: lagged
   contact_model: hydroelastic_with_fallback
   contact_surface_representation: polygon
 control_period: 0.01
@@ -24,7 +26,8 @@ arms:
     base_xyz: [0.0, -0.32, 0.75]
     base_rpy_deg: [0.0, 0.0, 0.0]
     initial_hand_xyz: [0.6, -0.32, 1.0]
-    initial_hand_rpy_deg: [180.0, 0.0, 0.0]
+    # the same palm orientation as the left hand: [180, 0, 0] puts the last joint at its limit
+    initial_hand_rpy_deg: [0.0, 180.0, 0.0]
     joint_seed: [0.0, 0.7, 0.0, -1.3, 0.0, 1.1, 0.0]
     initial_grip: 0.0
 table:

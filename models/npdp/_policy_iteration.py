@@ -71,8 +71,12 @@ class NPDPPolicyIteration:
     theta_ : ndarray, shape (n,)
         NPDP value weights of the final policy.
     q_values_ : ndarray, shape (n, A)
-        ``r(s_i, a) + gamma E[V(s')]`` under the final value function.
+        ``r(s_i, a) + gamma E[V(s')]`` under the final value function (-inf where
+        ``action_mask_`` forbids the action).
     rewards_ : ndarray, shape (n, A)
+        Expected immediate rewards (0 where the action is masked).
+    action_mask_ : ndarray of bool, shape (n, A)
+        The actions allowed at each prototype.
     terminal_actions_ : ndarray of int
     bandwidth_ : ndarray, shape (d_continuous,)
         Kernel standard deviations of the continuous dimensions.
@@ -121,32 +125,46 @@ class NPDPPolicyIteration:
             raise ValueError(f"{what}: action index {a} out of range [0, {len(names)})")
         return int(a)
 
-    def _draw(self, sampler: Sampler, reward: Reward, protos: np.ndarray, n_actions: int,
-              terminal: set[int], rng: np.random.Generator):
+    def _draw(self, sampler: Sampler, reward: Reward | None, protos: np.ndarray,
+              n_actions: int, terminal: set[int], mask: np.ndarray, rng: np.random.Generator):
         n, d = protos.shape
         m = int(self.n_samples)
-        samples = np.empty((n_actions, n, m, d))
-        done = np.zeros((n_actions, n, m), dtype=bool)
-        rewards = np.empty((n, n_actions))
+        samples = np.repeat(protos[None, :, None, :], n_actions, axis=0).repeat(m, axis=2)
+        done = np.ones((n_actions, n, m), dtype=bool)  # a masked action is never taken
+        rewards = np.zeros((n, n_actions))
         for a in range(n_actions):
-            for i in range(n):
+            for i in np.flatnonzero(mask[:, a]):
                 out = sampler(protos[i].copy(), a, rng)
+                sample_rewards = None
+                dn = np.zeros(m, dtype=bool)
                 if isinstance(out, tuple):
-                    out, dn = out
+                    if len(out) == 3:
+                        out, dn, sample_rewards = out
+                    elif len(out) == 2:
+                        out, dn = out
+                    else:
+                        raise ValueError(f"sampler(state {i}, action {a}) must return samples, "
+                                         f"(samples, done) or (samples, done, rewards)")
                     dn = check_array(dn, "sampler done flags", shape=(m,), dtype=bool)
-                    done[a, i] = dn
+                done[a, i] = dn | (a in terminal)
                 samples[a, i] = check_array(out, f"sampler(state {i}, action {a})",
                                             shape=(m, d))
-                rew = check_array(reward(protos[i].copy(), a), f"reward(state {i}, action {a})",
-                                  ndim=0)
+                if sample_rewards is not None:
+                    rew = check_array(sample_rewards, f"sampler(state {i}, action {a}) rewards",
+                                      shape=(m,)).mean()
+                elif reward is None:
+                    raise ValueError("reward is None, so the sampler must return "
+                                     "(samples, done, rewards)")
+                else:
+                    rew = check_array(reward(protos[i].copy(), a),
+                                      f"reward(state {i}, action {a})", ndim=0)
                 rewards[i, a] = float(rew)
-            if a in terminal:
-                done[a] = True
         return samples, done, rewards
 
     def fit(self, prototype_states: np.ndarray, actions: int | Sequence[str], sampler: Sampler,
-            reward: Reward, *, terminal_actions: Sequence[int | str] = (),
-            initial_policy: np.ndarray | None = None) -> NPDPPolicyIteration:
+            reward: Reward | None = None, *, terminal_actions: Sequence[int | str] = (),
+            initial_policy: np.ndarray | None = None,
+            action_mask: np.ndarray | None = None) -> NPDPPolicyIteration:
         """Run policy iteration.
 
         Parameters
@@ -156,15 +174,21 @@ class NPDPPolicyIteration:
         actions : int or sequence of str
             Number of actions, or their names (e.g. primitive names). Actions are passed to
             ``sampler`` and ``reward`` as integer indices.
-        sampler : callable ``(state (d,), action int, rng) -> (m, d)`` or ``((m, d), (m,) bool)``
-            Next-state samples after executing the action from the state, with ``m =
-            n_samples``; the optional boolean array marks samples that ended the trial.
-        reward : callable ``(state (d,), action int) -> float``
-            Expected immediate reward of executing the action.
+        sampler : callable ``(state (d,), action int, rng) -> samples``
+            Next-state samples after executing the action from the state: an array (m, d) with
+            ``m = n_samples``, or ``(samples, done)`` with a boolean (m,) array marking the
+            samples that ended the trial, or ``(samples, done, rewards)`` with each sample's
+            reward (m,) (their mean is the expected reward; ``reward`` is then not needed).
+        reward : callable ``(state (d,), action int) -> float``, optional
+            Expected immediate reward of executing the action; required unless the sampler
+            returns per-sample rewards.
         terminal_actions : sequence of int or str
             Actions that always end the trial (absorbing state).
         initial_policy : array_like of int, shape (n,), optional
             Default: greedy on the immediate reward.
+        action_mask : array_like of bool, shape (n, A), optional
+            Which actions can be executed at each prototype (default: all). A masked action is
+            never sampled nor chosen; every prototype needs at least one allowed action.
 
         Returns
         -------
@@ -189,22 +213,32 @@ class NPDPPolicyIteration:
             if np.any((pol < 0) | (pol >= n_act)):
                 raise ValueError(f"initial_policy entries must be in [0, {n_act})")
             pol = pol.copy()
+        if action_mask is None:
+            mask = np.ones((n, n_act), dtype=bool)
+        else:
+            mask = check_array(action_mask, "action_mask", shape=(n, n_act), dtype=bool)
+            if not mask.any(axis=1).all():
+                bad = np.flatnonzero(~mask.any(axis=1))[:5].tolist()
+                raise ValueError(f"action_mask allows no action at prototypes {bad}")
+            if initial_policy is not None and not mask[np.arange(n), pol].all():
+                raise ValueError("initial_policy picks actions that action_mask forbids")
         rng = check_rng(self.random_state)
-        samples, done, rewards = self._draw(sampler, reward, protos, n_act, term, rng)
+        samples, done, rewards = self._draw(sampler, reward, protos, n_act, term, mask, rng)
         W = []
         for a in range(n_act):
             model = NPDP(self.bandwidth, self.gamma, discrete_dims=self.discrete_dims,
                          unmatched=self.unmatched, solver="dense")
             W.append(model.fit(protos, rewards[:, a], samples[a], terminal=done[a]).P_)
         W = np.stack(W)  # (A, n, n)
-        pol = np.argmax(rewards, axis=1) if initial_policy is None else pol
+        blocked = np.where(mask, 0.0, -np.inf)
+        pol = np.argmax(rewards + blocked, axis=1) if initial_policy is None else pol
         g = float(self.gamma)
         history = []
         converged = False
         rows = np.arange(n)
         for _it in range(int(self.max_iter)):
             theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
-            q = rewards + g * np.einsum("anj,j->na", W, theta)
+            q = rewards + g * np.einsum("anj,j->na", W, theta) + blocked
             best = q.max(axis=1)
             tol = 1e-9 * max(1.0, float(np.abs(best).max()))
             keep = q[rows, pol] >= best - tol
@@ -216,7 +250,7 @@ class NPDPPolicyIteration:
             pol = new
         if not converged:  # evaluate the last improved policy
             theta, _ = solve_theta(W[pol, rows, :], rewards[rows, pol], g)
-            q = rewards + g * np.einsum("anj,j->na", W, theta)
+            q = rewards + g * np.einsum("anj,j->na", W, theta) + blocked
         self.prototypes_ = protos
         self.action_names_ = names
         self.terminal_actions_ = np.array(sorted(term), dtype=int)
@@ -224,6 +258,7 @@ class NPDPPolicyIteration:
         self.theta_ = theta
         self.q_values_ = q
         self.rewards_ = rewards
+        self.action_mask_ = mask
         self.next_state_samples_ = samples
         self.transition_matrices_ = W
         self.n_iter_ = len(history)

@@ -119,6 +119,8 @@ def fit_weighted(
     x: np.ndarray, y: np.ndarray, weights: np.ndarray, reg: float,
     level_rows: np.ndarray | None = None,
     level_variance: float | None = None,
+    prior: np.ndarray | None = None,
+    prior_reg: float | np.ndarray = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Weighted least squares per phase and the weighted residual covariance.
 
@@ -139,6 +141,15 @@ def fit_weighted(
     level_variance : float, optional
         A fixed noise variance of the ``level_rows`` outputs, uncorrelated with the others
         (their covariance rows and columns are replaced); None: estimated like the others.
+    prior : ndarray, shape (ds, D), optional
+        Dynamics the ridge ``prior_reg`` pulls ``Theta_k`` towards (e.g. persistence: each
+        regressed state column predicts itself); default zeros.
+    prior_reg : float or ndarray, shape (D,)
+        Scale-free ridge: regressor d is penalised by ``prior_reg[d]`` times its weighted
+        scatter ``[X' W X]_dd`` (a float: the same for every regressor but the bias, the last
+        one, which is never penalised). It keeps couplings the data hardly
+        determine (a column that barely varies within a phase) at the prior instead of at
+        whatever fits the noise, so that rollouts of the model stay near the data.
 
     Returns
     -------
@@ -157,8 +168,16 @@ def fit_weighted(
     for k in range(n_phases):  # BLAS products, one per phase
         xw = x * weights[:, k : k + 1]
         gram = xw.T @ x
+        rhs = xw.T @ y
+        strength = np.broadcast_to(np.asarray(prior_reg, float), (dim,))
+        if np.any(strength > 0.0):
+            penalty = strength * np.diag(gram)
+            penalty[-1] = 0.0
+            gram += np.diag(penalty)
+            if prior is not None:
+                rhs += penalty[:, None] * prior.T
         gram += 1e-9 * (np.trace(gram) / dim + 1.0) * np.eye(dim)
-        theta[k] = np.linalg.solve(gram, xw.T @ y).T
+        theta[k] = np.linalg.solve(gram, rhs).T
         if level_rows is not None and len(level_rows):
             theta[k, level_rows] = 0.0
             theta[k, level_rows, -1] = (

@@ -11,13 +11,15 @@ grasp-and-lift in the Drake station). Each is one ``.npz`` with the arrays
   step t -> t+1);
 - ``contact.left_hand.box``, ``contact.right_hand.box``, ``contact.box.table`` (T, 15):
   contact distributions ``[active, normal_force_N, area_m2, mean (3), cov (9)]``;
-- ``vibration (T,)``, ``box_pose (T, 7)``;
+- ``vibration (T,)``; ``box_pose (T, 7)``: the box pose in the world ``[x y z qw qx qy qz]``
+  (the state's box height and world position ``box_x``, ``box_y`` come from it);
 - ``phase (T,)`` in {0 no contact, 1 left hand, 2 right hand, 3 both, 4 lifted}: ground
   truth, used only to score.
 
 :func:`make_synthetic_demonstrations` writes the same layout from a simple KINEMATIC
 SIMULATION (no physics engine; labelled ``synthetic`` in every result): two hands approach a
-box on a table in random order, the first pushes it, the second closes the grasp, both lift.
+box standing left or right of the table centre in random order (independent of the box's side),
+the first pushes it sideways towards the other hand, the second closes the grasp, both lift.
 Contact features switch on at contact, forces follow the commanded squeeze, vibration bursts at
 impacts and while sliding.
 """
@@ -101,13 +103,14 @@ def _contact_vector(active: bool, force: float, mean: np.ndarray, spread: np.nda
 
 def _one_synthetic(rng: np.random.Generator, n_steps: int, dt: float) -> dict[str, np.ndarray]:
     half = np.array([rng.uniform(0.05, 0.07), rng.uniform(0.08, 0.12), 0.06])  # box half-sizes
-    box = np.array([rng.uniform(0.45, 0.6), rng.uniform(-0.15, 0.15), half[2]])
+    side_y = 1.0 if rng.random() < 0.5 else -1.0  # the box left or right of the table centre
+    box = np.array([rng.uniform(0.45, 0.6), side_y * rng.uniform(0.03, 0.12), half[2]])
     mass = rng.uniform(0.5, 2.0)
     side = {"left": 1.0, "right": -1.0}
     hands = {h: box + np.array([rng.uniform(-0.02, 0.02), s * (half[1] + rng.uniform(0.12, 0.25)),
                                 rng.uniform(0.02, 0.1)]) for h, s in side.items()}
     order = ["left", "right"] if rng.random() < 0.5 else ["right", "left"]
-    push = rng.uniform(0.02, 0.05)  # how far the first hand pushes the box
+    push = rng.uniform(0.02, 0.06)  # how far the first hand pushes the box
     squeeze_time = rng.uniform(0.5, 1.0)
     speed, squeeze, grip_force = rng.uniform(0.1, 0.16), rng.uniform(6.0, 12.0), 0.0
     contact = {"left": False, "right": False}

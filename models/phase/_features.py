@@ -1,17 +1,24 @@
 """The phase model's state vector for the bimanual grasp-and-lift: one definition for the logged
 demonstrations (offline, batched) and the running station (online, one step at a time).
 
-Each step's state has 14 numbers (``STATE_NAMES``):
+Each step's state has 16 numbers (``STATE_NAMES``):
 
-- the palms' positions relative to the box, in the box frame (m), left then right (6);
-- per contact pair (left hand-box, right hand-box, box-table; ``docs/ports.md`` 15-vectors): a
-  contact flag, the causal force hysteresis of :func:`contact_flag` (touching from above
-  ``ON_FORCE`` = 0.5 N until below ``OFF_FORCE`` = 0.05 N, the thresholds of the ground-truth
-  phases; the raw ``active`` entry stays on while a compliant contact unloads, so it lags the
-  lift-off by 40-70 ms) and the normal force in units of ``FORCE_SCALE`` = 10 N (6);
-- the box height above its height at the first sample (m);
-- a vibration energy: the squared vibration RMS over the last control period, low-passed by a
-  one-pole filter ``e_t = 0.75 e_{t-1} + 0.25 rms_t^2`` (time constant ~ 4 samples).
+- columns 0-5: the palms' positions relative to the box, in the box frame (m), left then right;
+- columns 6-11, per contact pair (left hand-box, right hand-box, box-table; ``docs/ports.md``
+  15-vectors): a contact flag, the causal force hysteresis of :func:`contact_flag` (touching
+  from above ``ON_FORCE`` = 0.5 N until below ``OFF_FORCE`` = 0.05 N, the thresholds of the
+  ground-truth phases; the raw ``active`` entry stays on while a compliant contact unloads, so
+  it lags the lift-off), and the normal force in units of ``FORCE_SCALE`` = 10 N;
+- column 12: the box height above its height at the first sample (m);
+- column 13: a vibration energy, the squared vibration RMS over the last control period,
+  low-passed by a one-pole filter ``e_t = 0.75 e_{t-1} + 0.25 rms_t^2`` (time constant ~ 4
+  samples);
+- columns 14-15: the box centre's world position ``box_x``, ``box_y`` (m), auto-regressed like
+  the other continuous columns but left out of the transition features (where the table is
+  should not decide when a phase ends).
+
+``PLANNING_COLUMNS`` picks the planner's kernel features (box_x, box_y, box_height, left_rel xyz,
+right_rel xyz: 9 numbers) from a state.
 
 The actions are the commanded palm velocities (m/s, left then right, 6).
 
@@ -51,6 +58,7 @@ __all__ = [
     "demonstration_sequence",
     "transition_features",
     "TRANSITION_COLUMNS",
+    "PLANNING_COLUMNS",
     "LEVEL_VARIANCE",
     "phase_model_params",
 ]
@@ -60,7 +68,7 @@ PHASE_NAMES = ("no contact", "left hand", "right hand", "both hands", "lifted")
 STATE_NAMES = (
     "left_rel_x", "left_rel_y", "left_rel_z", "right_rel_x", "right_rel_y", "right_rel_z",
     "left_active", "left_force", "right_active", "right_force", "table_active", "table_force",
-    "box_height", "vibration_energy",
+    "box_height", "vibration_energy", "box_x", "box_y",
 )
 CONTACT_COLUMNS = (6, 8, 10)
 # autoregressive inputs: everything but the step-like contact flags (see STARHMM's
@@ -115,9 +123,9 @@ def vibration_energy(rms: np.ndarray, initial: float = 0.0) -> np.ndarray:
 
 def phase_states(
     left_rel: np.ndarray, right_rel: np.ndarray, contacts: list[np.ndarray],
-    box_height: np.ndarray, energy: np.ndarray, hysteresis: bool = True,
+    box_height: np.ndarray, energy: np.ndarray, box_xy: np.ndarray, hysteresis: bool = True,
 ) -> np.ndarray:
-    """Stack the state vectors (T, 14) from their parts.
+    """Stack the state vectors (T, 16) from their parts (columns: ``STATE_NAMES``).
 
     Parameters
     ----------
@@ -129,58 +137,85 @@ def phase_states(
         Box height above its start (m).
     energy : ndarray, shape (T,)
         Vibration energy (:func:`vibration_energy`).
+    box_xy : ndarray, shape (T, 2)
+        Box centre position x, y in the world (m).
     hysteresis : bool
         Flags from :func:`contact_flag` (default) instead of the raw ``active`` entries.
+
+    Returns
+    -------
+    ndarray, shape (T, 16)
+
+    Raises
+    ------
+    ValueError
+        ``contacts`` is not 3 arrays of shape (T, 15), or ``box_xy`` is not (T, 2).
     """
     if len(contacts) != 3:
         raise ValueError(f"contacts must hold 3 (T, 15) arrays, got {len(contacts)}")
+    box_xy = check_array(box_xy, "box_xy", ndim=2)
+    if box_xy.shape[1] != 2:
+        raise ValueError(f"box_xy must have shape (T, 2), got {box_xy.shape}")
     cols = []
     for c in contacts:
         c = check_array(c, "contacts[i]", ndim=2)
         if c.shape[1] != 15:
             raise ValueError(f"contacts[i] must have shape (T, 15), got {c.shape}")
         cols += [contact_flag(c) if hysteresis else c[:, 0], c[:, 1] / FORCE_SCALE]
-    return np.column_stack([left_rel, right_rel, *cols, box_height, energy])
+    return np.column_stack([left_rel, right_rel, *cols, box_height, energy, box_xy])
 
 
 def demonstration_sequence(
     demo: dict[str, np.ndarray], hysteresis: bool = True, start: int = FIRST_SAMPLE
 ) -> tuple[np.ndarray, np.ndarray]:
-    """States (T - start, 14) and actions (T - start, 6) of one logged demonstration.
+    """States (T - start, 16) and actions (T - start, 6) of one logged demonstration.
 
     ``demo`` holds the arrays of :class:`diagrams.bimanual.Demonstration`: ``left_rel``,
     ``right_rel`` (T, 3), ``action`` (T, 6), the ``PAIRS`` (T, 15), ``vibration`` (T,) RMS
-    and ``box_pose`` (T, 7). With ``hysteresis`` (default) the flags are the causal force
-    hysteresis of :func:`contact_flag`, else the raw ``active`` entries. The
-    energy filter and the box height start at sample 0; the returned rows start at ``start``
-    (see the module docstring).
+    and ``box_pose`` (T, 7; the box height and world x, y come from it). With ``hysteresis``
+    (default) the flags are the causal force hysteresis of :func:`contact_flag`, else the raw
+    ``active`` entries. The energy filter and the box height start at sample 0; the returned
+    rows start at ``start`` (see the module docstring).
     """
-    box_z = demo["box_pose"][:, 2] - demo["box_pose"][0, 2]
+    box = np.asarray(demo["box_pose"], float)
     energy = vibration_energy(demo["vibration"])
-    states = phase_states(demo["left_rel"], demo["right_rel"], [demo[p] for p in PAIRS], box_z,
-                          energy, hysteresis)
+    states = phase_states(demo["left_rel"], demo["right_rel"], [demo[p] for p in PAIRS],
+                          box[:, 2] - box[0, 2], energy, box[:, :2], hysteresis)
     return states[start:], np.asarray(demo["action"], float)[start:]
 
 
 LIFT_SCALE = 0.005  # m: box heights well above it read as "off the table"
 
 
-TRANSITION_COLUMNS = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 13)  # the state without the forces
+# the state without the forces and without the box's world position
+TRANSITION_COLUMNS = (0, 1, 2, 3, 4, 5, 6, 8, 10, 12, 13)
+# the planner's kernel features: box_x, box_y, box_height, left_rel xyz, right_rel xyz
+PLANNING_COLUMNS = (14, 15, 12, 0, 1, 2, 3, 4, 5)
 
 
 def transition_features(states: np.ndarray) -> np.ndarray:
-    """Transition features of the phase model (STARHMM ``feature_map``), shape (T, 12).
+    """Transition features of the phase model (STARHMM ``feature_map``).
 
-    The state without the three normal forces (``TRANSITION_COLUMNS``: relative positions,
-    contact flags, box height, vibration energy) plus ``tanh(box_height / LIFT_SCALE)``, a
-    saturating "how far off the table" feature. Forces are left out because the linear
-    autoregression rolls them out as random walks with the impact-inflated noise of the contact
-    phases: a sampled rollout's forces drift far outside the data (to -50 N), and logistic exit
-    conditions on them then fire spuriously. The saturating height lets an exit condition tell a
-    box bouncing on the table (height ~ 0) from one held 10 cm up without extrapolating
-    linearly. (Chosen on a validation split of the training demonstrations, 24 + 6: rollouts
-    reaching the demonstrated final phase 83 % with all 14 numbers, 87 % adding the saturating
-    height, 93 % also leaving out the forces; accuracy 99.4 % in each case.)
+    The state without the three normal forces and the box's world position
+    (``TRANSITION_COLUMNS``: relative positions, contact flags, box height, vibration energy)
+    plus ``tanh(box_height / LIFT_SCALE)``, a saturating "how far off the table" feature. Forces
+    are left out because the linear autoregression rolls them out as random walks with the
+    impact-inflated noise of the contact phases: a sampled rollout's forces drift far outside the
+    data, and logistic exit conditions on them then fire spuriously. The saturating height lets
+    an exit condition tell a box bouncing on the table (height ~ 0) from one held up without
+    extrapolating linearly. The box's world position is left out so that when a phase ends does
+    not depend on where on the table the box stands. (Chosen on a validation split of the
+    training demonstrations by the share of sampled rollouts that reach the demonstrated final
+    phase.)
+
+    Parameters
+    ----------
+    states : ndarray, shape (T, 16)
+        Phase-model states (``STATE_NAMES``).
+
+    Returns
+    -------
+    ndarray, shape (T, 12)
     """
     s = check_array(states, "states", ndim=2)
     if s.shape[1] != len(STATE_NAMES):
@@ -188,17 +223,24 @@ def transition_features(states: np.ndarray) -> np.ndarray:
     return np.hstack([s[:, TRANSITION_COLUMNS], np.tanh(s[:, 12:13] / LIFT_SCALE)])
 
 
-LEVEL_VARIANCE = 0.01  # fixed noise variance of the contact flags (std 0.1)
+# Fixed noise variance of the contact flags: a flag one unit off a phase's level costs
+# 1 / (2 LEVEL_VARIANCE) = 250 nats per step. Looser (0.01, 50 nats) and the impact at a first
+# hand's touch (a one-sample force jump) is cheaper to explain by the "both hands" phase's wide
+# force noise: the Viterbi path flickers through "both hands" for a few samples at every first
+# contact and learns spurious moves none -> both -> one hand. The flags are force hysteresis
+# (contact_flag), which no longer chatters with the demonstrations' lagged contact approximation.
+LEVEL_VARIANCE = 0.002
 
 
 def phase_model_params() -> dict:
     """Hyper-parameters of the bimanual grasp-and-lift STARHMM on these states (a new dict).
 
-    Contact-pattern initialisation, the flags as level columns with a fixed variance (regressed
-    on nothing, see ``LEVEL_COLUMNS``), the other columns auto-regressed, transitions on
+    Contact-pattern initialisation, the flags as level columns with the fixed variance
+    ``LEVEL_VARIANCE`` (regressed on nothing, see ``LEVEL_COLUMNS``), the other columns (the box's
+    world position too) auto-regressed, transitions on
     :func:`transition_features` and the commanded action with L2 penalty 0.3. Chosen on a
-    24 + 6 validation split of the station demonstrations; the benchmark, the in-the-loop test
-    and the notebook fit with these. The run settings (restarts, iterations, pruning count,
+    validation split of the station demonstrations; the benchmark, the in-the-loop test and the
+    notebook fit with these. The run settings (restarts, iterations, pruning count,
     seed) are left to the caller: ``STARHMM(5, **phase_model_params(), n_restarts=3, ...)``.
     """
     return dict(init="contacts", contact_columns=CONTACT_COLUMNS,

@@ -35,6 +35,7 @@ __all__ = [
     "viterbi",
     "filter_step",
     "pad_identity",
+    "merge_short_runs",
 ]
 
 
@@ -225,3 +226,39 @@ def viterbi(
     for t in range(n_trans - 1, -1, -1):
         paths[:, t] = back[rows, t, paths[:, t + 1]]
     return paths, log_prob
+
+
+def merge_short_runs(path: np.ndarray, min_length: int) -> np.ndarray:
+    """A phase path with every run shorter than ``min_length`` steps merged into the run before.
+
+    A run that starts the path is kept whatever its length. Merging repeats until no short run
+    is left between longer ones, so a flicker between two phases at a contact event does not
+    count as two transitions.
+
+    Parameters
+    ----------
+    path : ndarray of int, shape (T,)
+    min_length : int
+        Shortest run kept (1 keeps the path as it is).
+
+    Returns
+    -------
+    ndarray of int, shape (T,)
+
+    Examples
+    --------
+    >>> merge_short_runs(np.array([0, 0, 0, 2, 1, 1, 1, 1]), 2)
+    array([0, 0, 0, 0, 1, 1, 1, 1])
+    """
+    z = np.asarray(path).astype(np.int64, copy=True)
+    if int(min_length) < 1:
+        raise ValueError(f"min_length must be >= 1, got {min_length!r}")
+    if len(z) == 0:
+        return z
+    edges = np.flatnonzero(np.diff(z)) + 1
+    starts = np.concatenate([[0], edges])
+    stops = np.concatenate([edges, [len(z)]])
+    for a, b in zip(starts[1:], stops[1:], strict=True):
+        if b - a < int(min_length):
+            z[a:b] = z[a - 1]
+    return z

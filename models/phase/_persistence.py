@@ -18,8 +18,9 @@ from models.persistence import load_model, save_model
 __all__ = ["save_phase_model", "load_phase_model", "json_safe"]
 
 KIND, SCHEMA = "STARHMM", 2
-_HYPER = ("n_restarts", "max_iter", "tol", "reg", "transition_reg", "state_dependent",
-          "transition_actions", "min_transition_count", "contact_columns", "level_variance")
+_HYPER = ("n_restarts", "max_iter", "tol", "reg", "dynamics_reg", "transition_reg",
+          "state_dependent", "transition_actions", "min_transition_count", "min_phase_length", "contact_columns",
+          "level_variance")
 _FITTED = ("n_states_in_", "n_actions_in_", "n_features_in_", "uses_features_",
            "log_likelihood_", "n_iter_", "converged_")
 
@@ -94,6 +95,8 @@ def load_phase_model(cls, path: str | Path, feature_map: Callable | None = None)
     if cls.__name__ != "STARHMM" and meta["class"] != cls.__name__:
         raise ValueError(f"{path} holds a {meta['class']}, not a {cls.__name__}")
     hyper = dict(meta["hyper"])
+    hyper.setdefault("min_phase_length", 1)  # written before these hyper-parameters existed
+    hyper.setdefault("dynamics_reg", 0.0)
     if cls.__name__ != "STARHMM":
         hyper.pop("state_dependent")
     model = cls(meta["n_phases"], feature_map=feature_map, init=meta["init"],

@@ -77,6 +77,11 @@ class STARHMM:
         Stop when the log-likelihood gain per transition falls below ``tol`` (nats).
     reg : float
         Ridge added to every dynamics covariance, in squared state units.
+    dynamics_reg : float
+        Scale-free ridge of the autoregression towards persistence (each regressed column
+        predicts itself, nothing else; :func:`models.phase.fit_weighted`); 0 is plain least
+        squares. Keeps rollouts (:meth:`sample`) near the data where a phase's data leave a
+        coupling undetermined.
     transition_reg : float
         L2 penalty of the exit/entry regressions (on standardised features).
     state_dependent : bool
@@ -90,6 +95,11 @@ class STARHMM:
         training data's Viterbi paths are removed from the mask and EM continues (``max_iter``
         more iterations at most): the learned transition graph, like the thesis' phase graph of
         the transitions observed in demonstrations [2]_. ``transition_mask_`` holds the result.
+    min_phase_length : int
+        With ``min_transition_count``: the Viterbi paths are counted after runs shorter than
+        this many steps are merged into the run before them
+        (:func:`models.phase.merge_short_runs`), so a brief flicker of the path at a contact
+        event (e.g. through "both hands" on the way to "one hand") is not counted as two moves.
     init : {"kmeans", "contacts", "kernel", "segments", "random"} or list of ndarray
         Initial phase labels: k-means on ``[s_t, s_{t+1} - s_t]``; distinct contact patterns
         (``features[:, contact_columns] > 0.5``, most frequent first); kernel k-medoids of the
@@ -201,10 +211,12 @@ class STARHMM:
         max_iter: int = 100,
         tol: float = 1e-6,
         reg: float = 1e-6,
+        dynamics_reg: float = 0.0,
         transition_reg: float = 1e-2,
         state_dependent: bool = True,
         transition_actions: bool = False,
         min_transition_count: float = 0.0,
+        min_phase_length: int = 1,
         regressor_columns: Sequence[int] | None = None,
         level_columns: Sequence[int] | None = None,
         level_variance: float | None = None,
@@ -220,10 +232,12 @@ class STARHMM:
         self.max_iter = max_iter
         self.tol = tol
         self.reg = reg
+        self.dynamics_reg = dynamics_reg
         self.transition_reg = transition_reg
         self.state_dependent = state_dependent
         self.transition_actions = transition_actions
         self.min_transition_count = min_transition_count
+        self.min_phase_length = min_phase_length
         self.regressor_columns = regressor_columns
         self.level_columns = level_columns
         self.level_variance = level_variance
@@ -236,12 +250,12 @@ class STARHMM:
     def _check_params(self) -> None:
         if not isinstance(self.n_phases, (int, np.integer)) or self.n_phases < 1:
             raise ValueError(f"n_phases must be an integer >= 1, got {self.n_phases!r}")
-        for name in ("n_restarts", "max_iter"):
+        for name in ("n_restarts", "max_iter", "min_phase_length"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
         if self.level_variance is not None and not float(self.level_variance) > 0:
             raise ValueError(f"level_variance must be > 0 or None, got {self.level_variance!r}")
-        for name in ("tol", "reg", "transition_reg"):
+        for name in ("tol", "reg", "transition_reg", "dynamics_reg"):
             if not float(getattr(self, name)) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
         if isinstance(self.init, str) and self.init not in _INITS:
@@ -346,11 +360,25 @@ class STARHMM:
                                         self.level_columns_)
 
     # ------------------------------------------------------------------ EM
+    def _persistence_prior(self, batch: dict) -> tuple[np.ndarray, np.ndarray]:
+        """The ridge prior of the autoregression: dynamics in which every regressed state column
+        predicts itself (ds, D), and the ridge per regressor (D,): ``dynamics_reg`` on the
+        state regressors, none on the actions (their effect is what the data measure) and the
+        bias."""
+        ds, dim = batch["y"].shape[2], batch["x"].shape[2]
+        n_reg = len(self.regressor_columns_)
+        prior = np.zeros((ds, dim))
+        prior[self.regressor_columns_, np.arange(n_reg)] = 1.0
+        strength = np.zeros(dim)
+        strength[:n_reg] = float(self.dynamics_reg)
+        return prior, strength
+
     def _m_step(self, batch: dict, gamma: np.ndarray, xi: np.ndarray) -> None:
         valid = batch["valid"]
         w = gamma[:, 1:][valid]  # (M, K): weight of z_{t+1} = k for the step t -> t+1
         theta, cov, totals = ar.fit_weighted(batch["x"][valid], batch["y"][valid], w, self.reg,
-                                             self.level_columns_, self.level_variance)
+                                             self.level_columns_, self.level_variance,
+                                             *self._persistence_prior(batch))
         alive = totals > 1e-6
         self.dynamics_[alive], self.covariances_[alive] = theta[alive], cov[alive]
         start = gamma[:, 0].mean(axis=0) + 1e-10
@@ -455,6 +483,9 @@ class STARHMM:
                                self._log_emit(batch))
         valid = batch["valid"]
         counts = np.zeros((self.n_phases, self.n_phases))
+        for n, length in enumerate(batch["lengths"]):
+            paths[n, :length] = inf.merge_short_runs(paths[n, :length],
+                                                     int(self.min_phase_length))
         np.add.at(counts, (paths[:, :-1][valid], paths[:, 1:][valid]), 1.0)
         keep = (counts >= float(self.min_transition_count)) | np.eye(self.n_phases, dtype=bool)
         mask = self.transitions_.mask & keep

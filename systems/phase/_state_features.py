@@ -1,13 +1,13 @@
 """PhaseStateFeatures: the phase model's state vector computed online from the station's outputs.
 
-The same 14 numbers as :func:`models.phase.demonstration_sequence` computes from a
+The same 16 numbers as :func:`models.phase.demonstration_sequence` computes from a
 logged demonstration (names in ``models.phase.STATE_NAMES``): palm positions in the box
 frame, the three pairs' contact flags (force hysteresis, kept in the Context) and forces, the box
-height above its first sample and the low-passed vibration energy.
+height above its first sample, the low-passed vibration energy and the box's world x, y.
 
 Ports (docs/ports.md): inputs ``left_hand.pose``, ``right_hand.pose``, ``box.pose`` (7 each),
 ``contact.left_hand.box``, ``contact.right_hand.box``, ``contact.box.table`` (15 each) and
-``vibration.window`` (N, oldest first); output ``phase.state`` (14).
+``vibration.window`` (N, oldest first); output ``phase.state`` (16).
 
 Timing: an initialisation event latches the box height (``Simulator.Initialize``; without one,
 the first periodic update does); a periodic discrete update (``period``, offset 0) keeps, in the
@@ -104,4 +104,5 @@ class PhaseStateFeatures(LeafSystem):
         out[6:12:2], out[7:12:2] = flags, forces / FORCE_SCALE
         out[12] = box[2] - (z0 if started > 0.5 else box[2])
         out[13] = self._energy(context, energy)
+        out[14:16] = box[:2]
         output.SetFromVector(out)

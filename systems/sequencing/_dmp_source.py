@@ -187,6 +187,11 @@ class DmpTrajectorySource(LeafSystem):
         System name.
     initial_poses : dict of str to ndarray, shape (7,), optional
         Desired poses output before the initialisation event reads the measured ones.
+    start_from : {"measured", "desired"}
+        Where a primitive starts: the hands' measured poses, or the poses the source commands
+        (after the initialisation these are the measured ones). ``"desired"`` keeps the offset
+        of a hand commanded into an object (a squeeze: the hand cannot reach the commanded pose,
+        so starting from the measured one would release the grip) across primitives.
 
     Examples
     --------
@@ -220,8 +225,12 @@ class DmpTrajectorySource(LeafSystem):
         control_period: float = 0.01,
         name: str = "dmp_source",
         initial_poses: Mapping[str, np.ndarray] | None = None,
+        start_from: str = "measured",
     ) -> None:
         super().__init__()
+        if start_from not in ("measured", "desired"):
+            raise ValueError(f"start_from must be 'measured' or 'desired', got {start_from!r}")
+        self._start_from = start_from
         self._primitives = list(primitives)
         self._hands = tuple(hand_names)
         self._period = float(check_positive(control_period, "control_period"))
@@ -448,7 +457,10 @@ class DmpTrajectorySource(LeafSystem):
             st.object_start[:] = self._object_pose(context)
         for i in hands:
             hand = st.hands[i]
-            pose = measured[i] if measured[i] is not None else self._measured(context, i)
+            if self._start_from == "desired":
+                pose = np.concatenate([hand.position, hand.orientation])
+            else:
+                pose = measured[i] if measured[i] is not None else self._measured(context, i)
             hand.start_position = pose[:3]
             hand.start_orientation = pose[3:]
         R, origin, q_F, R_q = self._frame(context, st, prim, hands)

@@ -26,7 +26,7 @@ def test_builtin_scenarios_load():
     assert {"bimanual_box", "tactile_bench"} <= set(names)
     s = load_scenario("bimanual_box")
     plant = s.plant_config
-    assert plant.time_step == 1e-3 and plant.discrete_contact_approximation == "sap"
+    assert plant.time_step == 1e-3 and plant.discrete_contact_approximation == "lagged"
     assert plant.contact_model == "hydroelastic_with_fallback"
     assert plant.contact_surface_representation == "polygon"
     # the fields the YAML omits keep Drake's defaults
@@ -65,7 +65,7 @@ def test_station_plant_follows_the_plant_config(tmp_path):
     plant = make_station(scenario).GetSubsystemByName("plant")
     assert plant.time_step() == 2e-3
     assert plant.get_contact_model() == ContactModel.kPoint
-    assert plant.get_discrete_contact_approximation() == DiscreteContactApproximation.kSap
+    assert plant.get_discrete_contact_approximation() == DiscreteContactApproximation.kLagged
     # a partial plant_config in YAML keeps the scenario defaults of the fields it omits
     path = tmp_path / "partial.yaml"
     path.write_text("name: partial\nplant_config: {time_step: 0.002}\ncontact_pairs: []\n")

@@ -13,6 +13,7 @@ from diagrams.bimanual import (
     run_demonstration,
     touching,
 )
+from models.phase import contact_flag
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +47,24 @@ def test_demonstration_lifts_and_logs_everything(demo, tmp_path):
     loaded = Demonstration.load(demo.save(tmp_path / "demo.npz"))
     assert_array_equal(loaded["phase"], phases)
     assert loaded.meta["first_hand"] == demo.meta["first_hand"]
+
+
+def test_first_hand_pushes_the_box_along_the_table(demo):
+    """The first hand slides the box towards the other hand, upright and on the table."""
+    a, m = demo.arrays, demo.meta
+    lo, hi = DemonstrationConfig().teacher.push_distance
+    assert lo <= m["push_distance"] <= hi
+    assert abs(m["box_displacement"] - m["push_distance"]) < 0.01
+    sign = 1.0 if m["first_hand"] == "left" else -1.0
+    # the push runs along the box's y axis, away from the first hand
+    assert np.dot(m["push_direction"], [0.0, -sign, 0.0]) > np.cos(np.radians(6.0))
+    assert m["push_max_tilt_deg"] < 1.0 and m["push_max_rise"] < 1e-3
+    # sliding needs the table friction (mu m g, the box-table pair's combined mu 2/3)
+    assert m["push_force"] > 0.5 * (2.0 / 3.0) * 9.81 * m["box_mass"]
+    one_hand = a["phase"] == (1 if m["first_hand"] == "left" else 2)
+    assert_array_equal(contact_flag(a["contact.box.table"])[one_hand], 1.0)
+    y = a["box_pose"][:, :3] @ np.asarray(m["push_direction"])
+    assert y[one_hand][-1] - y[0] > 0.8 * m["push_distance"]
 
 
 def test_hand_positions_relative_to_box_are_in_box_frame(demo):

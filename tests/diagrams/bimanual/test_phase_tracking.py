@@ -1,4 +1,4 @@
-"""Issue 5 acceptance "in a diagram": the PhaseEstimator runs with the station during scripted
+"""Phase tracking in a diagram: the PhaseEstimator runs with the station during scripted
 grasp-and-lifts and its most likely phase matches the ground-truth contact phase.
 
 End to end on real physics, nothing cached: ``N_TRAIN`` scripted demonstrations are simulated in
@@ -31,10 +31,11 @@ from models.phase import (
 )
 
 N_TRAIN = 16
-# seeds 1000-1015: 6 right-hand-first and 10 left-hand-first demonstrations. With fewer than ~5
-# of one order that order's one-hand phase is under-determined (14-dimensional dynamics from a
-# few hundred steps): seeds 3000-3015 (3 right-first) gave 91 % on held-out demonstrations.
-TRAIN_SEED, TEST_SEEDS = 1000, (4000, 4001, 4002)
+# seeds 1000-1015: 9 right-hand-first and 7 left-hand-first demonstrations (the fixture checks
+# >= 5 of each: with fewer, that order's one-hand phase is under-determined by a few hundred
+# steps of 16-dimensional dynamics). The held-out seeds: 4000 right-first, 4009 and 4012
+# left-first.
+TRAIN_SEED, TEST_SEEDS = 1000, (4000, 4009, 4012)
 
 
 @pytest.fixture(scope="module")

@@ -74,3 +74,20 @@ def test_state_builder(demos):
     assert_array_equal(contact_flag(chatter), [0, 1, 1, 0, 0, 1])
     assert set(REGRESSOR_COLUMNS).isdisjoint(CONTACT_COLUMNS)
     assert np.all(np.isfinite(states))
+    # box height and world position from the box poses
+    box = demos[0]["box_pose"]
+    assert_array_equal(states[:, STATE_NAMES.index("box_x")], box[FIRST_SAMPLE:, 0])
+    assert_array_equal(states[:, 15], box[FIRST_SAMPLE:, 1])
+    assert_allclose(states[:, 12], box[FIRST_SAMPLE:, 2] - box[0, 2])
+
+
+def test_synthetic_box_stands_left_or_right_and_is_pushed_towards_the_second_hand():
+    demos = make_synthetic_demonstrations(12, n_steps=1200, dt=0.005, random_state=5)
+    y0 = np.array([d["box_pose"][0, 1] for d in demos])
+    assert np.all((np.abs(y0) >= 0.03) & (np.abs(y0) <= 0.12))
+    assert 0 < np.sum(y0 > 0) < len(demos)
+    for d, y in zip(demos, y0, strict=True):
+        runs = d["phase"][np.r_[True, np.diff(d["phase"]) != 0]]
+        first = runs[1]  # 1 left hand, 2 right hand
+        dy = d["box_pose"][d["phase"] == first, 1][-1] - y
+        assert 0.02 <= (-dy if first == 1 else dy) <= 0.065

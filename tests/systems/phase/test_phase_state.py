@@ -53,6 +53,8 @@ def test_online_rows_equal_the_offline_definitions():
     boxes[:, 2] += heights
     assert_allclose(rows[:, 0:3], relative_positions(np.tile(left, (n, 1)), boxes), atol=1e-15)
     assert_allclose(rows[:, [6, 7, 10, 11]], 0.0)
+    assert rows.shape == (n, 16)
+    assert_allclose(rows[:, 14:16], boxes[:, :2], rtol=0, atol=0)
 
 
 @pytest.mark.parametrize("window, rms", [(1, 1), (50, 0), (50, 50)])

@@ -1,0 +1,120 @@
+"""The end-to-end jobs of the bimanual task: cached demonstrations, learning, evaluation.
+
+- :func:`cached_demonstrations`: the scripted demonstrations, generated once into the cache
+  (keyed by their count, seed and configuration), then read from it;
+- :func:`learn_from_directory`: a :class:`models.sequencing.TaskBundle` from saved
+  demonstrations;
+- :func:`evaluation_configs` / :func:`evaluate`: trials of a task with the box on both sides of
+  the table, positions drawn from their own seeded generator (a stream apart from the
+  demonstrations').
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from diagrams.bimanual._demonstrations import (
+    Demonstration,
+    DemonstrationConfig,
+    generate_demonstrations,
+)
+from diagrams.bimanual._task_loop import TrialConfig, TrialResult, run_trial
+from models.sequencing import TaskBundle, learn_task_bundle
+from sdf import cache_dir
+
+__all__ = [
+    "DEFAULT_DEMONSTRATIONS",
+    "cached_demonstrations",
+    "default_bundle_path",
+    "evaluate",
+    "evaluation_configs",
+    "learn_from_directory",
+    "load_demonstration_arrays",
+]
+
+DEFAULT_DEMONSTRATIONS = 30
+_EVALUATION_STREAM = 7919  # the evaluation boxes' generator: np.random.default_rng([seed, this])
+
+
+def _config_key(n: int, seed: int, config: DemonstrationConfig) -> str:
+    text = json.dumps({"n": n, "seed": seed, "config": dc.asdict(config)}, sort_keys=True,
+                      default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def cached_demonstrations(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
+                          config: DemonstrationConfig | None = None, processes: int = 2,
+                          root: Path | None = None) -> Path:
+    """Directory of ``n`` demonstrations (seeds ``seed ...``), generated on the first call.
+
+    The directory name is a key of ``n``, ``seed`` and ``config``; it is complete (written to a
+    temporary directory and renamed) or absent.
+    """
+    config = config or DemonstrationConfig()
+    base = Path(root) if root is not None else cache_dir() / "demonstrations"
+    out = base / f"bimanual_{_config_key(n, seed, config)}"
+    if out.is_dir() and len(list(out.glob("*.npz"))) == n:
+        return out
+    tmp = base / f"{out.name}.partial"
+    tmp.mkdir(parents=True, exist_ok=True)
+    for f in tmp.glob("*.npz"):
+        f.unlink()
+    generate_demonstrations(tmp, n=n, seed=seed, processes=processes, config=config)
+    if out.exists():
+        for f in out.glob("*"):
+            f.unlink()
+        out.rmdir()
+    tmp.rename(out)
+    return out
+
+
+def load_demonstration_arrays(directory: str | Path) -> list[dict[str, np.ndarray]]:
+    """The arrays of every demonstration ``*.npz`` in ``directory``, in file-name order."""
+    files = sorted(Path(directory).glob("*.npz"))
+    if not files:
+        raise ValueError(f"no demonstration files (*.npz) in {directory}")
+    return [Demonstration.load(f).arrays for f in files]
+
+
+def learn_from_directory(directory: str | Path, random_state: int = 0,
+                         progress: bool = True, **settings) -> TaskBundle:
+    """Learn a bundle from the demonstrations saved in ``directory``."""
+    return learn_task_bundle(load_demonstration_arrays(directory), random_state=random_state,
+                             progress=progress, **settings)
+
+
+def default_bundle_path() -> Path:
+    """Where ``make demo`` writes the learned bundle (in the cache)."""
+    return cache_dir() / "bundles" / "bimanual_box.npz"
+
+
+def evaluation_configs(task: str, trials: int = 20, seed: int = 0) -> list[TrialConfig]:
+    """``trials`` box placements, half on the left (+y) and half on the right of the centre.
+
+    |y| is uniform in [0.04, 0.11] m, x in [0.58, 0.62] m, yaw in [-3, 3] degrees, drawn from
+    ``np.random.default_rng([seed, 7919])``.
+    """
+    if int(trials) < 1:
+        raise ValueError(f"trials must be >= 1, got {trials!r}")
+    rng = np.random.default_rng([int(seed), _EVALUATION_STREAM])
+    out = []
+    for k in range(int(trials)):
+        side = 1.0 if k < (int(trials) + 1) // 2 else -1.0
+        out.append(TrialConfig(task=task, box_y=side * float(rng.uniform(0.04, 0.11)),
+                               box_x=float(rng.uniform(0.58, 0.62)),
+                               box_yaw_deg=float(rng.uniform(-3.0, 3.0))))
+    return out
+
+
+def evaluate(bundle: TaskBundle, task: str, trials: int = 20, seed: int = 0,
+             progress: bool = True) -> list[TrialResult]:
+    """Run :func:`evaluation_configs` trials of ``task`` in the closed loop."""
+    configs = evaluation_configs(task, trials, seed)
+    return [run_trial(bundle, c) for c in tqdm(configs, desc=f"evaluate {task}",
+                                                disable=not progress)]

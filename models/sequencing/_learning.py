@@ -1,0 +1,168 @@
+"""Learning the whole task system from demonstrations: phases, primitives, policies.
+
+:func:`learn_task_bundle` fits the phase model by EM, names its phases from their contact
+patterns, cuts every demonstration at the model's Viterbi transitions, learns one DMP per phase
+transition and moving-hand set, adds the two task primitives, and plans each task with
+:class:`models.sequencing.TaskPlanner` from start states spread over the demonstrations' box
+positions. Ground-truth phases, if the demonstrations carry them, are never read.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from tqdm import tqdm
+
+from models.phase import (
+    CONTACT_COLUMNS,
+    FIRST_SAMPLE,
+    PLANNING_COLUMNS,
+    STARHMM,
+    STATE_NAMES,
+    demonstration_sequence,
+    phase_model_params,
+)
+from models.sequencing._bundle import TaskBundle
+from models.sequencing._library_learning import (
+    TASK_PRIMITIVES,
+    LibraryEntry,
+    learn_transition_primitives,
+    task_primitive,
+)
+from models.sequencing._phase_roles import phase_contact_patterns, phase_names
+from models.sequencing._planner import TaskPlanner
+from models.sequencing._segments import transition_segments
+from models.sequencing._tasks import make_task
+from models.validation import check_rng
+
+__all__ = ["DEFAULT_BANDWIDTH", "learn_task_bundle", "spread_start_states"]
+
+#: kernel standard deviations of the planning features (m): box position, hands relative to it
+DEFAULT_BANDWIDTH = (0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02)
+
+
+def spread_start_states(first_states: np.ndarray, n: int) -> np.ndarray:
+    """``n`` of the given first states (k, ds), evenly spread over their box y (rank order)."""
+    S = np.asarray(first_states, float)
+    order = np.argsort(S[:, STATE_NAMES.index("box_y")], kind="stable")
+    pick = np.unique(np.round(np.linspace(0, len(S) - 1, min(int(n), len(S)))).astype(int))
+    return S[order[pick]]
+
+
+def learn_task_bundle(
+    demonstrations: Sequence[Mapping[str, np.ndarray]],
+    *,
+    scenario: str = "bimanual_box",
+    tasks: Sequence[str] = ("lift", "push-left"),
+    n_phases: int = 5,
+    n_restarts: int = 3,
+    min_transition_count: int = 3,
+    min_phase_length: int = 15,
+    dynamics_reg: float = 0.3,
+    n_starts: int = 20,
+    n_samples: int = 8,
+    dt: float = 0.01,
+    settle_time: float = 0.3,
+    segment_margin: float = 0.3,
+    min_segments: int = 3,
+    bandwidth: Sequence[float] = DEFAULT_BANDWIDTH,
+    random_state: int = 0,
+    progress: bool = True,
+) -> TaskBundle:
+    """Learn a :class:`TaskBundle` from demonstrations.
+
+    Parameters
+    ----------
+    demonstrations : sequence of mapping
+        Each demonstration's arrays (``diagrams.bimanual.Demonstration.arrays``: ``t``, palm
+        poses ``left_pose``/``right_pose``, ``box_pose``, ``action``, the contact pairs,
+        ``vibration``).
+    scenario : str
+        Recorded in the bundle.
+    tasks : sequence of str
+        Tasks to plan (:data:`models.sequencing.TASKS`).
+    n_phases, n_restarts : int
+        Phase model size and EM restarts.
+    min_transition_count, min_phase_length : int
+        The phase graph: moves between phases made fewer times than ``min_transition_count``
+        by the training Viterbi paths, counted after runs shorter than ``min_phase_length``
+        samples are merged, are removed (:class:`models.phase.STARHMM`); the same run length
+        cuts the segments.
+    dynamics_reg : float
+        Ridge of the phase model's autoregression towards persistence
+        (:class:`models.phase.STARHMM`): the planner rolls the model out over seconds.
+    n_starts : int
+        Start states for the prototypes (first states of demonstrations spread over box y).
+    n_samples : int
+        Model executions per prototype and primitive.
+    dt : float
+        Control period of the demonstrations (s).
+    settle_time : float
+        Hold after each primitive (s), in planning and at run time.
+    segment_margin : float
+        How long a segment runs past the start of its target phase (s).
+    min_segments : int
+        Fewest demonstration segments a transition primitive is learned from.
+    bandwidth : sequence of float
+        Kernel standard deviations of the planning features (m).
+    random_state : int
+        Seeds EM and the model sampling.
+    progress : bool
+        Show a progress bar over the learning steps.
+    """
+    if len(demonstrations) < 2:
+        raise ValueError(f"demonstrations must hold at least 2 demonstrations, got "
+                         f"{len(demonstrations)}")
+    rng = check_rng(random_state)
+    steps = tqdm(total=3 + len(tasks), desc="learning", disable=not progress)
+    sequences = [demonstration_sequence(d) for d in demonstrations]
+    model = STARHMM(n_phases, **phase_model_params(), n_restarts=n_restarts,
+                    min_transition_count=min_transition_count,
+                    min_phase_length=min_phase_length, dynamics_reg=dynamics_reg,
+                    random_state=int(rng.integers(2**31))).fit(sequences)
+    steps.update()
+    names = phase_names(model, CONTACT_COLUMNS)
+    patterns = phase_contact_patterns(model, CONTACT_COLUMNS)
+    lift_targets = [k for k in range(n_phases) if not patterns[k, -1]]  # no table contact
+    phases = []
+    for s, a in sequences:
+        z = model.predict(s, a)
+        phases.append(np.concatenate([np.full(FIRST_SAMPLE, z[0]), z]))
+    hands = [{"left_hand": d["left_pose"][:, :3], "right_hand": d["right_pose"][:, :3]}
+             for d in demonstrations]
+    segments = transition_segments(phases, hands, margin=int(round(segment_margin / dt)),
+                                   min_length=min_phase_length)
+    primitives, entries = learn_transition_primitives(
+        demonstrations, segments, names, lift_targets, min_segments=min_segments)
+    for name, displacement in TASK_PRIMITIVES.items():
+        primitives.append(task_primitive(name, displacement, dt=dt))
+        entries.append(LibraryEntry(name, None, None, 0))
+    steps.update()
+    starts = spread_start_states(np.array([s[0] for s, _ in sequences]), n_starts)
+    steps.update()
+    policies = {}
+    shared: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+    first: TaskPlanner | None = None
+    for task in tasks:
+        planner = TaskPlanner(make_task(task), PLANNING_COLUMNS, bandwidth=bandwidth,
+                              n_samples=n_samples, dt=dt, settle_time=settle_time,
+                              random_state=int(rng.integers(2**31)))
+        # the model's transitions do not depend on the task: drawn once, shared by the tasks
+        # (the prototypes are the same: the same model, library and start states)
+        draw = (first or planner).model_sampler(model, primitives)
+
+        def sampler(i, a, m, gen, draw=draw):
+            if (i, a) not in shared:
+                shared[(i, a)] = draw(i, a, m, gen)
+            return shared[(i, a)]
+
+        policies[task] = planner.fit(model, primitives, entries, starts, sampler=sampler).policy_
+        first = first or planner
+        steps.update()
+    steps.close()
+    settings = {"planning_columns": [int(c) for c in PLANNING_COLUMNS], "dt": float(dt),
+                "settle_time": float(settle_time), "n_starts": int(len(starts)),
+                "n_samples": int(n_samples), "bandwidth": [float(b) for b in bandwidth],
+                "n_demonstrations": len(demonstrations), "random_state": int(random_state)}
+    return TaskBundle(scenario, model, names, primitives, entries, policies, settings)

@@ -1,0 +1,79 @@
+"""The learned task system end to end: demonstrations -> bundle -> closed-loop trials.
+
+The regression test learns a small bundle from 16 simulated demonstrations and runs seeded
+trials of both tasks in the closed-loop Diagram; the full evaluation (20 + 20 trials on the
+30-demonstration bundle) is a slow test run by ``make bench``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from diagrams.bimanual import (
+    TrialConfig,
+    cached_demonstrations,
+    evaluate,
+    learn_from_directory,
+    run_trial,
+)
+from models.sequencing import TaskBundle
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory) -> TaskBundle:
+    demos = cached_demonstrations(16, seed=100)
+    learned = learn_from_directory(demos, random_state=0, progress=False)
+    path = learned.save(tmp_path_factory.mktemp("bundle") / "bundle.npz")
+    loaded = TaskBundle.load(path, scenario="bimanual_box")
+    assert loaded.primitive_names() == learned.primitive_names()
+    return loaded
+
+
+def test_bundle_has_the_demonstrated_transitions_and_the_task_primitives(bundle):
+    names = bundle.primitive_names()
+    assert "task_left" in names and "task_up" in names
+    transitions = {(bundle.phase_names[e.source], bundle.phase_names[e.target])
+                   for e in bundle.entries if not e.is_task}
+    assert {("none", "left"), ("none", "right"), ("both", "lifted")} <= transitions
+    assert sorted(bundle.phase_names) == sorted(["none", "left", "right", "both", "lifted"])
+
+
+@pytest.mark.parametrize("box_y", [0.09, -0.07])
+def test_lift_starts_with_the_hand_on_the_box_side_and_lifts_towards_the_centre(bundle, box_y):
+    result = run_trial(bundle, TrialConfig("lift", box_y=box_y))
+    m = result.meta
+    assert m["success"], result.summary()
+    assert m["first_hand"] == ("left" if box_y > 0 else "right"), result.summary()
+    assert abs(m["box_final"][1]) < abs(m["box_start"][1]), result.summary()
+    assert result.primitives[-1] == "task_up"
+    assert m["phase_agreement"] >= 0.95, result.summary()
+
+
+def test_push_left_moves_the_box_left_without_lifting_it(bundle):
+    result = run_trial(bundle, TrialConfig("push-left", box_y=-0.06))
+    m = result.meta
+    assert m["success"], result.summary()
+    assert m["box_final"][1] - m["box_start"][1] >= 0.08
+    assert m["max_height"] <= 0.02
+    assert result.primitives[-1] == "task_left"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["lift", "push-left"])
+def test_full_evaluation_twenty_trials(task):
+    from diagrams.bimanual import default_bundle_path
+
+    path = default_bundle_path()
+    if not path.exists():
+        pytest.skip("no learned bundle: run `make demo` first")
+    results = evaluate(TaskBundle.load(path), task, trials=20, seed=0, progress=False)
+    ok = [r.meta["success"] for r in results]
+    assert sum(ok) == 20, [r.summary() for r in results if not r.meta["success"]]
+    if task == "lift":
+        side = np.array([r.meta["box_start"][1] > 0 for r in results])
+        first = np.array([r.meta["first_hand"] == "left" for r in results])
+        assert np.sum(side == first) >= 19
+        assert all(abs(r.meta["box_final"][1]) < abs(r.meta["box_start"][1]) for r in results)
+    agreement = np.mean([r.meta["phase_agreement"] for r in results])
+    assert agreement >= 0.95
