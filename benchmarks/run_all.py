@@ -46,6 +46,8 @@ BENCHMARKS = [
      ["--simulated", "--repetitions", "500", "--n-words", "100", "--overlap", "0.045",
       "--feature-sweep-note"]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
+    # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
+    ("task_sequencing.py", []),
 ]
 
 
@@ -113,6 +115,25 @@ def _dataset_cost(r: dict) -> str:
     return text
 
 
+def _sequencing(r: dict) -> str:
+    tasks, learning = r["summary"]["tasks"], r["summary"]["learning"]
+    parts = []
+    for name, s in tasks.items():
+        text = f"{name} {s['successes']}/{s['trials']}"
+        if name == "lift":
+            side = s["first_hand_by_side"]
+            text += (f" (first hand on the box's side {side['left']['matched']}/"
+                     f"{side['left']['trials']} + {side['right']['matched']}/"
+                     f"{side['right']['trials']})")
+        parts.append(text)
+    rtf = [s["real_time_factor"]["median"] for s in tasks.values() if "real_time_factor" in s]
+    parts.append(f"learning {learning['cpu_s']:.0f} CPU s from {learning['n_demonstrations']} "
+                 "demonstrations")
+    if rtf:
+        parts.append(f"closed loop {min(rtf):.2f}x real time (median, slower task)")
+    return "; ".join(parts)
+
+
 def _tactile(r: dict) -> str:
     e1 = r["experiment_1"]["methods"]
     acc = {m: 100 * max(e1[m]["accuracy"]["mean"]) for m in ("umca", "wmca", "pca", "naive")}
@@ -138,11 +159,9 @@ class Section:
 
 SECTIONS = [
     Section("Bimanual task sequencing (end to end)", "task_sequencing",
-            "*to be filled*", "*to be filled*",
-            placeholder="PLACEHOLDER, to be filled: the bimanual task run end to end (phase "
-                        "estimator, NPDP sequencer and DMP source in the station loop). The "
-                        "assembler includes `benchmarks/results/task_sequencing.md` here once "
-                        "it exists."),
+            "python benchmarks/task_sequencing.py",
+            "thesis: lift 20/20, first hand on the box's side 10/10 + 9/10; push-left 20/20; "
+            "learning <= 60 CPU s (30 demonstrations); >= 1.2x real time", _sequencing),
     Section("Station speed", "station_speed", "python benchmarks/station_speed.py",
             "bimanual_box >= 1.3x real time", _station),
     Section("Contact distribution extraction", "contact_extraction",

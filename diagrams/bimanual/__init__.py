@@ -14,6 +14,11 @@ from diagrams.bimanual._phase_tracking import (
     add_phase_estimation,
     run_tracked_demonstration,
 )
+from diagrams.bimanual._simulation_sampler import (
+    SimulationSampler,
+    compare_with_simulation,
+    start_configs,
+)
 from diagrams.bimanual._task_jobs import (
     DEFAULT_DEMONSTRATIONS,
     cached_demonstrations,
@@ -51,12 +56,14 @@ __all__ = [
     "PALM_RPY_DEG",
     "PHASE_NAMES",
     "SEGMENT_NAMES",
+    "SimulationSampler",
     "TeacherConfig",
     "TrialConfig",
     "TrialResult",
     "add_phase_estimation",
     "build_task_loop",
     "cached_demonstrations",
+    "compare_with_simulation",
     "default_bundle_path",
     "demonstration_scenario",
     "evaluate",
@@ -71,5 +78,6 @@ __all__ = [
     "run_demonstration",
     "run_tracked_demonstration",
     "run_trial",
+    "start_configs",
     "touching",
 ]

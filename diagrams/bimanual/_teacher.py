@@ -93,7 +93,7 @@ class TeacherConfig:
     squeeze_press_down: float = 0.003
     lift_height: float = 0.11
     hold_time: float = 1.2
-    release_durations: tuple[float, ...] = (1.4, 0.8, 0.8, 0.4)
+    release_durations: tuple[float, ...] = ()
     grip: float = 0.0
     durations: tuple[float, ...] = (1.0, 1.1, 1.2, 1.1, 0.8, 1.6)
     timing_jitter: float = 0.15

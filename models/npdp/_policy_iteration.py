@@ -1,4 +1,4 @@
-"""Policy iteration over discrete actions (motor primitives) with NPDP evaluation (seed 5.5.1).
+"""Policy iteration over discrete actions (motor primitives) with NPDP evaluation.
 
 Given prototype states ``s_i`` (e.g. sampled sequences of the multi-phase model), a set of
 actions, a transition sampler ``(state, action, rng) -> next-state samples (m, d)`` (a learned
@@ -12,12 +12,19 @@ model such as STARHMM, or a simulator) and a reward ``r(state, action)``:
    ``E[V(s')] = [W_a]_i theta`` (ties keep the current action, so the loop terminates);
 
 until the policy is stable. The policy at a new state is the Nadaraya-Watson action posterior
-(the last equation of seed 5.5.1)
+(the last equation of the thesis' section 5.5.1 [1]_)
 ``pi(a | s) = sum_i phi(s, s_i) [pi_i = a] / sum_j phi(s, s_j)`` and ``policy(s)`` its argmax.
 
-Absorbing terminal states: an action listed in ``terminal_actions`` (a task primitive, seed
-5.5.2) always ends the trial, and the sampler may also return ``(samples, done)`` with a boolean
-``done`` of shape ``(m,)``; a terminal transition earns its reward and then value 0.
+Absorbing terminal states: an action listed in ``terminal_actions`` (a task primitive, thesis
+section 5.5.2) always ends the trial, and the sampler may also return ``(samples, done)`` with a
+boolean ``done`` of shape ``(m,)``; a terminal transition earns its reward and then value 0.
+An ``action_mask`` limits the actions each prototype may take (a transition primitive applies
+in its own phase only).
+
+References
+----------
+.. [1] O. Kroemer, "Learning to Manipulate with Multi-Phase Models and Contact Distributions",
+   PhD thesis, TU Darmstadt, 2015, sections 5.5.1-5.5.2.
 """
 
 from __future__ import annotations
@@ -42,7 +49,7 @@ Reward = Callable[[np.ndarray, int], float]
 
 
 class NPDPPolicyIteration:
-    """High-level policy over discrete actions by NPDP policy iteration (seed 5.5.1).
+    """High-level policy over discrete actions by NPDP policy iteration (thesis section 5.5.1).
 
     Parameters
     ----------

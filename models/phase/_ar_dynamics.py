@@ -169,6 +169,7 @@ def fit_weighted(
         xw = x * weights[:, k : k + 1]
         gram = xw.T @ x
         rhs = xw.T @ y
+        stabiliser = 1e-9 * (np.trace(gram) / dim + 1.0)  # of the data alone, not the penalty
         strength = np.broadcast_to(np.asarray(prior_reg, float), (dim,))
         if np.any(strength > 0.0):
             penalty = strength * np.diag(gram)
@@ -176,7 +177,7 @@ def fit_weighted(
             gram += np.diag(penalty)
             if prior is not None:
                 rhs += penalty[:, None] * prior.T
-        gram += 1e-9 * (np.trace(gram) / dim + 1.0) * np.eye(dim)
+        gram += stabiliser * np.eye(dim)
         theta[k] = np.linalg.solve(gram, rhs).T
         if level_rows is not None and len(level_rows):
             theta[k, level_rows] = 0.0

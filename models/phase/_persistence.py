@@ -19,8 +19,8 @@ __all__ = ["save_phase_model", "load_phase_model", "json_safe"]
 
 KIND, SCHEMA = "STARHMM", 2
 _HYPER = ("n_restarts", "max_iter", "tol", "reg", "dynamics_reg", "transition_reg",
-          "state_dependent", "transition_actions", "min_transition_count", "min_phase_length", "contact_columns",
-          "level_variance")
+          "state_dependent", "transition_actions", "min_transition_count", "min_phase_length",
+          "contact_columns", "level_variance")
 _FITTED = ("n_states_in_", "n_actions_in_", "n_features_in_", "uses_features_",
            "log_likelihood_", "n_iter_", "converged_")
 

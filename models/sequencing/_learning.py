@@ -43,11 +43,12 @@ DEFAULT_BANDWIDTH = (0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02)
 
 
 def spread_start_states(first_states: np.ndarray, n: int) -> np.ndarray:
-    """``n`` of the given first states (k, ds), evenly spread over their box y (rank order)."""
+    """Indices of ``n`` of the given first states (k, ds), evenly spread over their box y (rank
+    order), shape (min(n, k),)."""
     S = np.asarray(first_states, float)
     order = np.argsort(S[:, STATE_NAMES.index("box_y")], kind="stable")
     pick = np.unique(np.round(np.linspace(0, len(S) - 1, min(int(n), len(S)))).astype(int))
-    return S[order[pick]]
+    return order[pick]
 
 
 def learn_task_bundle(
@@ -114,6 +115,12 @@ def learn_task_bundle(
     if len(demonstrations) < 2:
         raise ValueError(f"demonstrations must hold at least 2 demonstrations, got "
                          f"{len(demonstrations)}")
+    required = ("t", "left_pose", "right_pose", "box_pose", "action", "vibration")
+    for k, d in enumerate(demonstrations):
+        missing = [key for key in required if key not in d]
+        if missing:
+            raise ValueError(f"demonstrations[{k}] lacks the arrays {missing} (expected those "
+                             f"of diagrams.bimanual.Demonstration)")
     rng = check_rng(random_state)
     steps = tqdm(total=3 + len(tasks), desc="learning", disable=not progress)
     sequences = [demonstration_sequence(d) for d in demonstrations]
@@ -139,7 +146,9 @@ def learn_task_bundle(
         primitives.append(task_primitive(name, displacement, dt=dt))
         entries.append(LibraryEntry(name, None, None, 0))
     steps.update()
-    starts = spread_start_states(np.array([s[0] for s, _ in sequences]), n_starts)
+    first = np.array([s[0] for s, _ in sequences])
+    start_index = spread_start_states(first, n_starts)
+    starts = first[start_index]
     steps.update()
     policies = {}
     shared: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -164,5 +173,6 @@ def learn_task_bundle(
     settings = {"planning_columns": [int(c) for c in PLANNING_COLUMNS], "dt": float(dt),
                 "settle_time": float(settle_time), "n_starts": int(len(starts)),
                 "n_samples": int(n_samples), "bandwidth": [float(b) for b in bandwidth],
-                "n_demonstrations": len(demonstrations), "random_state": int(random_state)}
+                "n_demonstrations": len(demonstrations), "random_state": int(random_state),
+                "start_demonstrations": [int(i) for i in start_index]}
     return TaskBundle(scenario, model, names, primitives, entries, policies, settings)

@@ -90,13 +90,16 @@ def expand_prototypes(model, primitives: Sequence[Primitive], entries: Sequence[
     -------
     list of Prototype
         Start states first; a sequence stops at a task primitive, at ``max_depth``, or when a
-        primitive leaves the phase unchanged.
+        primitive leads back into a phase the sequence has already visited (a primitive that
+        leaves the phase unchanged included): the sequences follow the phase graph without
+        its cycles.
     """
     starts = check_array(start_states, "start_states", shape=(None, model.n_states_in_),
                          min_rows=1)
     out: list[Prototype] = []
     for n, s0 in enumerate(starts):
         stack = [Prototype(s0.copy(), initial_phase(model, s0), n, ())]
+        visited = {(): {stack[0].phase}}
         while stack:
             node = stack.pop()
             out.append(node)
@@ -107,9 +110,11 @@ def expand_prototypes(model, primitives: Sequence[Primitive], entries: Sequence[
                     continue
                 acts = primitive_actions(primitives[a], node.state, dt, settle_steps)
                 S, Z = rollout_batch(model, node.state, node.phase, acts, 1, deterministic=True)
-                if int(Z[0, -1]) == node.phase:
+                if int(Z[0, -1]) in visited[node.prefix]:
                     continue
-                stack.append(Prototype(S[0, -1], int(Z[0, -1]), n, node.prefix + (a,)))
+                child = Prototype(S[0, -1], int(Z[0, -1]), n, node.prefix + (a,))
+                visited[child.prefix] = visited[node.prefix] | {child.phase}
+                stack.append(child)
     return out
 
 
@@ -212,6 +217,11 @@ class TaskPlanner:
         states = np.array([p.state for p in self.prototypes_])
         phases = np.array([p.phase for p in self.prototypes_])
         ext = self.extended(states, phases)
+        # prototypes with the same extended state are one NPDP state: keep the first
+        _, first = np.unique(ext, axis=0, return_index=True)
+        keep = np.sort(first)
+        self.prototypes_ = [self.prototypes_[i] for i in keep]
+        states, phases, ext = states[keep], phases[keep], ext[keep]
         draw = sampler if sampler is not None else self.model_sampler(model, primitives)
         index = {row.tobytes(): i for i, row in enumerate(ext)}
         terminal = [a for a, e in enumerate(entries) if e.is_task]

@@ -344,9 +344,11 @@ class DmpTrajectorySource(LeafSystem):
         control_period: float = 0.01,
         name: str = "dmp_source",
         initial_poses: Mapping[str, np.ndarray] | None = None,
+        start_from: str = "measured",
     ) -> DmpTrajectorySource:
         """Build a source from a library written by :meth:`save`."""
-        return cls(load_primitives(path), hand_names, control_period, name, initial_poses)
+        return cls(load_primitives(path), hand_names, control_period, name, initial_poses,
+                   start_from)
 
     def _declare_slice_output(self, port_name: str, entries: slice) -> None:
         def calc(context, output: BasicVector) -> None:

@@ -60,10 +60,21 @@ def test_first_hand_pushes_and_the_second_meets_the_pushed_box():
         face_B = X_WB.inverse() @ _at(plan, second, 4)
         expected = -sign * (0.5 * SIZE[1] + 0.014 - cfg.press_depth) - sign * plan.push_distance
         assert_allclose(face_B[1], expected, atol=1e-8)
-        # both lift by the lift height and hold
+        # both lift by the lift height and hold, put the box down and let go: the second hand
+        # first, each back to its clearance from the face
+        down = SEGMENT_NAMES.index("put down")
         for side in ("left", "right"):
-            assert_allclose(getattr(plan, side)[-1, 2] - _at(plan, side, 5)[2], cfg.lift_height,
+            assert_allclose(_at(plan, side, down)[2] - _at(plan, side, 5)[2], cfg.lift_height,
                             atol=1e-8)
+            assert_allclose(_at(plan, side, down + 1), _at(plan, side, 5), atol=1e-8)
+            end_B = X_WB.inverse() @ getattr(plan, side)[-1, :3]
+            s_side = 1.0 if side == "left" else -1.0
+            shift = -sign * plan.push_distance
+            assert_allclose(end_B[1] - shift,
+                            s_side * (0.5 * SIZE[1] + 0.014 + cfg.clearance), atol=1e-8)
+        second_lets_go = _at(plan, second, down + 2) - _at(plan, second, down + 1)
+        assert np.linalg.norm(second_lets_go) > 0.05
+        assert_allclose(_at(plan, first, down + 2), _at(plan, first, down + 1), atol=1e-8)
 
 
 def test_bad_config_raises():

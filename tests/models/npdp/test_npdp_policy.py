@@ -157,3 +157,179 @@ def test_bad_input(kwargs, fit_kwargs, match):
     with pytest.raises(ValueError, match=match):
         pi.fit(args.pop("prototype_states"), args.pop("actions"), args.pop("sampler"),
                args.pop("reward"), **args)
+
+
+# ---------------------------------------------------------------------- action masks
+
+
+def recording_sampler(calls):
+    """The deterministic chain sampler, recording every (state, action) it is asked for."""
+    base = chain_sampler()
+
+    def sampler(state, action, rng):
+        calls.append((float(state[0]), int(action)))
+        return base(state, action, rng)
+
+    return sampler
+
+
+def blocked_right_at_3():
+    """'right' forbidden at x = 3: the goal cannot be reached from x <= 3."""
+    mask = np.ones((N_POS, 3), dtype=bool)
+    mask[3, RIGHT] = False
+    return mask
+
+
+def test_action_mask_is_never_sampled_nor_chosen():
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    mask = blocked_right_at_3()
+    mask[GOAL, [LEFT, RIGHT]] = False  # at the goal only 'finish'
+    mask[0, LEFT] = False
+    calls = []
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1, random_state=0)
+    pi.fit(protos, ["left", "right", "finish"], recording_sampler(calls), chain_reward,
+           terminal_actions=["finish"], action_mask=mask)
+    assert sorted(calls) == sorted((float(x), a) for x, a in zip(*np.nonzero(mask), strict=True))
+    assert len(calls) == mask.sum() == 3 * N_POS - 4
+    assert pi.converged_
+    assert_array_equal(pi.action_mask_, mask)
+    assert pi.action_mask_.dtype == bool
+    assert np.all(mask[np.arange(N_POS), pi.policy_])
+    for p in pi.policy_history_:
+        assert np.all(mask[np.arange(N_POS), p])
+    assert np.all(np.isneginf(pi.q_values_[~mask]))
+    assert np.all(np.isfinite(pi.q_values_[mask]))
+    assert_array_equal(pi.rewards_[~mask], 0.0)
+    assert_array_equal(pi.rewards_[mask], [chain_reward([x], a) for x, a in zip(*np.nonzero(mask),
+                                                                             strict=True)])
+    # x <= 3: finishing (0) beats any walk; x >= 4: walk to the goal as without the mask
+    assert_array_equal(pi.policy_, [FINISH] * 4 + [RIGHT, RIGHT, FINISH, LEFT, LEFT, LEFT])
+    v = [0.0] * 4 + [closed_form_value(abs(x - GOAL)) for x in range(4, N_POS)]
+    assert_allclose(pi.theta_, v, rtol=1e-10, atol=1e-12)
+    # at x = 3: 'left' costs 1 and leads to a state of value 0, 'finish' pays 0
+    assert_allclose(pi.q_values_[3, [LEFT, FINISH]], [-1.0, 0.0], atol=1e-12)
+
+
+def test_action_mask_changes_the_policy_only_where_it_matters():
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    free = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1)
+    free.fit(protos, 3, chain_sampler(), chain_reward, terminal_actions=[FINISH])
+    assert_array_equal(free.policy_[:4], [RIGHT] * 4)
+    everything = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1)
+    everything.fit(protos, 3, chain_sampler(), chain_reward, terminal_actions=[FINISH],
+                   action_mask=np.ones((N_POS, 3), dtype=int))  # 0/1 is accepted
+    assert_array_equal(everything.policy_, free.policy_)
+    assert_array_equal(everything.theta_, free.theta_)
+    assert_array_equal(everything.q_values_, free.q_values_)
+    assert everything.action_mask_.all()
+    assert free.action_mask_.all() and free.action_mask_.shape == (N_POS, 3)
+
+
+def test_action_mask_with_an_initial_policy():
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    mask = blocked_right_at_3()
+    start = np.full(N_POS, LEFT)
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1)
+    pi.fit(protos, 3, chain_sampler(), chain_reward, terminal_actions=[FINISH],
+           initial_policy=start, action_mask=mask)
+    assert_array_equal(pi.policy_, [FINISH] * 4 + [RIGHT, RIGHT, FINISH, LEFT, LEFT, LEFT])
+
+
+def test_masked_q_values_survive_save_and_load(tmp_path):
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1)
+    pi.fit(protos, 3, chain_sampler(), chain_reward, terminal_actions=[FINISH],
+           action_mask=blocked_right_at_3())
+    loaded = NPDPPolicyIteration.load(pi.save(tmp_path / "masked"))
+    assert_array_equal(loaded.q_values_, pi.q_values_)
+    assert loaded.q_values_[3, RIGHT] == -np.inf
+    assert_array_equal(loaded.policy(protos), pi.policy_)
+
+
+def _empty_row_4():
+    mask = blocked_right_at_3()
+    mask[4] = False
+    return mask
+
+
+@pytest.mark.parametrize(
+    ("make_mask", "initial", "match"),
+    [
+        (lambda: np.ones((N_POS, 2), dtype=bool), None, "action_mask"),  # wrong shape
+        (lambda: np.ones((N_POS - 1, 3), dtype=bool), None, "action_mask"),
+        (_empty_row_4, None, "action_mask allows no action at prototypes \\[4\\]"),
+        (blocked_right_at_3, np.full(N_POS, RIGHT), "initial_policy"),  # right at 3
+    ],
+)
+def test_bad_action_mask(make_mask, initial, match):
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    calls = []
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=1)
+    with pytest.raises(ValueError, match=match):
+        pi.fit(protos, 3, recording_sampler(calls), chain_reward, terminal_actions=[FINISH],
+               initial_policy=initial, action_mask=make_mask())
+    assert calls == []  # refused before any sampling
+    assert not hasattr(pi, "policy_")
+
+
+# ---------------------------------------------------------------------- per-sample rewards
+
+SPREAD = np.array([-1.5, -0.5, 0.5, 1.5])  # zero mean
+
+
+def reward_sampler():
+    """The chain, each of the samples with its own reward (mean: chain_reward)."""
+    m = len(SPREAD)
+
+    def sampler(state, action, rng):
+        nxt = chain_sampler(m=m)(state, action, rng)
+        r = chain_reward(state, action) + SPREAD * (state[0] + 1.0)
+        return nxt, np.zeros(m, dtype=bool), r
+
+    return sampler
+
+
+def test_sampler_rewards_mean_is_the_expected_reward():
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=len(SPREAD))
+    pi.fit(protos, ["left", "right", "finish"], reward_sampler(), terminal_actions=["finish"],
+           initial_policy=np.zeros(N_POS, dtype=int))
+    expected = np.array([[chain_reward([x], a) for a in range(3)] for x in range(N_POS)])
+    assert_allclose(pi.rewards_, expected, atol=1e-12)
+    assert_array_equal(pi.policy_, [optimal_action(x) for x in range(N_POS)])
+    assert_allclose(pi.theta_, [closed_form_value(abs(x - GOAL)) for x in range(N_POS)],
+                    rtol=1e-10)
+    # the same fit as with the reward function
+    ref = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=len(SPREAD))
+    ref.fit(protos, ["left", "right", "finish"], chain_sampler(m=len(SPREAD)), chain_reward,
+            terminal_actions=["finish"], initial_policy=np.zeros(N_POS, dtype=int))
+    assert_array_equal(pi.policy_, ref.policy_)
+    assert_allclose(pi.theta_, ref.theta_, rtol=1e-12)
+
+
+def test_sampler_rewards_take_precedence_over_the_reward_function():
+    protos = np.arange(N_POS, dtype=float)[:, None]
+
+    def sampler(state, action, rng):
+        return state[None].repeat(2, 0), np.ones(2, dtype=bool), np.array([1.0, 4.0])
+
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=2)
+    pi.fit(protos, 2, sampler, lambda s, a: 100.0)
+    assert_array_equal(pi.rewards_, np.full((N_POS, 2), 2.5))
+    assert_allclose(pi.theta_, 2.5)  # every transition ends the trial
+
+
+@pytest.mark.parametrize(
+    ("out", "match"),
+    [
+        ((np.zeros((2, 1)), np.zeros(2, dtype=bool)), "reward is None"),  # no rewards anywhere
+        ((np.zeros((2, 1)), np.zeros(2, dtype=bool), np.zeros(3)), "rewards"),  # wrong length
+        ((np.zeros((2, 1)), np.zeros(2, dtype=bool), np.array([0.0, np.nan])), "rewards"),
+        ((np.zeros((2, 1)), np.zeros(2, dtype=bool), np.zeros(2), 0), "sampler"),  # 4 items
+    ],
+)
+def test_sampler_reward_errors(out, match):
+    protos = np.arange(N_POS, dtype=float)[:, None]
+    pi = NPDPPolicyIteration(1.0, GAMMA, discrete_dims=[0], n_samples=2)
+    with pytest.raises(ValueError, match=match):
+        pi.fit(protos, 2, lambda s, a, rng: out)

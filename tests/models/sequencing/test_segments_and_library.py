@@ -42,11 +42,13 @@ def test_transition_segments_end_a_margin_into_the_target_phase():
     right = np.zeros((T, 3))
     right[20:55, 1] = np.linspace(-0.3, -0.1, 35)
     right[55:, 1] = -0.1
-    segs = transition_segments([z], [{"left_hand": left, "right_hand": right}], margin=8)
+    segs = transition_segments([z], [{"left_hand": left, "right_hand": right}], margin=8,
+                               min_length=5)
     assert segs == [Segment(0, 0, 1, 0, 28, ("left_hand", "right_hand")),
                     Segment(0, 1, 3, 20, 58, ("right_hand",))]
     # clipped at the end of the target run
-    segs = transition_segments([z], [{"left_hand": left, "right_hand": right}], margin=100)
+    segs = transition_segments([z], [{"left_hand": left, "right_hand": right}], margin=100,
+                               min_length=5)
     assert segs[1].stop == T
 
 

@@ -1,0 +1,236 @@
+"""Transitions for the planner from the Drake station instead of the learned model.
+
+:class:`SimulationSampler` answers the planner's question "what happens when primitive M runs
+from prototype i" by simulation: each prototype is reached by replaying its primitive sequence
+from its start state (the box placed as in the demonstration the start state came from), and
+every applicable primitive is then run from a copy of that context. The physics is
+deterministic, so one run per (prototype, primitive) stands for every sample. The phase after a
+primitive is the phase estimator's (the same learned model filters the simulated state), so the
+policy it gives is comparable with the one planned on the model alone; it is the comparison,
+never a fallback.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import MatrixGain, Multiplexer
+from tqdm import tqdm
+
+from diagrams.bimanual._phase_tracking import add_phase_estimation
+from diagrams.bimanual._task_loop import HANDS, TrialConfig, trial_scenario
+from diagrams.station import make_station
+from models.sequencing import Prototype, TaskBundle, applicable_primitives
+from systems.sequencing import DmpTrajectorySource
+
+__all__ = ["SimulationSampler", "compare_with_simulation", "start_configs"]
+
+
+def start_configs(metas: Sequence[Mapping], indices: Sequence[int]) -> list[TrialConfig]:
+    """Trial configurations placing the box as in the demonstrations ``metas[indices]``."""
+    out = []
+    for i in indices:
+        m = metas[int(i)]
+        out.append(TrialConfig(box_x=float(m["box_xyz"][0]), box_y=float(m["box_xyz"][1]),
+                               box_yaw_deg=float(m["box_yaw_deg"]),
+                               box_size=tuple(float(v) for v in m["box_size"]),
+                               box_mass=float(m["box_mass"])))
+    return out
+
+
+class _Executor:
+    """A station with the phase estimator and the DMP source, primitives commanded by hand."""
+
+    def __init__(self, bundle: TaskBundle, config: TrialConfig) -> None:
+        scenario = trial_scenario(config)
+        self.period = scenario.control_period
+        builder = DiagramBuilder()
+        station = builder.AddSystem(make_station(scenario))
+        self.features, self.estimator = add_phase_estimation(
+            builder, station, bundle.phase_model, self.period, scenario.vibration.rate_hz)
+        self.source = builder.AddSystem(DmpTrajectorySource(bundle.primitives, HANDS, self.period,
+                                                            start_from="desired"))
+        builder.Connect(station.GetOutputPort("box.pose"), self.source.GetInputPort("object.pose"))
+        for hand in HANDS:
+            builder.Connect(station.GetOutputPort(f"{hand}.pose"),
+                            self.source.GetInputPort(f"{hand}.pose"))
+            builder.Connect(self.source.GetOutputPort(f"{hand}.pose_desired"),
+                            station.GetInputPort(f"{hand}.pose_desired"))
+        mux = builder.AddSystem(Multiplexer([6, 6]))
+        for i, hand in enumerate(HANDS):
+            builder.Connect(self.source.GetOutputPort(f"{hand}.velocity_desired"),
+                            mux.get_input_port(i))
+        select = np.zeros((6, 12))
+        select[np.arange(6), [3, 4, 5, 9, 10, 11]] = 1.0
+        action = builder.AddSystem(MatrixGain(select))
+        builder.Connect(mux.get_output_port(), action.get_input_port())
+        builder.Connect(action.get_output_port(), self.estimator.GetInputPort("action"))
+        self.diagram = builder.Build()
+        self.diagram.set_name("primitive_executor")
+        self.settle = float(bundle.settings["settle_time"])
+        self.durations = [p.duration for p in bundle.primitives]
+
+    def initial_context(self):
+        context = self.diagram.CreateDefaultContext()
+        self._fix(context, -1, 0)
+        simulator = Simulator(self.diagram, context)
+        simulator.Initialize()
+        simulator.AdvanceTo(self.settle)
+        return context
+
+    def _fix(self, context, index: int, trigger: int) -> None:
+        ctx = self.source.GetMyContextFromRoot(context)
+        self.source.GetInputPort("primitive.index").FixValue(ctx, [float(index)])
+        self.source.GetInputPort("primitive.trigger").FixValue(ctx, [float(trigger)])
+
+    def run(self, context, index: int, trigger: int):
+        """Run primitive ``index`` from (a copy of) ``context``: the state path and the phase."""
+        context = context.Clone()
+        self._fix(context, index, trigger)
+        simulator = Simulator(self.diagram, context)
+        f_ctx = self.features.GetMyContextFromRoot(context)
+        e_ctx = self.estimator.GetMyContextFromRoot(context)
+        port = self.features.GetOutputPort("phase.state")
+        path = [port.Eval(f_ctx).copy()]
+        end = context.get_time() + self.durations[index] + self.settle + self.period
+        while context.get_time() < end - 1e-9:
+            simulator.AdvanceTo(min(context.get_time() + self.period, end))
+            path.append(port.Eval(f_ctx).copy())
+        phase = int(self.estimator.GetOutputPort("phase.most_likely").Eval(e_ctx)[0])
+        return context, np.array(path), phase
+
+
+class SimulationSampler:
+    """``sampler(prototype_index, primitive_index, n_samples, rng)`` for :class:`TaskPlanner`.
+
+    Parameters
+    ----------
+    bundle : TaskBundle
+        The learned system (phase model and library; its policies are not used).
+    prototypes : sequence of Prototype
+        The planner's prototypes (:func:`models.sequencing.expand_prototypes`), in order.
+    starts : sequence of TrialConfig
+        Where the box stands for each start state (:func:`start_configs`).
+    progress : bool
+        A progress bar over the simulated (prototype, primitive) pairs.
+
+    Attributes
+    ----------
+    results_ : dict of (int, int) to (ndarray, int)
+        The simulated state path (T, ds) and final phase per (prototype, primitive).
+    simulated_seconds_, wall_seconds_ : float
+        Simulated time and wall time spent.
+    """
+
+    def __init__(self, bundle: TaskBundle, prototypes: Sequence[Prototype],
+                 starts: Sequence[TrialConfig], progress: bool = True) -> None:
+        self.bundle = bundle
+        self.prototypes = list(prototypes)
+        self.starts = list(starts)
+        self.progress = progress
+        self.results_: dict[tuple[int, int], tuple[np.ndarray, int]] = {}
+        self.simulated_seconds_ = 0.0
+        self.wall_seconds_ = 0.0
+
+    def simulate_all(self) -> SimulationSampler:
+        """Simulate every applicable primitive from every prototype (start by start)."""
+        entries = self.bundle.entries
+        pairs = sum(len(applicable_primitives(entries, p.phase)) for p in self.prototypes)
+        bar = tqdm(total=pairs, desc="simulation sampler", disable=not self.progress)
+        wall = time.perf_counter()
+        by_start: dict[int, list[int]] = {}
+        for i, p in enumerate(self.prototypes):
+            by_start.setdefault(p.start, []).append(i)
+        for start, members in by_start.items():
+            executor = _Executor(self.bundle, self.starts[start])
+            contexts = {(): executor.initial_context()}
+            trigger = 0
+            for i in sorted(members, key=lambda k: len(self.prototypes[k].prefix)):
+                proto = self.prototypes[i]
+                if proto.prefix not in contexts:  # reached by a primitive the parent skipped
+                    continue
+                for a in applicable_primitives(entries, proto.phase):
+                    trigger += 1
+                    t0 = contexts[proto.prefix].get_time()
+                    ctx, path, phase = executor.run(contexts[proto.prefix], a, trigger)
+                    self.simulated_seconds_ += ctx.get_time() - t0
+                    self.results_[(i, a)] = (path, phase)
+                    if not entries[a].is_task:
+                        contexts[proto.prefix + (a,)] = ctx
+                    bar.update()
+        bar.close()
+        self.wall_seconds_ = time.perf_counter() - wall
+        return self
+
+    def __call__(self, i: int, a: int, m: int, rng: np.random.Generator):
+        if not self.results_:
+            self.simulate_all()
+        if (i, a) not in self.results_:
+            raise ValueError(f"prototype {i} was not reached in simulation (its primitive "
+                             f"sequence from the start was not simulated)")
+        path, phase = self.results_[(i, a)]
+        return np.repeat(path[None], m, axis=0), np.full(m, phase)
+
+
+def compare_with_simulation(bundle: TaskBundle, metas: Sequence[Mapping],
+                            first_states: np.ndarray, progress: bool = True) -> dict:
+    """Plan every task of ``bundle`` on simulated transitions and compare with its policies.
+
+    Parameters
+    ----------
+    bundle : TaskBundle
+    metas : sequence of mapping
+        The metadata of the demonstrations the bundle was learned from (box placement), in the
+        learning order.
+    first_states : ndarray, shape (n_demonstrations, ds)
+        Their first phase states (``models.phase.demonstration_sequence(d)[0][0]``).
+    progress : bool
+
+    Returns
+    -------
+    dict
+        ``prototypes``, ``pairs`` simulated, ``simulated_s`` and ``wall_s`` of the simulation
+        sampler, ``model_sampling_s`` (the same transitions drawn from the model), and per task
+        ``agreement`` (share of prototypes where both policies pick the same primitive),
+        ``model_sequences`` / ``simulation_sequences`` (greedy sequences from the start
+        states and how often each occurs).
+    """
+    from models.sequencing import TaskPlanner, expand_prototypes, make_task
+
+    s = bundle.settings
+    index = [int(i) for i in s["start_demonstrations"]]
+    starts = np.asarray(first_states, float)[index]
+    prototypes = expand_prototypes(bundle.phase_model, bundle.primitives, bundle.entries, starts,
+                                   s["dt"], int(round(s["settle_time"] / s["dt"])))
+    sampler = SimulationSampler(bundle, prototypes, start_configs(metas, index),
+                                progress).simulate_all()
+    out = {"prototypes": len(prototypes), "pairs": len(sampler.results_),
+           "simulated_s": sampler.simulated_seconds_, "wall_s": sampler.wall_seconds_,
+           "tasks": {}}
+    for task, policy in bundle.policies.items():
+        kw = dict(bandwidth=s["bandwidth"], dt=s["dt"], settle_time=s["settle_time"],
+                  random_state=0)
+        t0 = time.process_time()  # the model's transitions, drawn anew (the bundle's cost)
+        TaskPlanner(make_task(task), s["planning_columns"], n_samples=s["n_samples"], **kw).fit(
+            bundle.phase_model, bundle.primitives, bundle.entries, starts)
+        out["model_sampling_s"] = time.process_time() - t0
+        sim = TaskPlanner(make_task(task), s["planning_columns"], n_samples=1, **kw).fit(
+            bundle.phase_model, bundle.primitives, bundle.entries, starts, sampler=sampler)
+        if not np.array_equal(sim.policy_.prototypes_, policy.prototypes_):
+            raise ValueError(f"the bundle's {task!r} policy has other prototypes than the "
+                             "expansion from its start states")
+        names = policy.action_names_
+        model_view = copy.copy(sim)  # the bundle's policy on the same prototype tree
+        model_view.policy_ = policy
+        out["tasks"][task] = {
+            "agreement": float(np.mean(policy.policy_ == sim.policy_.policy_)),
+            "model_sequences": {" -> ".join(k): v for k, v in model_view.sequences().items()},
+            "simulation_sequences": {" -> ".join(k): v for k, v in sim.sequences().items()},
+            "primitives": list(names),
+        }
+    return out
