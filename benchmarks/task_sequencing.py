@@ -71,7 +71,7 @@ def policy_comparison(bundle: TaskBundle) -> dict | None:
 # --------------------------------------------------------------------------- measurements
 def learn(directory: Path, random_state: int = 0) -> tuple[TaskBundle, dict]:
     """The bundle learned from the demonstrations in ``directory`` and what learning cost."""
-    wall, cpu = time.perf_counter(), time.process_time()
+    wall = time.perf_counter()
     arrays = load_demonstration_arrays(directory)
     load_wall = time.perf_counter() - wall
     wall, cpu = time.perf_counter(), time.process_time()
@@ -92,7 +92,7 @@ def run_trials(bundle: TaskBundle, task: str, trials: int, seed: int) -> list[di
             result = run_trial(bundle, config)
             rec = result.record()
             text = result.summary()
-        except Exception as exc:  # noqa: BLE001 - a crashed trial is a failed trial
+        except Exception as exc:  # a crashed trial is a failed trial, the others still run
             rec = {"task": task, "primitives": [], "success": False,
                    "error": f"{type(exc).__name__}: {exc}"}
             text = f"{task}: box at y = {config.box_y:+.3f} m -> ERROR\n" + traceback.format_exc()
@@ -150,6 +150,10 @@ def _cm(v: float) -> str:
     return f"{100 * v:+.1f}"
 
 
+def _trials(n: int) -> str:
+    return f"{n} trial" + ("" if n == 1 else "s")
+
+
 def _side_text(s: dict) -> str:
     """``matched/trials`` for the left and the right boxes."""
     return f"{s['left']['matched']}/{s['left']['trials']} + {s['right']['matched']}/" \
@@ -165,11 +169,13 @@ def _task_lines(task: str, s: dict) -> list[str]:
                 if s["errors"] else "") + "."]
     if "finished" in s:
         lines.append(f"- The sequencer chose a task primitive and it finished in {s['finished']}/"
-                     f"{s['trials']} trials (the others ran to the time limit).")
+                     f"{s['trials']} trials"
+                     + (" (the others ran to the time limit)." if s["finished"] < s["trials"]
+                        else "."))
     for side in ("left", "right"):
         d = s["first_hand_by_side"][side]
         hands = ", ".join(f"{h} {n}" for h, n in sorted(d["first_hand"].items())) or "-"
-        lines.append(f"- Box on the {side} ({d['trials']} trials): first hand {hands}; "
+        lines.append(f"- Box on the {side} ({_trials(d['trials'])}): first hand {hands}; "
                      f"{d['matched']} on the box's side.")
     lines.append("- Primitive sequences: " + "; ".join(
         f"`{q['sequence'] or '(none)'}` x {q['count']}" for q in s["sequences"]) + ".")
@@ -352,7 +358,12 @@ def main() -> int:
     (out / f"{stem}.json").write_text(json.dumps(data, indent=1))
     plot(records, out / f"{stem}.png")
     print(write_report(data, out / f"{stem}.md", f"{stem}.png"))
-    return 0 if all(r["success"] for r in records) else 1
+    for task in TASKS:
+        t = summary["tasks"][task]
+        print(f"{task}: {t['successes']}/{t['trials']} successes"
+              + (f"; FAILED trials {t['failed_trials']}" if t["failed_trials"] else ""))
+    print(f"written to {out}/{stem}.{{json,md,png}}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import fcntl
 import hashlib
 import json
 from pathlib import Path
@@ -54,23 +55,29 @@ def cached_demonstrations(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
     """Directory of ``n`` demonstrations (seeds ``seed ...``), generated on the first call.
 
     The directory name is a key of ``n``, ``seed`` and ``config``; it is complete (written to a
-    temporary directory and renamed) or absent.
+    temporary directory and renamed) or absent, and a lock file lets one process generate it
+    while others wait.
     """
     config = config or DemonstrationConfig()
     base = Path(root) if root is not None else cache_dir() / "demonstrations"
     out = base / f"bimanual_{_config_key(n, seed, config)}"
     if out.is_dir() and len(list(out.glob("*.npz"))) == n:
         return out
-    tmp = base / f"{out.name}.partial"
-    tmp.mkdir(parents=True, exist_ok=True)
-    for f in tmp.glob("*.npz"):
-        f.unlink()
-    generate_demonstrations(tmp, n=n, seed=seed, processes=processes, config=config)
-    if out.exists():
-        for f in out.glob("*"):
+    base.mkdir(parents=True, exist_ok=True)
+    with open(base / f"{out.name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another process generating the same set waits here
+        if out.is_dir() and len(list(out.glob("*.npz"))) == n:
+            return out
+        tmp = base / f"{out.name}.partial"
+        tmp.mkdir(parents=True, exist_ok=True)
+        for f in tmp.glob("*.npz"):
             f.unlink()
-        out.rmdir()
-    tmp.rename(out)
+        generate_demonstrations(tmp, n=n, seed=seed, processes=processes, config=config)
+        if out.exists():
+            for f in out.glob("*"):
+                f.unlink()
+            out.rmdir()
+        tmp.rename(out)
     return out
 
 

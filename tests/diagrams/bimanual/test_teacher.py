@@ -37,7 +37,8 @@ def test_hand_order_is_random_and_independent_of_the_box_side():
 
 
 def test_first_hand_pushes_and_the_second_meets_the_pushed_box():
-    cfg = TeacherConfig(noise=0.0)
+    assert len(_plan(0, TeacherConfig())[1].segment_times) == SEGMENT_NAMES.index("hold") + 2
+    cfg = TeacherConfig(noise=0.0, release_durations=(1.4, 0.8, 0.8, 0.4))
     for seed in range(6):
         X_WB, plan = _plan(seed, cfg, dt=1e-4)  # samples within 0.1 ms of the way-points
         assert len(plan.segment_times) == len(SEGMENT_NAMES) + 1
