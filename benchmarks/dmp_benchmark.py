@@ -37,9 +37,10 @@ from tqdm import tqdm  # noqa: E402
 
 from models.dmp import (  # noqa: E402
     DMP,
-    EpisodicREPS,  # noqa: E402
+    EpisodicREPS,
+    ViaPointTask,
     minimum_jerk,
-    retime_joint_path,  # noqa: E402
+    retime_joint_path,
 )
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -147,37 +148,6 @@ def source_update_cost(n_updates: int) -> dict:
             "realtime_factor": n_updates * period / elapsed,
         }
     return results
-
-
-class ViaPointTask:
-    """Pass through ``v`` at t = 0.5 s while staying close to the demonstrated weights.
-
-    ``R(w) = -alpha (y(0.5; w) - v)^2 - beta |w - w0|^2``. The DMP is linear in its weights,
-    ``y(0.5; w) = c0 + c.(w - w0)``, so the optimum is the ridge solution
-    ``w* = w0 - alpha (c0 - v) c / (beta + alpha |c|^2)`` with
-    ``R* = -alpha beta (c0 - v)^2 / (beta + alpha |c|^2)`` (the task of the REPS tests).
-    """
-
-    def __init__(self) -> None:
-        t = np.linspace(0, 1, 201)
-        self.dmp = DMP(1, n_basis=10).fit(t, minimum_jerk(t, [0.0], [1.0], 1.0))
-        self.w0 = self.dmp.get_weights()
-        self.c0 = self.via(self.w0[None])[0]
-        self.c = self.via(self.w0 + np.eye(10)) - self.c0
-        self.v = self.c0 + 0.2
-        self.alpha = 100.0
-        self.beta = self.alpha * (self.c @ self.c) / 9.0
-        delta = self.c0 - self.v
-        denom = self.beta + self.alpha * self.c @ self.c
-        self.w_star = self.w0 - self.alpha * delta * self.c / denom
-        self.r_star = -self.alpha * self.beta * delta**2 / denom
-
-    def via(self, W: np.ndarray) -> np.ndarray:
-        _, Y, _, _ = self.dmp.rollout_batch(dt=0.01, weights=W, derivatives=False)
-        return Y[:, 50, 0]
-
-    def __call__(self, W: np.ndarray) -> np.ndarray:
-        return -self.alpha * (self.via(W) - self.v) ** 2 - self.beta * np.sum((W - self.w0) ** 2, 1)
 
 
 def reps_curve(seeds: int) -> dict:

@@ -52,8 +52,12 @@ from models.dmp._task_frame import (
     quat_to_matrix,
     to_frame,
 )
+from models.dmp._via_point_task import (
+    ViaPointTask,
+)
 
 __all__ = [
+    "ViaPointTask",
     "AMPLITUDE_RULES",
     "ATTRACTORS",
     "DMP",
