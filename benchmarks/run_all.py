@@ -47,7 +47,7 @@ BENCHMARKS = [
       "--feature-sweep-note"]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
     # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
-    ("task_sequencing.py", []),
+    ("task_sequencing.py", ["--compare-simulation"]),  # the simulation sampler: ~15 min more
 ]
 
 

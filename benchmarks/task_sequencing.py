@@ -58,14 +58,29 @@ THESIS = {"lift": {"successes": "20/20", "first_hand": "10/10 + 9/10"},
           "push-left": {"successes": "20/20"}}
 
 
-def policy_comparison(bundle: TaskBundle) -> dict | None:
+def policy_comparison(bundle: TaskBundle, demos: Path) -> dict:
     """Policies planned on simulated transitions against those planned on the phase model.
 
-    Hook for a comparison of the learned policies with ones whose transitions are sampled from
-    the simulator (``TaskPlanner.fit(..., sampler=...)``); not measured yet, so None. A dict
-    returned here is written to the JSON summary and listed in the report (key: value).
+    :func:`diagrams.bimanual.compare_with_simulation`: every applicable primitive is simulated
+    from every prototype (reached by replaying its primitive sequence in the station), and each
+    task is planned again on those transitions. Returns flat ``key: value`` entries for the
+    report: the share of prototypes where both policies choose the same primitive, the greedy
+    sequences from the start states under each, and the cost of either sampler.
     """
-    return None
+    from diagrams.bimanual import Demonstration, compare_with_simulation
+    from models.phase import demonstration_sequence
+
+    loaded = [Demonstration.load(f) for f in sorted(Path(demos).glob("*.npz"))]
+    first = np.array([demonstration_sequence(d.arrays)[0][0] for d in loaded])
+    res = compare_with_simulation(bundle, [d.meta for d in loaded], first)
+    out = {"prototypes": res["prototypes"], "simulated (prototype, primitive) pairs":
+           res["pairs"], "simulation sampler": f"{res['simulated_s']:.0f} s simulated in "
+           f"{res['wall_s']:.0f} s wall", "model sampler": f"{res['model_sampling_s']:.1f} CPU s"}
+    for task, r in res["tasks"].items():
+        out[f"{task}: same primitive at"] = f"{100 * r['agreement']:.0f} % of prototypes"
+        out[f"{task}: model sequences"] = r["model_sequences"]
+        out[f"{task}: simulation sequences"] = r["simulation_sequences"]
+    return out
 
 
 # --------------------------------------------------------------------------- measurements
@@ -323,6 +338,8 @@ def main() -> int:
     parser.add_argument("--demonstrations", type=int, default=None,
                         help="demonstrations learned from (default 30; 16 with --quick)")
     parser.add_argument("--output-dir", type=Path, default=RESULTS)
+    parser.add_argument("--compare-simulation", action="store_true",
+                        help="also plan on transitions simulated in the station (slow)")
     parser.add_argument("--quick", action="store_true",
                         help="2 trials per task, 16 demonstrations; writes task_sequencing_quick.*")
     args = parser.parse_args()
@@ -349,7 +366,8 @@ def main() -> int:
         records += run_trials(bundle, task, trials, args.seed)
     summary = {"learning": cost,
                "tasks": {t: summarise([r for r in records if r["task"] == t]) for t in TASKS},
-               "policy_comparison": policy_comparison(bundle)}
+               "policy_comparison": (policy_comparison(bundle, demos)
+                                     if args.compare_simulation else None)}
     data = {"command": command, "trials": records, "summary": summary,
             "trials_per_task": trials, "seed": args.seed, "demonstrations": demos.name,
             "bundle": bundle.describe(), "thesis": THESIS,
