@@ -206,7 +206,8 @@ def compare_with_simulation(bundle: TaskBundle, metas: Sequence[Mapping],
     index = [int(i) for i in s["start_demonstrations"]]
     starts = np.asarray(first_states, float)[index]
     prototypes = expand_prototypes(bundle.phase_model, bundle.primitives, bundle.entries, starts,
-                                   s["dt"], int(round(s["settle_time"] / s["dt"])))
+                                   s["dt"], int(round(s["settle_time"] / s["dt"])),
+                                   planning_columns=s["planning_columns"])
     sampler = SimulationSampler(bundle, prototypes, start_configs(metas, index),
                                 progress).simulate_all()
     out = {"prototypes": len(prototypes), "pairs": len(sampler.results_),

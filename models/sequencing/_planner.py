@@ -70,7 +70,8 @@ def applicable_primitives(entries: Sequence[LibraryEntry], phase: int) -> list[i
 
 def expand_prototypes(model, primitives: Sequence[Primitive], entries: Sequence[LibraryEntry],
                       start_states: np.ndarray, dt: float, settle_steps: int,
-                      max_depth: int = 5) -> list[Prototype]:
+                      max_depth: int = 5,
+                      planning_columns: Sequence[int] | None = None) -> list[Prototype]:
     """Every state the maximum-likelihood model visits under every applicable primitive sequence.
 
     Parameters
@@ -85,6 +86,9 @@ def expand_prototypes(model, primitives: Sequence[Primitive], entries: Sequence[
         Hold steps after each primitive.
     max_depth : int
         Longest primitive sequence expanded.
+    planning_columns : sequence of int, optional
+        With them, a prototype whose planning features and phase repeat an earlier one's is
+        dropped (the two would be one NPDP state).
 
     Returns
     -------
@@ -115,7 +119,15 @@ def expand_prototypes(model, primitives: Sequence[Primitive], entries: Sequence[
                 child = Prototype(S[0, -1], int(Z[0, -1]), n, node.prefix + (a,))
                 visited[child.prefix] = visited[node.prefix] | {child.phase}
                 stack.append(child)
-    return out
+    if planning_columns is None:
+        return out
+    seen, unique = set(), []
+    for p in out:
+        key = (np.asarray(p.state, float)[list(planning_columns)].tobytes(), p.phase)
+        if key not in seen:
+            seen.add(key)
+            unique.append(p)
+    return unique
 
 
 class TaskPlanner:
@@ -213,15 +225,16 @@ class TaskPlanner:
             raise ValueError(f"n_samples must be >= 1, got {self.n_samples!r}")
         rng = check_rng(self.random_state)
         self.prototypes_ = expand_prototypes(model, primitives, entries, start_states, self.dt,
-                                             self.settle_steps(), self.max_depth)
+                                             self.settle_steps(), self.max_depth,
+                                             planning_columns=self.planning_columns)
         states = np.array([p.state for p in self.prototypes_])
         phases = np.array([p.phase for p in self.prototypes_])
         ext = self.extended(states, phases)
-        # prototypes with the same extended state are one NPDP state: keep the first
-        _, first = np.unique(ext, axis=0, return_index=True)
-        keep = np.sort(first)
-        self.prototypes_ = [self.prototypes_[i] for i in keep]
-        states, phases, ext = states[keep], phases[keep], ext[keep]
+        # prototypes with the same extended state are one NPDP state: keep the first (a
+        # sampler indexes the prototypes of expand_prototypes, so they must all be distinct)
+        if len(np.unique(ext, axis=0)) != len(ext):
+            raise ValueError("two prototypes share their planning features and phase; "
+                             "expand_prototypes(..., planning_columns=...) drops such repeats")
         draw = sampler if sampler is not None else self.model_sampler(model, primitives)
         index = {row.tobytes(): i for i, row in enumerate(ext)}
         terminal = [a for a, e in enumerate(entries) if e.is_task]
