@@ -32,6 +32,7 @@ from diagrams.bimanual._task_loop import (
     GROUND_TRUTH_ROLES,
     TrialConfig,
     TrialResult,
+    add_primitive_player,
     build_task_loop,
     run_trial,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "TrialConfig",
     "TrialResult",
     "add_phase_estimation",
+    "add_primitive_player",
     "build_task_loop",
     "cached_demonstrations",
     "compare_with_simulation",

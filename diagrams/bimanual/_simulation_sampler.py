@@ -19,14 +19,12 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import MatrixGain, Multiplexer
 from tqdm import tqdm
 
 from diagrams.bimanual._phase_tracking import add_phase_estimation
-from diagrams.bimanual._task_loop import HANDS, TrialConfig, trial_scenario
+from diagrams.bimanual._task_loop import TrialConfig, add_primitive_player, trial_scenario
 from diagrams.station import make_station
 from models.sequencing import Prototype, TaskBundle, applicable_primitives
-from systems.sequencing import DmpTrajectorySource
 
 __all__ = ["SimulationSampler", "compare_with_simulation", "start_configs"]
 
@@ -53,23 +51,8 @@ class _Executor:
         station = builder.AddSystem(make_station(scenario))
         self.features, self.estimator = add_phase_estimation(
             builder, station, bundle.phase_model, self.period, scenario.vibration.rate_hz)
-        self.source = builder.AddSystem(DmpTrajectorySource(bundle.primitives, HANDS, self.period,
-                                                            start_from="desired"))
-        builder.Connect(station.GetOutputPort("box.pose"), self.source.GetInputPort("object.pose"))
-        for hand in HANDS:
-            builder.Connect(station.GetOutputPort(f"{hand}.pose"),
-                            self.source.GetInputPort(f"{hand}.pose"))
-            builder.Connect(self.source.GetOutputPort(f"{hand}.pose_desired"),
-                            station.GetInputPort(f"{hand}.pose_desired"))
-        mux = builder.AddSystem(Multiplexer([6, 6]))
-        for i, hand in enumerate(HANDS):
-            builder.Connect(self.source.GetOutputPort(f"{hand}.velocity_desired"),
-                            mux.get_input_port(i))
-        select = np.zeros((6, 12))
-        select[np.arange(6), [3, 4, 5, 9, 10, 11]] = 1.0
-        action = builder.AddSystem(MatrixGain(select))
-        builder.Connect(mux.get_output_port(), action.get_input_port())
-        builder.Connect(action.get_output_port(), self.estimator.GetInputPort("action"))
+        self.source, _ = add_primitive_player(builder, station, bundle, self.estimator,
+                                              self.period)
         self.diagram = builder.Build()
         self.diagram.set_name("primitive_executor")
         self.settle = float(bundle.settings["settle_time"])

@@ -35,7 +35,14 @@ from models.phase import FIRST_SAMPLE, STATE_NAMES
 from models.sequencing import TaskBundle
 from systems.sequencing import DmpTrajectorySource, NpdpSequencer
 
-__all__ = ["GROUND_TRUTH_ROLES", "TrialConfig", "TrialResult", "build_task_loop", "run_trial"]
+__all__ = [
+    "GROUND_TRUTH_ROLES",
+    "TrialConfig",
+    "TrialResult",
+    "add_primitive_player",
+    "build_task_loop",
+    "run_trial",
+]
 
 HANDS = ("left_hand", "right_hand")
 #: learned phase name -> ground-truth phase index of the teacher's labels (scoring only)
@@ -144,6 +151,39 @@ def _selection(rows: list[int], n: int) -> np.ndarray:
     return D
 
 
+def add_primitive_player(builder: DiagramBuilder, station, bundle: TaskBundle, estimator,
+                         period: float):
+    """Add the bundle's :class:`DmpTrajectorySource` driving ``station``'s hands.
+
+    The source reads the box pose and the measured hand poses, commands the hands' poses and
+    feeds the estimator's ``action`` input with both hands' translational desired velocities.
+    Primitives continue from the commanded poses, so a squeeze (hands commanded into the box)
+    survives the switch to the next primitive. Its ``primitive.index`` and
+    ``primitive.trigger`` inputs are left to the caller.
+
+    Returns
+    -------
+    source : DmpTrajectorySource
+    action : MatrixGain
+        The selection whose output is the estimator's action (6).
+    """
+    source = builder.AddSystem(DmpTrajectorySource(bundle.primitives, HANDS, period,
+                                                   start_from="desired"))
+    builder.Connect(station.GetOutputPort("box.pose"), source.GetInputPort("object.pose"))
+    mux = builder.AddSystem(Multiplexer([6, 6]))
+    mux.set_name("velocity_desired")
+    for i, hand in enumerate(HANDS):
+        builder.Connect(station.GetOutputPort(f"{hand}.pose"), source.GetInputPort(f"{hand}.pose"))
+        builder.Connect(source.GetOutputPort(f"{hand}.pose_desired"),
+                        station.GetInputPort(f"{hand}.pose_desired"))
+        builder.Connect(source.GetOutputPort(f"{hand}.velocity_desired"), mux.get_input_port(i))
+    action = builder.AddSystem(MatrixGain(_selection([3, 4, 5, 9, 10, 11], 12)))
+    action.set_name("translational_velocity_desired")
+    builder.Connect(mux.get_output_port(), action.get_input_port())
+    builder.Connect(action.get_output_port(), estimator.GetInputPort("action"))
+    return source, action
+
+
 def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=None):
     """Wire the closed loop for ``task`` around a station of ``scenario``.
 
@@ -171,10 +211,7 @@ def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=N
         bundle.policies[task], n_features=len(cols), n_phases=bundle.phase_model.n_phases,
         period=period, settle_time=float(bundle.settings["settle_time"]),
         name=f"npdp_sequencer.{task}"))
-    # primitives continue from the commanded poses: a squeeze (hands commanded into the box)
-    # survives the switch to the next primitive
-    source = builder.AddSystem(DmpTrajectorySource(bundle.primitives, HANDS, period,
-                                                   start_from="desired"))
+    source, action = add_primitive_player(builder, station, bundle, estimator, period)
     builder.Connect(select.get_output_port(), sequencer.GetInputPort("features"))
     builder.Connect(estimator.GetOutputPort("phase.belief"),
                     sequencer.GetInputPort("phase.belief"))
@@ -182,18 +219,6 @@ def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=N
                     sequencer.GetInputPort("primitive.done"))
     for port in ("primitive.index", "primitive.trigger"):
         builder.Connect(sequencer.GetOutputPort(port), source.GetInputPort(port))
-    builder.Connect(station.GetOutputPort("box.pose"), source.GetInputPort("object.pose"))
-    mux = builder.AddSystem(Multiplexer([6, 6]))
-    mux.set_name("velocity_desired")
-    for i, hand in enumerate(HANDS):
-        builder.Connect(station.GetOutputPort(f"{hand}.pose"), source.GetInputPort(f"{hand}.pose"))
-        builder.Connect(source.GetOutputPort(f"{hand}.pose_desired"),
-                        station.GetInputPort(f"{hand}.pose_desired"))
-        builder.Connect(source.GetOutputPort(f"{hand}.velocity_desired"), mux.get_input_port(i))
-    action = builder.AddSystem(MatrixGain(_selection([3, 4, 5, 9, 10, 11], 12)))
-    action.set_name("translational_velocity_desired")
-    builder.Connect(mux.get_output_port(), action.get_input_port())
-    builder.Connect(action.get_output_port(), estimator.GetInputPort("action"))
     ports = {"box_pose": station.GetOutputPort("box.pose"),
              "phase.state": features.GetOutputPort("phase.state"),
              "phase.action": action.get_output_port(),
