@@ -10,7 +10,11 @@
    each one closed-loop Drake simulation (``run_trial``: phase estimator -> NPDP sequencer ->
    DMP source -> station). Per task: successes, the first hand against the box's side, the
    primitive sequences, where the box ended, trial time, the phase estimator's agreement with
-   the ground-truth phase in the loop and the real-time factor (target >= 1.2x).
+   the ground-truth phase in the loop and the real-time factor.
+4. Speed: the first ``--speed-trials`` boxes of each task again, one after the other in this
+   process with nothing else of the benchmark running: the closed loop's real-time factor
+   (simulated s / wall s of ``AdvanceTo``, target >= 1.2x) and its CPU real-time factor
+   (simulated s / CPU s of this process, which other processes on the machine do not change).
 
 The thesis' results (section 5.5.2) are the reference: lift 20/20 with the first hand on the
 box's side 10/10 and 9/10, push-left 20/20.
@@ -156,6 +160,7 @@ def summarise(records: list[dict]) -> dict:
     times = np.array([r["trial_time"] for r in ran])
     agree = np.array([r["phase_agreement"] for r in ran])
     rtf = np.array([r["real_time_factor"] for r in ran])
+    cpu_rtf = np.array([r.get("cpu_real_time_factor", np.nan) for r in ran])
     out.update(
         final_y={"mean": float(y1.mean()), "min": float(y1.min()), "max": float(y1.max())},
         displacement_y={"mean": float((y1 - y0).mean()), "min": float((y1 - y0).min()),
@@ -168,7 +173,21 @@ def summarise(records: list[dict]) -> dict:
                     "max": float(times.max())},
         phase_agreement={"mean": float(agree.mean()), "min": float(agree.min())},
         real_time_factor={"median": float(np.median(rtf)), "min": float(rtf.min())},
+        cpu_real_time_factor={"median": float(np.median(cpu_rtf))},
     )
+    return out
+
+
+def speed(bundle: TaskBundle, trials: int, seed: int) -> dict:
+    """Serial closed-loop real-time factors of the first ``trials`` boxes of each task."""
+    out = {}
+    for task in TASKS:
+        configs = evaluation_configs(task, max(trials, 1), seed)
+        runs = [run_trial(bundle, c).meta for c in tqdm(configs, desc=f"{task} speed")]
+        wall = [m["real_time_factor"] for m in runs]
+        cpu = [m["cpu_real_time_factor"] for m in runs]
+        out[task] = {"trials": len(runs), "wall": wall, "cpu": cpu,
+                     "wall_median": float(np.median(wall)), "cpu_median": float(np.median(cpu))}
     return out
 
 
@@ -223,9 +242,11 @@ def _task_lines(task: str, s: dict) -> list[str]:
               f"{tt['max']:.1f} s.",
               f"- Phase estimator in the loop, agreement with the ground-truth phase: mean "
               f"{100 * pa['mean']:.1f} %, min {100 * pa['min']:.1f} %.",
-              f"- Closed-loop real-time factor (simulated s / wall s): median {rt['median']:.2f}x,"
-              f" min {rt['min']:.2f}x; target >= {RTF_TARGET}x: "
-              f"{'met' if rt['median'] >= RTF_TARGET else 'NOT met'} at this load.", ""]
+              f"- Closed-loop real-time factor while the evaluation ran (simulated s / wall s; "
+              f"the trials share the machine): median {rt['median']:.2f}x, min "
+              f"{rt['min']:.2f}x; CPU real-time factor median "
+              f"{s.get('cpu_real_time_factor', {}).get('median', float('nan')):.2f}x "
+              "(the serial measurement is in the table above).", ""]
     return lines
 
 
@@ -258,15 +279,17 @@ def write_report(data: dict, path: Path, figure: str) -> str:
         t = tasks["push-left"]
         lines.append(f"| push-left: successes | {THESIS['push-left']['successes']} | "
                      f"{t['successes']}/{t['trials']} |")
-    rtf = [tasks[k]["real_time_factor"]["median"] for k in tasks
-           if "real_time_factor" in tasks[k]]
+    fast = s.get("speed")
     lines += [f"| learning ({n} demonstrations, one core) | - (target <= "
               f"{LEARNING_TARGET_S:.0f} CPU s for 30) | {cost['cpu_s']:.1f} CPU s, "
               f"{cost['wall_s']:.1f} s wall ({verdict}) |"]
-    if rtf:
-        lines.append(f"| closed loop, median real-time factor | - (target >= {RTF_TARGET}x) | "
-                     + ", ".join(f"{k} {tasks[k]['real_time_factor']['median']:.2f}x"
-                                 for k in tasks if "real_time_factor" in tasks[k]) + " |")
+    if fast:
+        worst = min(v["wall_median"] for v in fast.values())
+        lines.append(f"| closed loop, median real-time factor (serial, {fast['lift']['trials']} "
+                     f"trials per task) | - (target >= {RTF_TARGET}x) | "
+                     + ", ".join(f"{k} {v['wall_median']:.2f}x (CPU {v['cpu_median']:.2f}x)"
+                                 for k, v in fast.items())
+                     + f" ({'met' if worst >= RTF_TARGET else 'NOT met'}) |")
     lines += ["", "Success: lift, the box at least 5 cm up over the last 0.5 s and held by both "
               "hands off the table at the end; push-left, the box at least 8 cm to the left "
               "(+y) and never more than 2 cm up. The first hand is the first to touch the box "
@@ -352,6 +375,8 @@ def main() -> int:
     parser.add_argument("--output-dir", type=Path, default=RESULTS)
     parser.add_argument("--compare-simulation", action="store_true",
                         help="also plan on transitions simulated in the station (slow)")
+    parser.add_argument("--speed-trials", type=int, default=3,
+                        help="trials per task timed serially for the real-time factor (0: none)")
     parser.add_argument("--quick", action="store_true",
                         help="2 trials per task, 16 demonstrations; writes task_sequencing_quick.*")
     add_executor_arguments(parser, default_workers=0)
@@ -379,7 +404,8 @@ def main() -> int:
         records = []
         for task in TASKS:
             records += run_trials(bundle, task, trials, args.seed, executor=parallel)
-        summary = {"learning": cost,
+        fast = speed(bundle, args.speed_trials, args.seed) if args.speed_trials else None
+        summary = {"learning": cost, "speed": fast,
                    "tasks": {t: summarise([r for r in records if r["task"] == t])
                              for t in TASKS},
                    "policy_comparison": (policy_comparison(bundle, demos, executor=parallel)

@@ -73,10 +73,10 @@ def check_array(
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
     if shape is not None:
-        expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
         if arr.ndim != len(shape) or any(
             s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
         ):
+            expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {expected}, got {arr.shape}")
     elif ndim is not None:
         allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
@@ -87,7 +87,7 @@ def check_array(
             )
     if arr.ndim > 0 and arr.shape[0] < min_rows:
         raise ValueError(f"{name} needs at least {min_rows} rows, got {arr.shape[0]}")
-    if finite and np.issubdtype(arr.dtype, np.floating) and not np.all(np.isfinite(arr)):
+    if finite and arr.dtype.kind == "f" and not np.isfinite(arr).all():
         raise ValueError(f"{name} contains NaN or infinite values")
     return arr
 
@@ -222,10 +222,10 @@ def check_bool_array(
             raise ValueError(f"{name} must hold booleans (0 or 1), got other integers")
         arr = arr.astype(bool)
     if shape is not None:
-        expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
         if arr.ndim != len(shape) or any(
             s is not None and s != a for s, a in zip(shape, arr.shape, strict=True)
         ):
+            expected = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {expected}, got {arr.shape}")
     return arr
 
@@ -262,7 +262,7 @@ def check_magnitude(x: np.ndarray, name: str, *, limit: float = 1e100) -> np.nda
     ValueError: X has entries of magnitude up to 1e+200; at most 1e+100 is supported
     """
     if x.size:
-        peak = float(np.max(np.abs(x)))
+        peak = float(np.abs(x).max())
         if peak > limit:
             raise ValueError(
                 f"{name} has entries of magnitude up to {peak:.3g}; "

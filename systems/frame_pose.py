@@ -7,7 +7,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from systems.pose_vector import POSE_SIZE, pose_to_vector
 
@@ -54,18 +54,23 @@ class FramePoses(LeafSystem):
         self._body_poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
-        for name, frame in frames.items():
-            body_index = int(frame.body().index())
-            X_BF = frame.GetFixedPoseInBodyFrame()
+        self._frames = [(int(frame.body().index()), frame.GetFixedPoseInBodyFrame())
+                        for frame in frames.values()]
+        # all frames at once: the plant's pose list is converted to Python once per evaluation
+        self._cache = self.DeclareCacheEntry(
+            "frame_poses",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros((len(frames), POSE_SIZE))).Clone,
+                          calc=self._calc_all),
+            prerequisites_of_calc={self._body_poses.ticket()},
+        )
+        for k, name in enumerate(frames):
             self.DeclareVectorOutputPort(
                 name,
                 POSE_SIZE,
-                lambda context, out, i=body_index, X=X_BF: out.SetFromVector(
-                    self._pose(context, i, X)
-                ),
-                prerequisites_of_calc={self._body_poses.ticket()},
+                lambda context, out, k=k: out.SetFromVector(self._cache.Eval(context)[k]),
+                prerequisites_of_calc={self._cache.ticket()},
             )
 
-    def _pose(self, context, body_index: int, X_BF: RigidTransform) -> np.ndarray:
-        X_WB = self._body_poses.Eval(context)[body_index]
-        return pose_to_vector(X_WB @ X_BF)
+    def _calc_all(self, context, value: AbstractValue) -> None:
+        X_WB = self._body_poses.Eval(context)
+        value.set_value(np.array([pose_to_vector(X_WB[i] @ X_BF) for i, X_BF in self._frames]))

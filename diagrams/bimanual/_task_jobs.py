@@ -20,13 +20,16 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 
+import sdf
 from diagrams.bimanual._demonstrations import (
     Demonstration,
     DemonstrationConfig,
     generate_demonstrations,
 )
 from diagrams.bimanual._task_loop import TrialConfig, TrialResult, run_trial
+from diagrams.scenario import Scenario, load_scenario
 from models.sequencing import TaskBundle, learn_task_bundle
 from sdf import cache_dir
 
@@ -46,9 +49,17 @@ DEFAULT_DEMONSTRATIONS = 30
 _EVALUATION_STREAM = 7919  # the evaluation boxes' generator: np.random.default_rng([seed, this])
 
 
+def _scenario_text(name_or_path: str) -> str:
+    """What a demonstration's physics depends on besides its config: the loaded scenario (so an
+    edited time step or box is a new set) and the hand-written models it is built from."""
+    text = yaml_dump_typed(load_scenario(name_or_path), schema=Scenario)
+    models = Path(sdf.__file__).parent
+    return text + "".join(f.read_text() for f in sorted(models.glob("*.sdf")))
+
+
 def _config_key(n: int, seed: int, config: DemonstrationConfig) -> str:
-    text = json.dumps({"n": n, "seed": seed, "config": dc.asdict(config)}, sort_keys=True,
-                      default=str)
+    text = json.dumps({"n": n, "seed": seed, "config": dc.asdict(config),
+                       "scenario": _scenario_text(config.scenario)}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -59,8 +70,9 @@ def cached_demonstrations(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
                           executor=None, progress: bool = True) -> Path:
     """Directory of ``n`` demonstrations (seeds ``seed ...``), generated on the first call.
 
-    The directory name is a key of ``n``, ``seed`` and ``config`` (not of where they ran: the
-    units are seeded by their own seeds); it is complete (written to a temporary directory and
+    The directory name is a key of ``n``, ``seed``, ``config``, the loaded scenario and the
+    hand-written models in ``sdf/`` (not of where they ran: the units are seeded by their own
+    seeds); it is complete (written to a temporary directory and
     renamed once every demonstration succeeded) or absent, and a lock file lets one process
     generate it while others wait. ``workers`` / ``scheduler`` / ``executor`` (``processes``:
     the former name of ``workers``) choose where the demonstrations run

@@ -99,8 +99,9 @@ class TrialResult:
     arrays : dict of str to ndarray
         Control-period logs: ``t`` (T,), ``box_pose`` (T, 7), ``phase.belief`` (T, K),
         ``phase.most_likely`` (T,), ``primitive.index`` (T,), the contact pairs (T, 15) and the
-        ground-truth ``phase`` (T,); ``phase.state`` (T, ds) and ``phase.action`` (T, 6), what
-        the estimator read.
+        ground-truth ``phase`` (T,); ``phase.state`` (T, ds, the features' kept sample: row
+        ``k + 1`` is what the estimator read at ``t_k``, like ``phase.belief``) and
+        ``phase.action`` (T, 6).
     primitives : list of str
         The primitives the sequencer chose, in order.
     meta : dict
@@ -225,7 +226,7 @@ def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=N
     for port in ("primitive.index", "primitive.trigger"):
         builder.Connect(sequencer.GetOutputPort(port), source.GetInputPort(port))
     ports = {"box_pose": station.GetOutputPort("box.pose"),
-             "phase.state": features.GetOutputPort("phase.state"),
+             "phase.state": features.GetOutputPort("phase.state_sampled"),
              "phase.action": action.get_output_port(),
              "phase.belief": estimator.GetOutputPort("phase.belief"),
              "phase.most_likely": estimator.GetOutputPort("phase.most_likely"),
@@ -284,14 +285,14 @@ def run_trial(bundle: TaskBundle, config: TrialConfig, meshcat=None,
         meshcat.StartRecording()
     simulator.Initialize()
     finished_at = None
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     while context.get_time() < config.max_time - 1e-9:
         simulator.AdvanceTo(min(context.get_time() + 0.1, config.max_time))
         if finished_at is None and sequencer.get_sequencer_state(seq_context).finished:
             finished_at = context.get_time()
         if finished_at is not None and context.get_time() >= finished_at + config.hold_time:
             break
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
@@ -324,5 +325,7 @@ def run_trial(bundle: TaskBundle, config: TrialConfig, meshcat=None,
         "finished": finished_at is not None,
         "phase_agreement": agreement,
         "real_time_factor": float(t[-1] / wall) if wall > 0 else float("inf"),
+        # simulated s per CPU s of this process: what the loop costs, whatever else runs
+        "cpu_real_time_factor": float(t[-1] / cpu) if cpu > 0 else float("inf"),
     }
     return TrialResult(config, arrays, chosen, meta)

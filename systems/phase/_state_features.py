@@ -7,7 +7,8 @@ height above its first sample, the low-passed vibration energy and the box's wor
 
 Ports (docs/ports.md): inputs ``left_hand.pose``, ``right_hand.pose``, ``box.pose`` (7 each),
 ``contact.left_hand.box``, ``contact.right_hand.box``, ``contact.box.table`` (15 each) and
-``vibration.window`` (N, oldest first); output ``phase.state`` (16).
+``vibration.window`` (N, oldest first); outputs ``phase.state`` (16) and
+``phase.state_sampled`` (16, the ``phase.state`` of the latest update, from the Context).
 
 Timing: an initialisation event latches the box height (``Simulator.Initialize``; without one,
 the first periodic update does); a periodic discrete update (``period``, offset 0) keeps, in the
@@ -17,6 +18,10 @@ the state of the current sample: at ``t_k`` the energy is ``0.75 e_{k-1} + 0.25 
 ``rms_k`` over the ``rms_samples`` samples of the window *before* its newest one (the newest
 sample is the one the sensor writes at ``t_k``: the demonstration log's RMS over a control
 period ends just before it).
+
+The update evaluates ``phase.state`` itself and keeps it: the estimator updating at the same
+instant reads the same cached value, so the features are computed once per sample, and
+``phase.state_sampled`` gives a logger what the estimator read without computing them again.
 """
 
 from __future__ import annotations
@@ -30,13 +35,22 @@ from models.phase import (
     PAIRS,
     STATE_NAMES,
     hysteresis_step,
-    relative_positions,
 )
 from models.validation import check_positive
 
 __all__ = ["PhaseStateFeatures"]
 
 _POSES = ("left_hand.pose", "right_hand.pose", "box.pose")
+
+
+def _in_box_frame(points: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """``models.phase.relative_positions`` of world points (n, 3) for one box pose (7,),
+    without its input checks (the station's poses are unit-quaternion poses): (n, 3) m."""
+    w, x, y, z = box[3:] / np.sqrt(box[3:] @ box[3:])
+    R_WB = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return (points - box[:3]) @ R_WB
 
 
 class PhaseStateFeatures(LeafSystem):
@@ -67,9 +81,12 @@ class PhaseStateFeatures(LeafSystem):
         self._window = self.DeclareVectorInputPort("vibration.window", int(window_size))
         # [box height at the first update, energy filter value, started, 3 contact flags]
         self._xd = self.DeclareDiscreteState(np.zeros(6))
+        self._sampled = self.DeclareDiscreteState(np.zeros(len(STATE_NAMES)))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareVectorOutputPort("phase.state", len(STATE_NAMES), self._calc_state)
+        self._output = self.DeclareVectorOutputPort("phase.state", len(STATE_NAMES),
+                                                    self._calc_state)
+        self.DeclareStateOutputPort("phase.state_sampled", self._sampled)
         self.set_name(name)
 
     def _energy(self, context: Context, previous: float) -> float:
@@ -88,18 +105,19 @@ class PhaseStateFeatures(LeafSystem):
         discrete_state.set_value(self._xd, [self._poses[2].Eval(context)[2], 0, 1, 0, 0, 0])
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        """Keep this sample's filter values and flags, read from ``phase.state`` itself."""
         x = context.get_discrete_state(self._xd).value()
+        out = self._output.Eval(context)
         z0 = x[0] if x[2] > 0.5 else self._poses[2].Eval(context)[2]
-        flags, _ = self._flags(context, x[3:6])
-        discrete_state.set_value(self._xd, [z0, self._energy(context, x[1]), 1.0, *flags])
+        discrete_state.set_value(self._xd, [z0, out[13], 1.0, *out[6:12:2]])
+        discrete_state.set_value(self._sampled, out)
 
     def _calc_state(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._xd).value()
         z0, energy, started = x[:3]
         left, right, box = (p.Eval(context) for p in self._poses)
-        rel = relative_positions(np.stack([left, right]), box[None, :])
         out = np.empty(len(STATE_NAMES))
-        out[:6] = rel.ravel()
+        out[:6] = _in_box_frame(np.stack([left[:3], right[:3]]), box).ravel()
         flags, forces = self._flags(context, x[3:6])
         out[6:12:2], out[7:12:2] = flags, forces / FORCE_SCALE
         out[12] = box[2] - (z0 if started > 0.5 else box[2])

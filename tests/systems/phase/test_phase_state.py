@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from models.phase import PAIRS, contact_flag, relative_positions, vibration_energy
 from systems.phase import PhaseStateFeatures
@@ -42,7 +42,9 @@ def test_online_rows_equal_the_offline_definitions():
             system.ExecuteInitializationEvents(ctx)
         rows.append(system.GetOutputPort("phase.state").Eval(ctx).copy())
         values = system.EvalUniquePeriodicDiscreteUpdate(ctx)
-        ctx.SetDiscreteState(0, values.get_vector(0).value())
+        ctx.SetDiscreteState(values)
+        # the update keeps the sample it read: a logger sees it without a new computation
+        assert_array_equal(system.GetOutputPort("phase.state_sampled").Eval(ctx), rows[-1])
     rows = np.array(rows)
     rms = np.sqrt(np.mean(windows[:, -RMS - 1 : -1] ** 2, axis=1))
     assert_allclose(rows[:, 13], vibration_energy(rms), rtol=1e-12)
