@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/phase_sensing.py [--quick] [--seed N] [--data DIR] [--splits N]
+        [--no-in-loop | --in-loop-only] [--in-loop-seeds S ...]
 
 The project's phase state holds contact flags computed with the thresholds that define the
 ground-truth phases (a circular benchmark). Here every model sees the SENSED state of
@@ -15,6 +16,14 @@ learned models only (Hungarian-matched per-step accuracy, Viterbi and causal fil
 delays, missed and false transitions, sampled rollouts from held-out starts under the
 demonstrated actions); the threshold rule's thresholds are grid-searched on the training
 ground truth (the strongest rule of its form).
+
+In the loop (``--in-loop-only`` runs this part alone and merges it into the existing results):
+the STARHMM and the rule are fitted on all the training demonstrations' offline sensed
+states, then new scripted demonstrations (seeds ``--in-loop-seeds``, default 200-205, never
+used for learning) run in the station with ``systems.phase.SensedPhaseState`` and the
+``PhaseEstimator`` in the diagram (``diagrams/bimanual/_sensed_tracking.py``); the estimate is
+named with the training demonstrations' matching and scored per step against the run's ground
+truth; the rule reads the same online sensed state.
 
 Writes ``benchmarks/results/phase_sensing.{md,json,png}``.
 """
@@ -253,6 +262,101 @@ def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, 
     return out, traces
 
 
+def evaluate_in_loop(demos: list, args) -> dict:
+    """In-loop rows: fit on ``demos``, run the held-out seeds with the sensed state and the
+    estimator in the diagram, score; also the offline filter and rule on the same logged runs."""
+    from diagrams.bimanual import DemonstrationConfig
+    from diagrams.bimanual._sensed_tracking import (
+        fit_sensed_tracking,
+        in_loop_labels,
+        in_loop_rule_labels,
+        run_sensed_demonstration,
+    )
+
+    names = ("STARHMM, in the loop", "threshold rule, in the loop",
+             "STARHMM, offline filter on the same runs", "threshold rule, offline on the same runs")
+    out = {}
+    jobs = [(noise, seed) for noise in NOISE_SCALES for seed in args.in_loop_seeds]
+    fitted, labels, runs = {}, {}, {}
+    for noise, seed in tqdm(jobs, desc="in-loop runs", unit="run"):
+        if noise not in fitted:
+            t0 = time.process_time()
+            fitted[noise] = fit_sensed_tracking(demos, SensorModel(noise), noise_seed=args.seed,
+                                                random_state=args.seed,
+                                                max_iter=30 if args.quick else 60)
+            runs[noise] = {"fit_cpu_s": time.process_time() - t0, "runs": []}
+            labels[noise] = {n: ([], []) for n in names}
+        tr = fitted[noise]
+        t0 = time.perf_counter()
+        run = run_sensed_demonstration(tr, DemonstrationConfig(seed=seed))
+        wall = time.perf_counter() - t0
+        est, true = in_loop_labels(run, tr.naming)
+        rule, _ = in_loop_rule_labels(run, tr.rule)
+        s, a = sensed_sequence(run.arrays, tr.sensors,
+                               np.random.default_rng([args.seed, seed, int(round(10 * noise))]))
+        offline = tr.naming[np.argmax(tr.model.filter(s, a), axis=1)][: len(true)]
+        for n, z in zip(names, (est, rule, offline, tr.rule.predict(s)[: len(true)]),
+                        strict=True):
+            labels[noise][n][0].append(true)
+            labels[noise][n][1].append(z)
+        runs[noise]["runs"].append({"seed": seed, "wall_s": wall, "steps": len(true),
+                                    "succeeded": run.succeeded(),
+                                    "first_hand": run.meta["first_hand"],
+                                    "accuracy": float(np.mean(est == true)),
+                                    "rule_accuracy": float(np.mean(rule == true))})
+    for noise in fitted:
+        key = f"noise {noise:g}x"
+        out[key] = {"fit_cpu_s": runs[noise]["fit_cpu_s"], "runs": runs[noise]["runs"],
+                    "train_accuracy": fitted[noise].train_accuracy,
+                    "naming": fitted[noise].naming.tolist(), "models": {}}
+        for n, (z, c) in labels[noise].items():
+            out[key]["models"][n] = {
+                "accuracy": float(np.mean(np.concatenate(z) == np.concatenate(c))),
+                **transition_scores(z, c, float(np.median(np.diff(demos[0]["t"]))))}
+    return out
+
+
+def in_loop_lines(in_loop: dict, offline_data: str | None) -> list[str]:
+    """The markdown section of the in-loop rows (``offline_data``: the offline rows' data)."""
+    first = next(iter(in_loop["results"].values()))
+    lines = [
+        "## In the loop", "",
+        f"Command: `{in_loop['command']}` (one core). Fitted on {in_loop['n_train']} training"
+        f" demonstrations ({in_loop['data']}); {len(first['runs'])} new scripted"
+        f" demonstrations (seeds {', '.join(str(r['seed']) for r in first['runs'])}) run in the"
+        " station with `SensedPhaseState` + `PhaseEstimator` in the diagram"
+        " (`diagrams/bimanual/_sensed_tracking.py`); per step against the ground truth of the"
+        " same run, learned phases named by the match on the training demonstrations.", "",
+        "| noise | estimate | per-step accuracy | median / max delay [ms] | missed | false |",
+        "|---|---|---|---|---|---|"]
+    for key, res in in_loop["results"].items():
+        for name, r in res["models"].items():
+            lines.append(f"| {key} | {name} | {_pct(r['accuracy'])} |"
+                         f" {r['delay_median_ms']:.0f} / {r['delay_max_ms']:.0f} |"
+                         f" {r['n_missed']}/{r['n_transitions']} | {r['n_false']} |")
+    lines += [""]
+    for key, res in in_loop["results"].items():
+        star = res["models"]["STARHMM, in the loop"]["accuracy"]
+        rule = res["models"]["threshold rule, in the loop"]["accuracy"]
+        per_run = ", ".join(f"{100 * r['accuracy']:.1f}" for r in res["runs"])
+        lines.append(
+            f"- {key}: STARHMM in the loop {_pct(star)} (target >= 95 %: "
+            f"{'met' if star >= 0.95 else 'NOT met'}; per run {per_run} %), the rule "
+            f"{_pct(rule)}; every run lifted and held the box: "
+            f"{all(r['succeeded'] for r in res['runs'])}.")
+    lines += [
+        "- The online state equals the offline `sensed_states` fed the same noise except the"
+        " first 9 samples' height reference and the carried load's inertial term one sample"
+        " late (docs/sensing.md); its noise comes from the system's own seeded draws, not the"
+        " offline generator. The diagram's updates read the station one 2 ms plant step after"
+        " the log the ground truth (and the offline rows) are computed from: a negative delay"
+        " is a switch one control step before the logged ground truth's."]
+    if offline_data is not None and offline_data != in_loop["data"]:
+        lines.append(f"- The held-out rows above were computed from another demonstration set"
+                     f" ({offline_data}): re-run without `--in-loop-only` for both on one set.")
+    return lines + [""]
+
+
 def plot(results: dict, traces: dict, dt: float, path: Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -290,8 +394,15 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--no-dynamax", dest="dynamax", action="store_false",
                         help="skip the dynamax peer (it needs `pip install dynamax`)")
+    loop = parser.add_mutually_exclusive_group()
+    loop.add_argument("--no-in-loop", dest="in_loop", action="store_false",
+                      help="skip the in-loop rows (station runs)")
+    loop.add_argument("--in-loop-only", action="store_true",
+                      help="only the in-loop rows, merged into the existing results")
+    parser.add_argument("--in-loop-seeds", type=int, nargs="+", default=list(range(200, 206)),
+                        help="held-out demonstration seeds run in the loop")
     args = parser.parse_args(argv)
-    if args.dynamax:
+    if args.dynamax and not args.in_loop_only:
         try:
             import dynamax  # noqa: F401
         except ImportError:
@@ -305,6 +416,28 @@ def main(argv: list[str] | None = None) -> dict:
     n = len(demos)
     if n < N_TEST + 2:
         raise SystemExit(f"need at least {N_TEST + 2} demonstrations, got {n}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    json_path = args.out / "phase_sensing.json"
+    if args.in_loop_only:
+        summary = json.loads(json_path.read_text()) if json_path.exists() else {"results": {}}
+    else:
+        summary = offline_summary(demos, args)
+    if args.in_loop:
+        summary["in_loop"] = {
+            "command": "python benchmarks/phase_sensing.py --in-loop-only"
+            + (" --quick" if args.quick else "") + f" --seed {args.seed} --in-loop-seeds "
+            + " ".join(map(str, args.in_loop_seeds)),
+            "data": _shown(Path(args.data)), "n_train": n,
+            "results": evaluate_in_loop(demos, args)}
+    json_path.write_text(json.dumps(summary, indent=2))
+    write_markdown(summary, args.out / "phase_sensing.md")
+    print((args.out / "phase_sensing.md").read_text())
+    return summary
+
+
+def offline_summary(demos: list, args) -> dict:
+    """The held-out rows on logged demonstrations (splits x noise levels), and the plot."""
+    n = len(demos)
     dt = float(np.median(np.diff(demos[0]["t"])))
     rng = np.random.default_rng(args.seed)
     splits = [("hold out last 6", list(range(n - N_TEST)), list(range(n - N_TEST, n)))]
@@ -317,18 +450,13 @@ def main(argv: list[str] | None = None) -> dict:
         results[key], traces = evaluate_split(demos, tr, te, noise, args, rng)
         if plot_traces is None and noise == NOISE_SCALES[-1]:
             plot_traces = traces
-    args.out.mkdir(parents=True, exist_ok=True)
     plot(results, plot_traces, dt, args.out / "phase_sensing.png")
-    summary = {
+    return {
         "command": "python benchmarks/phase_sensing.py" + (" --quick" if args.quick else "")
         + f" --seed {args.seed}" + (f" --splits {args.splits}" if args.splits > 1 else ""),
         "data": _shown(Path(args.data)), "n_demos": n, "n_test": N_TEST, "dt_s": dt,
         "state": list(SENSED_STATE_NAMES), "results": results,
     }
-    (args.out / "phase_sensing.json").write_text(json.dumps(summary, indent=2))
-    write_markdown(summary, args.out / "phase_sensing.md")
-    print((args.out / "phase_sensing.md").read_text())
-    return summary
 
 
 def _pct(x: float | None) -> str:
@@ -336,6 +464,11 @@ def _pct(x: float | None) -> str:
 
 
 def write_markdown(summary: dict, path: Path) -> None:
+    loop = in_loop_lines(summary["in_loop"], summary.get("data")) if "in_loop" in summary else []
+    if not summary.get("results"):  # the in-loop rows alone
+        title = "# Phase estimation from the sensed state (no ground-truth-derived column)"
+        path.write_text("\n".join([title, ""] + loop))
+        return
     lines = [
         "# Phase estimation from the sensed state (no ground-truth-derived column)",
         "",
@@ -402,6 +535,7 @@ def write_markdown(summary: dict, path: Path) -> None:
         " lengths); no actions (the model has no input term besides the lagged state), so no"
         " rollouts.",
         "",
+        *loop,
         "![phases](phase_sensing.png)",
     ]
     path.write_text("\n".join(lines) + "\n")

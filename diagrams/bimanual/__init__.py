@@ -1,4 +1,5 @@
-"""The bimanual box task: teacher, demonstrations and phase tracking."""
+"""The bimanual box task: teacher, demonstrations, phase tracking (on the phase state and on the
+sensed state) and the closed task loop."""
 
 from diagrams.bimanual._demonstrations import (
     CONTACT_PAIRS,
@@ -13,6 +14,15 @@ from diagrams.bimanual._demonstrations import (
 from diagrams.bimanual._phase_tracking import (
     add_phase_estimation,
     run_tracked_demonstration,
+)
+from diagrams.bimanual._sensed_tracking import (
+    SensedTracking,
+    add_sensed_phase_estimation,
+    fit_sensed_tracking,
+    in_loop_agreement,
+    in_loop_labels,
+    in_loop_rule_labels,
+    run_sensed_demonstration,
 )
 from diagrams.bimanual._simulation_sampler import (
     SimulationSampler,
@@ -59,12 +69,14 @@ __all__ = [
     "PALM_RPY_DEG",
     "PHASE_NAMES",
     "SEGMENT_NAMES",
+    "SensedTracking",
     "SimulationSampler",
     "TeacherConfig",
     "TrialConfig",
     "TrialResult",
     "add_phase_estimation",
     "add_primitive_player",
+    "add_sensed_phase_estimation",
     "build_task_loop",
     "cached_bundle",
     "cached_demonstrations",
@@ -73,8 +85,12 @@ __all__ = [
     "demonstration_scenario",
     "evaluate",
     "evaluation_configs",
+    "fit_sensed_tracking",
     "generate_demonstrations",
     "ground_truth_phase",
+    "in_loop_agreement",
+    "in_loop_labels",
+    "in_loop_rule_labels",
     "learn_from_directory",
     "learning_code_key",
     "load_demonstration_arrays",
@@ -82,6 +98,7 @@ __all__ = [
     "palm_rotation",
     "plan_grasp_and_lift",
     "run_demonstration",
+    "run_sensed_demonstration",
     "run_tracked_demonstration",
     "run_trial",
     "start_configs",

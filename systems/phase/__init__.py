@@ -6,6 +6,9 @@ from systems.phase._action_features import (
 from systems.phase._estimator import (
     PhaseEstimator,
 )
+from systems.phase._sensed_state import (
+    SensedPhaseState,
+)
 from systems.phase._state_features import (
     PhaseStateFeatures,
 )
@@ -14,4 +17,5 @@ __all__ = [
     "PhaseActionFeatures",
     "PhaseEstimator",
     "PhaseStateFeatures",
+    "SensedPhaseState",
 ]
