@@ -57,6 +57,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from models.dmp import (
     Demonstration,
     Primitive,
+    amplitude,
     dmp_step,
     from_frame,
     load_primitives,
@@ -412,7 +413,9 @@ class DmpTrajectorySource(LeafSystem):
         dt = self._period
         x = st.header.x
         y0 = st.dmp.y0[:n]
-        amp = dmp.amplitude(y0, dmp.goal_)
+        # the checked DMP.amplitude's core: y0 and the goal are this system's own finite state
+        amp = amplitude(y0, dmp.goal_, dmp.amplitude_ref_, dmp.fixed_amplitude_,
+                        dmp.amplitude_rule, dmp.eta)
         y, z, x_new, yd, ydd = dmp_step(
             st.dmp.y[:n], st.dmp.z[:n], x, dmp.goal_, amp, dmp.weights_, dmp.centers_,
             dmp.widths_, dmp.gains_, T, dt, y0, dmp.attractor,
