@@ -4,8 +4,11 @@ Ports (docs/ports.md): inputs ``state`` (ds), ``action`` (da) and, only if the m
 with separate features, ``features`` (df); outputs ``phase.belief`` (K) and
 ``phase.most_likely`` (1, the arg-max phase index as a float).
 
-Timing: one forward-filter step per periodic discrete update (period ``period`` s, offset
-``start_time``, default 0).
+Timing: one forward-filter step per periodic discrete update (period ``period`` s) from
+``start_time`` (default 0) on. The event is on the grid ``k period`` of the other control-rate
+systems (offset 0; the updates before ``start_time`` change nothing): an offset event's times,
+``start_time + k period`` in floating point, can miss that grid by a rounding error, and the
+simulator then handles it as a separate step, before or after the plant's step at that time.
 The update at ``t_k`` reads ``s_k``, ``a_k`` (and ``f_k``); with the values stored at the
 previous update it computes
 
@@ -50,8 +53,8 @@ class PhaseEstimator(LeafSystem):
     initial_belief : array_like, shape (K,), optional
         Belief at the start of an episode; default ``model.startprob_``.
     start_time : float
-        Time of the first update (the periodic event's offset, s; >= 0): e.g. one period when
-        the state's first sample is not valid (``models.phase.FIRST_SAMPLE``).
+        Time of the first update (s; >= 0, a multiple of ``period`` in the usual use): e.g. one
+        period when the state's first sample is not valid (``models.phase.FIRST_SAMPLE``).
     name : str
         System name.
 
@@ -124,7 +127,9 @@ class PhaseEstimator(LeafSystem):
         self._xd_index = self.DeclareDiscreteState(x0)
         if not float(start_time) >= 0.0:
             raise ValueError(f"start_time must be >= 0 s, got {start_time!r}")
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, float(start_time), self._update)
+        # the first update is the first grid instant at or after start_time
+        self._start_time = float(start_time) - 1e-6 * self._period
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareVectorOutputPort("phase.belief", k, self._calc_belief,
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("phase.most_likely", 1, self._calc_most_likely,
@@ -162,6 +167,8 @@ class PhaseEstimator(LeafSystem):
         context.SetDiscreteState(self._xd_index, x)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        if context.get_time() < self._start_time:
+            return  # discrete_state holds the current values: nothing changes
         sl = self._slices
         x = context.get_discrete_state(self._xd_index).value()
         s = self._state_port.Eval(context)

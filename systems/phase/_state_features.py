@@ -84,8 +84,11 @@ class PhaseStateFeatures(LeafSystem):
         self._sampled = self.DeclareDiscreteState(np.zeros(len(STATE_NAMES)))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self._output = self.DeclareVectorOutputPort("phase.state", len(STATE_NAMES),
-                                                    self._calc_state)
+        # its inputs and state, not the time: a cached value stays valid across events at the
+        # same instant that the simulator handles in separate steps
+        self._output = self.DeclareVectorOutputPort(
+            "phase.state", len(STATE_NAMES), self._calc_state,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()})
         self.DeclareStateOutputPort("phase.state_sampled", self._sampled)
         self.set_name(name)
 
