@@ -15,6 +15,7 @@ trial ends ``hold_time`` after a task primitive has finished, or at ``max_time``
 from __future__ import annotations
 
 import dataclasses as dc
+import gc
 import time
 from typing import Any
 
@@ -285,14 +286,22 @@ def run_trial(bundle: TaskBundle, config: TrialConfig, meshcat=None,
         meshcat.StartRecording()
     simulator.Initialize()
     finished_at = None
+    # the loop allocates many small arrays and no reference cycles: Python's cyclic collector
+    # would only scan the diagram's objects over and over (~2 % of the loop's CPU time)
+    collecting = gc.isenabled()
+    gc.disable()
     wall, cpu = time.perf_counter(), time.process_time()
-    while context.get_time() < config.max_time - 1e-9:
-        simulator.AdvanceTo(min(context.get_time() + 0.1, config.max_time))
-        if finished_at is None and sequencer.get_sequencer_state(seq_context).finished:
-            finished_at = context.get_time()
-        if finished_at is not None and context.get_time() >= finished_at + config.hold_time:
-            break
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    try:
+        while context.get_time() < config.max_time - 1e-9:
+            simulator.AdvanceTo(min(context.get_time() + 0.1, config.max_time))
+            if finished_at is None and sequencer.get_sequencer_state(seq_context).finished:
+                finished_at = context.get_time()
+            if finished_at is not None and context.get_time() >= finished_at + config.hold_time:
+                break
+    finally:
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        if collecting:
+            gc.enable()
     if meshcat is not None and record:
         meshcat.StopRecording()
         meshcat.PublishRecording()
