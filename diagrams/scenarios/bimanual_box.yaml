@@ -5,9 +5,9 @@ name: bimanual_box
 # Drake's MultibodyPlantConfig; the fields not listed keep Drake's defaults (and
 # simulator_config, Drake's SimulatorConfig, is Drake's default)
 plant_config:
-  # 2 ms: the grasp, push and lift match the 1 ms step to within 0.1 mm of box travel and
-  # the closed loop runs ~2x faster (docs/ports.md, "Time step")
-  time_step: 0.002
+  # 5 ms: the grasp, push and lift match the 1 ms step to within 1 mm of box travel and 1 % of
+  # the squeeze force, and the closed loop runs ~3x faster (docs/ports.md, "Time step")
+  time_step: 0.005
   # lagged: SAP's and "similar"'s convex approximations add a gliding normal velocity to
   # sliding contact, which makes a box pushed across the table hop off it
   discrete_contact_approximation: lagged
@@ -60,6 +60,6 @@ vibration:
   # sensing that axis (not |F|) keeps the sensor linear, so it runs as C++ primitives
   # (systems.tactile.make_linear_vibration_sensor); the force never pulls, so both read the same
   axis: [0.0, 0.0, 1.0]
-  # one sample per plant step: the contact force only changes at the plant's 2 ms steps
-  rate_hz: 500.0
+  # one sample per plant step: the contact force only changes at the plant's 5 ms steps
+  rate_hz: 200.0
   window_s: 0.05

@@ -26,7 +26,7 @@ def test_builtin_scenarios_load():
     assert {"bimanual_box", "tactile_bench"} <= set(names)
     s = load_scenario("bimanual_box")
     plant = s.plant_config
-    assert plant.time_step == 2e-3 and plant.discrete_contact_approximation == "lagged"
+    assert plant.time_step == 5e-3 and plant.discrete_contact_approximation == "lagged"
     assert plant.contact_model == "hydroelastic_with_fallback"
     assert plant.contact_surface_representation == "polygon"
     # the fields the YAML omits keep Drake's defaults

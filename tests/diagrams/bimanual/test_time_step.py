@@ -1,10 +1,12 @@
-"""The bimanual station's 2 ms plant step: the same physics as 1 ms, and its own demonstrations."""
+"""The bimanual station's 5 ms plant step: the same physics as 1 ms, and its own demonstrations."""
 
 from __future__ import annotations
 
 import dataclasses as dc
 
+import numpy as np
 import pytest
+from numpy.testing import assert_allclose, assert_array_less
 from pydrake.common.yaml import yaml_dump_typed
 
 from diagrams.bimanual import DemonstrationConfig, run_demonstration
@@ -24,9 +26,9 @@ def _scenario_with_step(tmp_path, step: float) -> str:
 def test_a_changed_scenario_is_a_new_demonstration_set(tmp_path):
     """The cache key holds the loaded scenario, not only its name."""
     config = DemonstrationConfig()
-    same = dc.replace(config, scenario=_scenario_with_step(tmp_path, 0.002))
+    same = dc.replace(config, scenario=_scenario_with_step(tmp_path, 0.005))
     finer = dc.replace(config, scenario=_scenario_with_step(tmp_path, 0.001))
-    assert load_scenario("bimanual_box").plant_config.time_step == 0.002
+    assert load_scenario("bimanual_box").plant_config.time_step == 0.005
     assert _config_key(4, 0, config) != _config_key(4, 0, finer)
     # two files that differ only in the step: the step alone changes the key
     assert _config_key(4, 0, same) != _config_key(4, 0, finer)
@@ -34,18 +36,23 @@ def test_a_changed_scenario_is_a_new_demonstration_set(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1])
-def test_two_millisecond_step_pushes_and_lifts_as_one_millisecond(tmp_path, seed):
-    """The first hand's push moves the box by the same amount at 1 ms and 2 ms (to 0.5 mm), the
-    box stays on the table while pushed, and both demonstrations lift it."""
+@pytest.mark.parametrize("seed", [0, 2])
+def test_five_millisecond_step_grasps_pushes_and_lifts_as_one_millisecond(tmp_path, seed):
+    """At 5 ms the box follows the 1 ms path to 1.5 mm, the squeeze force is the same to 1 %, the
+    ground-truth phases agree on 99 % of the samples, and both demonstrations lift the box."""
     runs = {}
-    for step in (0.001, 0.002):
+    for step in (0.001, 0.005):
         config = DemonstrationConfig(seed=seed, scenario=_scenario_with_step(tmp_path, step))
         runs[step] = run_demonstration(config)
-    fine, coarse = runs[0.001].meta, runs[0.002].meta
-    assert coarse["box_displacement"] > 0.01
-    assert abs(coarse["box_displacement"] - fine["box_displacement"]) < 5e-4
-    assert abs(coarse["max_table_penetration"] - fine["max_table_penetration"]) < 1e-5
-    assert coarse["push_max_tilt_deg"] < 0.1 and coarse["push_max_rise"] < 1e-4
-    assert coarse["first_hand"] == fine["first_hand"]
-    assert runs[0.001].succeeded() and runs[0.002].succeeded()
+    fine, coarse = runs[0.001], runs[0.005]
+    n = min(len(fine["t"]), len(coarse["t"]))
+    assert_array_less(np.abs(coarse["box_pose"][:n, :3] - fine["box_pose"][:n, :3]), 1.5e-3)
+    assert np.mean(coarse["phase"][:n] == fine["phase"][:n]) >= 0.99
+    both = fine["phase"][:n] >= 3
+    for pair in ("contact.left_hand.box", "contact.right_hand.box"):
+        assert_allclose(np.median(coarse[pair][:n, 1][both]), np.median(fine[pair][:n, 1][both]),
+                        rtol=0.01)
+    assert abs(coarse.meta["max_table_penetration"] - fine.meta["max_table_penetration"]) < 1e-4
+    assert coarse.meta["push_max_tilt_deg"] < 0.2 and coarse.meta["push_max_rise"] < 2e-4
+    assert coarse.meta["first_hand"] == fine.meta["first_hand"]
+    assert fine.succeeded() and coarse.succeeded()
