@@ -71,6 +71,8 @@ def test_first_state_emission_and_filter_row_zero(level_model):
 
 
 def test_estimator_first_update_and_start_time(level_model):
+    """Updates on the grid ``k period`` before ``start_time`` change nothing; from it on, the
+    belief is the offline filter's, the first update giving row 0."""
     model, data, _ = level_model
     s, a = data[1]
     period, start = 0.01, 0.02
@@ -80,15 +82,19 @@ def test_estimator_first_update_and_start_time(level_model):
     ctx = diagram.CreateDefaultContext()
     est_ctx = est.GetMyContextFromRoot(ctx)
     offline = model.filter(s, a)
-    for t in range(20):
-        est.GetInputPort("state").FixValue(est_ctx, s[t])
-        est.GetInputPort("action").FixValue(est_ctx, a[t])
+    initial = est.GetOutputPort("phase.belief").Eval(est_ctx).copy()
+    for k in range(22):
+        ctx.SetTime(k * period)
+        t = k - 2  # the sample the update at k * period reads
+        est.GetInputPort("state").FixValue(est_ctx, s[max(t, 0)])
+        est.GetInputPort("action").FixValue(est_ctx, a[max(t, 0)])
         values = est.EvalUniquePeriodicDiscreteUpdate(est_ctx)
         est_ctx.SetDiscreteState(0, values.get_vector(0).value())
-        assert_allclose(est.GetOutputPort("phase.belief").Eval(est_ctx), offline[t], atol=1e-9)
+        belief = est.GetOutputPort("phase.belief").Eval(est_ctx)
+        assert_allclose(belief, initial if t < 0 else offline[t], atol=1e-9)
     attribute = est.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attribute.period_sec() == pytest.approx(period)
-    assert attribute.offset_sec() == pytest.approx(start)
+    assert attribute.offset_sec() == 0.0  # on the grid of the other control-rate systems
     with pytest.raises(ValueError, match="start_time"):
         PhaseEstimator(model, period, start_time=-1.0)
 
