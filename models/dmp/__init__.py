@@ -52,6 +52,7 @@ from models.dmp._task_frame import (
     quat_log,
     quat_multiply,
     quat_to_matrix,
+    quat_to_matrix_unchecked,
     to_frame,
 )
 from models.dmp._via_point_task import (
@@ -91,6 +92,7 @@ __all__ = [
     "quat_log",
     "quat_multiply",
     "quat_to_matrix",
+    "quat_to_matrix_unchecked",
     "reference_profile",
     "reps_weights",
     "retime_joint_path",

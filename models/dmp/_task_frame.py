@@ -199,7 +199,12 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     ValueError
         If ``q`` is not a finite (..., 4) array of non-zero quaternions.
     """
-    q = _nonzero_quat(_last_axis(q, "q", 4), "q")
+    return quat_to_matrix_unchecked(_nonzero_quat(_last_axis(q, "q", 4), "q"))
+
+
+def quat_to_matrix_unchecked(q: np.ndarray) -> np.ndarray:
+    """:func:`quat_to_matrix` without its input checks, for a finite non-zero float ``q``
+    (..., 4) a caller already holds (e.g. a pose on a simulator's port): (..., 3, 3)."""
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
     return np.stack(

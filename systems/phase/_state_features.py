@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from models.dmp import quat_to_matrix_unchecked
 from models.phase import (
     ENERGY_POLE,
     FORCE_SCALE,
@@ -46,11 +47,7 @@ _POSES = ("left_hand.pose", "right_hand.pose", "box.pose")
 def _in_box_frame(points: np.ndarray, box: np.ndarray) -> np.ndarray:
     """``models.phase.relative_positions`` of world points (n, 3) for one box pose (7,),
     without its input checks (the station's poses are unit-quaternion poses): (n, 3) m."""
-    w, x, y, z = box[3:] / np.sqrt(box[3:] @ box[3:])
-    R_WB = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    return (points - box[:3]) @ R_WB
+    return (points - box[:3]) @ quat_to_matrix_unchecked(box[3:])
 
 
 class PhaseStateFeatures(LeafSystem):
