@@ -18,7 +18,7 @@ contact event).
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -71,6 +71,26 @@ def add_phase_estimation(
     return features, estimator
 
 
+def connect_teacher_actions(builder: DiagramBuilder, plan, estimator) -> OutputPort:
+    """Feed ``estimator``'s ``action`` input with :class:`PhaseActionFeatures` of the teacher's
+    planned palm velocities (``plan``, a :class:`diagrams.bimanual.GraspPlan`; first-order hold).
+
+    Returns
+    -------
+    OutputPort
+        The planned velocities (6: left then right palm, m/s), for a logger.
+    """
+    velocity = np.hstack([plan.left_velocity, plan.right_velocity]).T
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, velocity))
+    )
+    source.set_name("teacher.velocity")
+    actions = builder.AddSystem(PhaseActionFeatures())
+    builder.Connect(source.get_output_port(), actions.GetInputPort("command"))
+    builder.Connect(actions.GetOutputPort("phase.action"), estimator.GetInputPort("action"))
+    return source.get_output_port()
+
+
 def run_tracked_demonstration(
     model: STARHMM, config: DemonstrationConfig | None = None
 ) -> Demonstration:
@@ -93,15 +113,7 @@ def run_tracked_demonstration(
         period = scenario.control_period
         features, estimator = add_phase_estimation(builder, station, model, period,
                                                    scenario.vibration.rate_hz)
-        velocity = np.hstack([plan.left_velocity, plan.right_velocity]).T
-        source = builder.AddSystem(
-            TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, velocity))
-        )
-        source.set_name("teacher.velocity")
-        actions = builder.AddSystem(PhaseActionFeatures())
-        builder.Connect(source.get_output_port(), actions.GetInputPort("command"))
-        builder.Connect(actions.GetOutputPort("phase.action"), estimator.GetInputPort("action"))
-        return {"phase.action": source.get_output_port(),
+        return {"phase.action": connect_teacher_actions(builder, plan, estimator),
                 "phase.state": features.GetOutputPort("phase.state"),
                 "phase.belief": estimator.GetOutputPort("phase.belief"),
                 "phase.most_likely": estimator.GetOutputPort("phase.most_likely")}

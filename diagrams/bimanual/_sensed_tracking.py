@@ -30,15 +30,14 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.bimanual._demonstrations import Demonstration, DemonstrationConfig, run_demonstration
+from diagrams.bimanual._phase_tracking import connect_teacher_actions
 from models.phase import FIRST_SAMPLE, STARHMM, match_phases
 from models.phase._sensing import SensorModel, sensed_model_params, sensed_sequence
 from models.phase._threshold_rule import ThresholdPhaseRule
 from models.validation import check_scalar
-from systems.phase import PhaseActionFeatures, PhaseEstimator, SensedPhaseState
+from systems.phase import PhaseEstimator, SensedPhaseState
 
 __all__ = [
     "SensedTracking",
@@ -201,14 +200,7 @@ def run_sensed_demonstration(
         sensed, estimator = add_sensed_phase_estimation(
             builder, station, tracking.model, period, scenario.vibration.rate_hz, sensors,
             noise_seed=seed)
-        velocity = np.hstack([plan.left_velocity, plan.right_velocity]).T
-        source = builder.AddSystem(
-            TrajectorySource(PiecewisePolynomial.FirstOrderHold(plan.t, velocity)))
-        source.set_name("teacher.velocity")
-        actions = builder.AddSystem(PhaseActionFeatures())
-        builder.Connect(source.get_output_port(), actions.GetInputPort("command"))
-        builder.Connect(actions.GetOutputPort("phase.action"), estimator.GetInputPort("action"))
-        return {"phase.action": source.get_output_port(),
+        return {"phase.action": connect_teacher_actions(builder, plan, estimator),
                 "phase.sensed": sensed.GetOutputPort("phase.sensed_sampled"),
                 "phase.belief": estimator.GetOutputPort("phase.belief"),
                 "phase.most_likely": estimator.GetOutputPort("phase.most_likely")}
