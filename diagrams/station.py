@@ -139,7 +139,7 @@ def make_station(scenario: Scenario | str, meshcat: Meshcat | None = None) -> Di
     >>> from diagrams.station import make_station
     >>> station = make_station("bimanual_box")
     >>> station.get_name(), station.GetSubsystemByName("plant").time_step()
-    ('station.bimanual_box', 0.001)
+    ('station.bimanual_box', 0.005)
     >>> [station.get_input_port(i).get_name() for i in range(station.num_input_ports())]
     ['left_hand.pose_desired', 'left_hand.grip_desired',
      'right_hand.pose_desired', 'right_hand.grip_desired']

@@ -52,7 +52,10 @@ _EVALUATION_STREAM = 7919  # the evaluation boxes' generator: np.random.default_
 def _scenario_text(name_or_path: str) -> str:
     """What a demonstration's physics depends on besides its config: the loaded scenario (so an
     edited time step or box is a new set) and the hand-written models it is built from."""
-    text = yaml_dump_typed(load_scenario(name_or_path), schema=Scenario)
+    try:
+        text = yaml_dump_typed(load_scenario(name_or_path), schema=Scenario)
+    except (OSError, ValueError):  # the demonstrations themselves will report it, seed by seed
+        text = f"unloadable scenario {name_or_path}"
     models = Path(sdf.__file__).parent
     return text + "".join(f.read_text() for f in sorted(models.glob("*.sdf")))
 
