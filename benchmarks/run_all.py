@@ -158,11 +158,13 @@ def _sequencing(r: dict) -> str:
                      f"{side['left']['trials']} + {side['right']['matched']}/"
                      f"{side['right']['trials']})")
         parts.append(text)
-    rtf = [s["real_time_factor"]["median"] for s in tasks.values() if "real_time_factor" in s]
     parts.append(f"learning {learning['cpu_s']:.0f} CPU s from {learning['n_demonstrations']} "
                  "demonstrations")
-    if rtf:
-        parts.append(f"closed loop {min(rtf):.2f}x real time (median, slower task)")
+    speed = r["summary"].get("speed")
+    if speed:  # the serial measurement; the evaluation's own trials share the machine
+        slow = min(speed, key=lambda k: speed[k]["wall_median"])
+        parts.append(f"closed loop {speed[slow]['wall_median']:.2f}x real time (serial median, "
+                     f"slower task: {slow})")
     return "; ".join(parts)
 
 
