@@ -20,7 +20,7 @@ Timing as :mod:`diagrams.bimanual._phase_tracking`: the sensed state updates at 
 period from t = 0, the estimator from one period later (``FIRST_SAMPLE``); a log at ``t_k`` sees
 both before their update at ``t_k``, so row ``k + 1`` of ``phase.belief`` and ``phase.sensed``
 is sample ``k``. The updates at ``t_k`` read the station after the plant's step at ``t_k`` (one
-2 ms plant step fresher than the logged contacts the ground truth is computed from).
+plant step (5 ms) fresher than the logged contacts the ground truth is computed from).
 """
 
 from __future__ import annotations

@@ -67,7 +67,7 @@ def test_online_state_and_belief_equal_the_offline_ones(learned, tracked):
     """The diagram computes what the offline pipeline computes from the logged run.
 
     The logged ``phase.state`` is the offline state exactly. The estimator's own updates read
-    the station one plant step (1 ms) after the log's sample (the plant's step at ``t_k`` runs
+    the station one plant step (5 ms) after the log's sample (the plant's step at ``t_k`` runs
     before the other discrete updates at ``t_k``; measured, see ``diagrams/phase_tracking``), so
     around contact events it sees a slightly different signal: its belief may switch a sample
     earlier, or follow a flag blip the log does not show."""
