@@ -224,7 +224,10 @@ class SensedPhaseState(LeafSystem):
         self._sample = self.DeclareCacheEntry(
             "sensed sample and the state after it",
             ValueProducer(allocate=AbstractValue.Make(BasicVector(size)).Clone,
-                          calc=self._calc_sample))
+                          calc=self._calc_sample),
+            # inputs, state and the seed, not the time (as PhaseStateFeatures' output)
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
+                                   self.all_parameters_ticket()})
         self._parts = np.cumsum([len(SENSED_STATE_NAMES), _N_FILTERS, _N_MISC,
                                  HEIGHT_REFERENCE])
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)

@@ -85,7 +85,8 @@ class PhaseStateFeatures(LeafSystem):
         # same instant that the simulator handles in separate steps
         self._output = self.DeclareVectorOutputPort(
             "phase.state", len(STATE_NAMES), self._calc_state,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()})
+            prerequisites_of_calc={self.all_input_ports_ticket(),
+                                   self.discrete_state_ticket(self._xd)})
         self.DeclareStateOutputPort("phase.state_sampled", self._sampled)
         self.set_name(name)
 
