@@ -55,6 +55,7 @@ BENCHMARKS = [
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
     # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
     ("task_sequencing.py", ["--compare-simulation"]),  # the simulation sampler: ~15 min more
+    ("task_sequencing.py", ["--state", "sensed"]),  # the same system on the sensed state
     ("scale_out.py", []),  # every job serially, on 1 and on 2 Dask workers
 ]
 #: scripts whose work units take the executor options (diagrams.executors)
@@ -196,6 +197,9 @@ SECTIONS = [
             "python benchmarks/task_sequencing.py",
             "thesis: lift 20/20, first hand on the box's side 10/10 + 9/10; push-left 20/20; "
             "learning <= 60 CPU s (30 demonstrations); >= 1.2x real time", _sequencing),
+    Section("Bimanual task sequencing on the sensed state", "task_sequencing_sensed",
+            "python benchmarks/task_sequencing.py --state sensed",
+            "as above, with no ground-truth-derived column in the state", _sequencing),
     Section("Station speed", "station_speed", "python benchmarks/station_speed.py",
             "bimanual_box >= 1.3x real time", _station),
     Section("Contact distribution extraction", "contact_extraction",

@@ -16,6 +16,11 @@
    (simulated s / wall s of ``AdvanceTo``, target >= 1.2x) and its CPU real-time factor
    (simulated s / CPU s of this process, which other processes on the machine do not change).
 
+``--state sensed`` learns and plans on the sensed state instead of the phase state
+(``models.sequencing.STATE_SPACES``: sensor models with noise, bias and bandwidth, phases named
+from the learned tactile-area and lift levels, no contact threshold in the loop) and writes
+``task_sequencing_sensed.*``.
+
 The thesis' results (section 5.5.2) are the reference: lift 20/20 with the first hand on the
 box's side 10/10 and 9/10, push-left 20/20.
 
@@ -90,16 +95,18 @@ def policy_comparison(bundle: TaskBundle, demos: Path, executor=None) -> dict:
 
 
 # --------------------------------------------------------------------------- measurements
-def learn(directory: Path, random_state: int = 0) -> tuple[TaskBundle, dict]:
-    """The bundle learned from the demonstrations in ``directory`` and what learning cost."""
+def learn(directory: Path, random_state: int = 0, state: str = "phase"
+          ) -> tuple[TaskBundle, dict]:
+    """The bundle learned on ``state`` from the demonstrations in ``directory`` and what
+    learning cost."""
     wall = time.perf_counter()
     arrays = load_demonstration_arrays(directory)
     load_wall = time.perf_counter() - wall
     wall, cpu = time.perf_counter(), time.process_time()
-    bundle = learn_task_bundle(arrays, random_state=random_state, progress=True)
+    bundle = learn_task_bundle(arrays, random_state=random_state, progress=True, state=state)
     cost = {"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
             "load_wall_s": load_wall, "n_demonstrations": len(arrays),
-            "random_state": int(random_state)}
+            "random_state": int(random_state), "state": state}
     return bundle, cost
 
 
@@ -260,14 +267,23 @@ def write_report(data: dict, path: Path, figure: str) -> str:
     else:
         verdict = "the target is for 30"
     load = data["load_average"]
-    lines = [TITLE, "",
+    state = cost.get("state", "phase")
+    title = TITLE if state == "phase" else (
+        "# Bimanual task sequencing on the sensed state (end to end)")
+    lines = [title, "",
              f"Command: `{data['command']}` ({data['wall_seconds']:.0f} s wall; 1-minute load "
              f"average {load[0]:.1f} at the start and {load[1]:.1f} at the end, on "
              f"{data['cpus']} cores: wall times and real-time factors are slowed by other "
              "processes). Demonstrations: "
              f"{n} scripted runs (`cached_demonstrations({n}, seed=0)`, `{data['demonstrations']}`"
              f"); evaluation boxes: `evaluation_configs(task, {data['trials_per_task']}, "
-             f"seed={data['seed']})`, half left of the centre, half right.", "",
+             f"seed={data['seed']})`, half left of the centre, half right."
+             + ("" if state == "phase" else
+                " Learned and planned on the sensed state (22 numbers from sensor models with "
+                "noise, bias and bandwidth at their datasheet figures; no column computed with a "
+                "contact threshold; phases named from the learned tactile-area and lift levels); "
+                "in the loop a `SensedPhaseState` feeds the estimator and the sequencer, seeded "
+                "per trial."), "",
              "| | thesis (5.5.2) | this run |", "|---|---|---|"]
     if "lift" in tasks:
         t = tasks["lift"]
@@ -379,25 +395,29 @@ def main() -> int:
                         help="trials per task timed serially for the real-time factor (0: none)")
     parser.add_argument("--quick", action="store_true",
                         help="2 trials per task, 16 demonstrations; writes task_sequencing_quick.*")
+    parser.add_argument("--state", choices=["phase", "sensed"], default="phase",
+                        help="the state learned and planned on (sensed: task_sequencing_sensed.*)")
     add_executor_arguments(parser, default_workers=0)
     args = parser.parse_args()
     trials = args.trials if args.trials is not None else (2 if args.quick else 20)
     n_demos = args.demonstrations if args.demonstrations is not None else (
         16 if args.quick else 30)
-    command = "python benchmarks/task_sequencing.py" + (" --quick" if args.quick else "")
+    command = "python benchmarks/task_sequencing.py" + (" --quick" if args.quick else "") + (
+        f" --state {args.state}" if args.state != "phase" else "")
     for flag, value, default in (("--trials", args.trials, None), ("--seed", args.seed, 0),
                                  ("--demonstrations", args.demonstrations, None)):
         if value is not None and value != default:
             command += f" {flag} {value}"
     out = args.output_dir
     out.mkdir(parents=True, exist_ok=True)
-    stem = "task_sequencing_quick" if args.quick else "task_sequencing"
+    stem = ("task_sequencing" + ("_sensed" if args.state == "sensed" else "")
+            + ("_quick" if args.quick else ""))
     start, load0 = time.perf_counter(), os.getloadavg()[0]
 
     with executor_from_args(args) as executor:
         parallel = None if describe_executor(executor) == "serial" else executor
         demos = cached_demonstrations(n_demos, seed=0, executor=parallel)
-        bundle, cost = learn(demos)
+        bundle, cost = learn(demos, state=args.state)
         print(bundle.describe())
         print(f"learning: {cost['cpu_s']:.1f} CPU s, {cost['wall_s']:.1f} s wall "
               f"({cost['n_demonstrations']} demonstrations)")

@@ -117,11 +117,19 @@ def _bundle(args: argparse.Namespace):
     from diagrams.bimanual import default_bundle_path
     from models.sequencing import TaskBundle
 
-    path = Path(args.model) if args.model else default_bundle_path()
+    path = Path(args.model) if args.model else default_bundle_path("sensed")
     if not path.exists():
         raise ValueError(f"no learned bundle at {path}: run `make demo` or "
                          f"`multiphase learn DEMOS --out {path}` first")
     return TaskBundle.load(path, scenario="bimanual_box")
+
+
+def _add_state_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--state", choices=["phase", "sensed"], default="sensed",
+                   help="what the phase model and the planner read: the sensed state (sensor "
+                        "models with noise, bias and bandwidth, no contact threshold; the "
+                        "default) or the phase state (contact flags from the simulator's "
+                        "forces)")
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -136,8 +144,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     demos = cached_demonstrations(args.demonstrations, seed=args.seed, **executor_kwargs(args))
     print(f"demonstrations: {demos}")
-    path = default_bundle_path()
-    bundle, cached = cached_bundle(demos, path=path)
+    path = default_bundle_path(args.state)
+    bundle, cached = cached_bundle(demos, path=path, state=args.state)
     print(f"learned bundle (cached): {path}" if cached else f"learned bundle written to {path}")
     print(bundle.describe())
     trials = [TrialConfig("lift", box_y=0.08), TrialConfig("lift", box_y=-0.08),
@@ -159,7 +167,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 def _cmd_learn(args: argparse.Namespace) -> int:
     from diagrams.bimanual import learn_from_directory
 
-    bundle = learn_from_directory(args.demonstrations, random_state=args.seed)
+    bundle = learn_from_directory(args.demonstrations, random_state=args.seed, state=args.state)
     print(bundle.describe())
     print(f"bundle written to {bundle.save(args.out)}")
     return 0
@@ -277,6 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of demonstrations")
     p.add_argument("--seed", type=_SEED, default=0, help="seed of the first demonstration")
     p.add_argument("--record", metavar="OUT.html", help="write self-contained Meshcat replays")
+    _add_state_argument(p)
     add_executor_arguments(p, default_workers=2)
     p.set_defaults(func=_cmd_demo)
 
@@ -284,6 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("demonstrations", help="directory of demonstration .npz files")
     p.add_argument("--out", required=True, metavar="BUNDLE.npz")
     p.add_argument("--seed", type=_SEED, default=0, help="learning seed")
+    _add_state_argument(p)
     p.set_defaults(func=_cmd_learn)
 
     for name, helptext in (("run", "one closed-loop trial of a task"),

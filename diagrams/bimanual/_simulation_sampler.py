@@ -20,8 +20,12 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.bimanual._phase_tracking import add_phase_estimation
-from diagrams.bimanual._task_loop import TrialConfig, add_primitive_player, trial_scenario
+from diagrams.bimanual._task_loop import (
+    TrialConfig,
+    add_bundle_estimation,
+    add_primitive_player,
+    trial_scenario,
+)
 from diagrams.station import make_station
 from models.sequencing import Prototype, TaskBundle, applicable_primitives
 
@@ -48,8 +52,9 @@ class _Executor:
         self.period = scenario.control_period
         builder = DiagramBuilder()
         station = builder.AddSystem(make_station(scenario))
-        self.features, self.estimator = add_phase_estimation(
-            builder, station, bundle.phase_model, self.period, scenario.vibration.rate_hz)
+        self.features, self.estimator, ports = add_bundle_estimation(
+            builder, station, bundle, scenario, config.sensor_seed)
+        self._state_port = ports["state"]
         self.source, _ = add_primitive_player(builder, station, bundle, self.estimator,
                                               self.period)
         self.diagram = builder.Build()
@@ -77,7 +82,7 @@ class _Executor:
         simulator = Simulator(self.diagram, context)
         f_ctx = self.features.GetMyContextFromRoot(context)
         e_ctx = self.estimator.GetMyContextFromRoot(context)
-        port = self.features.GetOutputPort("phase.state")
+        port = self._state_port
         path = [port.Eval(f_ctx).copy()]
         end = context.get_time() + self.durations[index] + self.settle + self.period
         while context.get_time() < end - 1e-9:
@@ -219,7 +224,8 @@ def compare_with_simulation(bundle: TaskBundle, metas: Sequence[Mapping],
         The metadata of the demonstrations the bundle was learned from (box placement), in the
         learning order.
     first_states : ndarray, shape (n_demonstrations, ds)
-        Their first phase states (``models.phase.demonstration_sequence(d)[0][0]``).
+        Their first states in the bundle's state (``bundle.state``: e.g.
+        ``models.sequencing.state_space(bundle.state).sequences(demos)``' first rows).
     progress : bool
     workers, scheduler, executor
         Where the simulation sampler runs (:class:`SimulationSampler`); serial by default.
@@ -233,9 +239,10 @@ def compare_with_simulation(bundle: TaskBundle, metas: Sequence[Mapping],
         ``model_sequences`` / ``simulation_sequences`` (greedy sequences from the start
         states and how often each occurs).
     """
-    from models.sequencing import TaskPlanner, expand_prototypes, make_task
+    from models.sequencing import TaskPlanner, expand_prototypes, make_task, state_space
 
     s = bundle.settings
+    names = state_space(bundle.state).names
     index = [int(i) for i in s["start_demonstrations"]]
     starts = np.asarray(first_states, float)[index]
     prototypes = expand_prototypes(bundle.phase_model, bundle.primitives, bundle.entries, starts,
@@ -251,21 +258,22 @@ def compare_with_simulation(bundle: TaskBundle, metas: Sequence[Mapping],
         kw = dict(bandwidth=s["bandwidth"], dt=s["dt"], settle_time=s["settle_time"],
                   random_state=0)
         t0 = time.process_time()  # the model's transitions, drawn anew (the bundle's cost)
-        TaskPlanner(make_task(task), s["planning_columns"], n_samples=s["n_samples"], **kw).fit(
+        TaskPlanner(make_task(task, names), s["planning_columns"], n_samples=s["n_samples"],
+                    **kw).fit(
             bundle.phase_model, bundle.primitives, bundle.entries, starts)
         out["model_sampling_s"] = time.process_time() - t0
-        sim = TaskPlanner(make_task(task), s["planning_columns"], n_samples=1, **kw).fit(
+        sim = TaskPlanner(make_task(task, names), s["planning_columns"], n_samples=1, **kw).fit(
             bundle.phase_model, bundle.primitives, bundle.entries, starts, sampler=sampler)
         if not np.array_equal(sim.policy_.prototypes_, policy.prototypes_):
             raise ValueError(f"the bundle's {task!r} policy has other prototypes than the "
                              "expansion from its start states")
-        names = policy.action_names_
+        primitive_names = policy.action_names_
         model_view = copy.copy(sim)  # the bundle's policy on the same prototype tree
         model_view.policy_ = policy
         out["tasks"][task] = {
             "agreement": float(np.mean(policy.policy_ == sim.policy_.policy_)),
             "model_sequences": {" -> ".join(k): v for k, v in model_view.sequences().items()},
             "simulation_sequences": {" -> ".join(k): v for k, v in sim.sequences().items()},
-            "primitives": list(names),
+            "primitives": list(primitive_names),
         }
     return out

@@ -30,7 +30,7 @@ from diagrams.bimanual._demonstrations import (
 )
 from diagrams.bimanual._task_loop import TrialConfig, TrialResult, run_trial
 from diagrams.scenario import Scenario, load_scenario
-from models.sequencing import TaskBundle, learn_task_bundle
+from models.sequencing import TaskBundle, learn_task_bundle, state_space
 from sdf import cache_dir
 
 __all__ = [
@@ -139,14 +139,16 @@ def learning_code_key() -> str:
 
 
 def cached_bundle(directory: str | Path, path: str | Path | None = None,
-                  random_state: int = 0, progress: bool = True) -> tuple[TaskBundle, bool]:
+                  random_state: int = 0, progress: bool = True,
+                  state: str = "phase") -> tuple[TaskBundle, bool]:
     """The bundle learned from the demonstrations in ``directory``, learned on the first call.
 
-    The file (``path``, default ``<cache>/bundles/<directory name>_rs<random_state>.npz``) is
-    reused while its stamp (``.source`` beside it: the demonstration set's name, the seed and
-    :func:`learning_code_key`) matches; else it is learned with the default settings
-    (:func:`learn_from_directory`) and written. A lock file lets one process learn while others
-    wait.
+    The file (``path``, default ``<cache>/bundles/<directory name>_rs<random_state>.npz``, with
+    ``_sensed`` before the suffix for ``state="sensed"``) is reused while its stamp
+    (``.source`` beside it: the demonstration set's name, the seed, the state and
+    :func:`learning_code_key`) matches; else it is learned with the default settings on
+    ``state`` (:func:`learn_from_directory`) and written. A lock file lets one process learn
+    while others wait.
 
     Returns
     -------
@@ -156,16 +158,20 @@ def cached_bundle(directory: str | Path, path: str | Path | None = None,
     """
     directory = Path(directory)
     rs = int(random_state)
+    state_space(state)  # a clear error for an unknown state, before anything is learned
+    tail = "" if state == "phase" else f"_{state}"
     path = Path(path) if path is not None else (
-        cache_dir() / "bundles" / f"{directory.name}_rs{rs}.npz")
+        cache_dir() / "bundles" / f"{directory.name}_rs{rs}{tail}.npz")
     stamp = path.with_suffix(".source")
-    key = f"{directory.name} {rs} {learning_code_key()}"
+    key = f"{directory.name} {rs} {learning_code_key()}" + ("" if state == "phase" else
+                                                           f" {state}")
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process learning the same bundle: wait
         if path.exists() and stamp.exists() and stamp.read_text() == key:
             return TaskBundle.load(path, scenario="bimanual_box"), True
-        bundle = learn_from_directory(directory, random_state=rs, progress=progress)
+        bundle = learn_from_directory(directory, random_state=rs, progress=progress,
+                                      state=state)
         tmp = path.with_name(path.stem + ".partial.npz")
         bundle.save(tmp)
         tmp.replace(path)
@@ -173,16 +179,19 @@ def cached_bundle(directory: str | Path, path: str | Path | None = None,
         return bundle, False
 
 
-def default_bundle_path() -> Path:
-    """Where ``make demo`` writes the learned bundle (in the cache)."""
-    return cache_dir() / "bundles" / "bimanual_box.npz"
+def default_bundle_path(state: str = "phase") -> Path:
+    """Where ``make demo`` writes the bundle learned on ``state`` (in the cache)."""
+    state_space(state)
+    return cache_dir() / "bundles" / (
+        "bimanual_box.npz" if state == "phase" else f"bimanual_box_{state}.npz")
 
 
 def evaluation_configs(task: str, trials: int = 20, seed: int = 0) -> list[TrialConfig]:
     """``trials`` box placements, half on the left (+y) and half on the right of the centre.
 
     |y| is uniform in [0.04, 0.11] m, x in [0.58, 0.62] m, yaw in [-3, 3] degrees, drawn from
-    ``np.random.default_rng([seed, 7919])``.
+    ``np.random.default_rng([seed, 7919])``; trial ``k``'s sensor seed (a bundle learned on the
+    sensed state) is ``100000 seed + k``.
     """
     if int(trials) < 1:
         raise ValueError(f"trials must be >= 1, got {trials!r}")
@@ -192,7 +201,8 @@ def evaluation_configs(task: str, trials: int = 20, seed: int = 0) -> list[Trial
         side = 1.0 if k < (int(trials) + 1) // 2 else -1.0
         out.append(TrialConfig(task=task, box_y=side * float(rng.uniform(0.04, 0.11)),
                                box_x=float(rng.uniform(0.58, 0.62)),
-                               box_yaw_deg=float(rng.uniform(-3.0, 3.0))))
+                               box_yaw_deg=float(rng.uniform(-3.0, 3.0)),
+                               sensor_seed=100_000 * int(seed) + k))
     return out
 
 

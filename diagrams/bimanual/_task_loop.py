@@ -1,11 +1,14 @@
 """The learned bimanual task system in one closed-loop Diagram.
 
 ``NpdpSequencer -> DmpTrajectorySource -> station -> PhaseStateFeatures -> PhaseEstimator ->
-NpdpSequencer``: the sequencer picks the next primitive from the phase belief and the sensed
-hand-box state (the planning features of the phase state), the source plays it through the
+NpdpSequencer``: the sequencer picks the next primitive from the phase belief and the
+hand-box state (the planning features of the state), the source plays it through the
 arms, the estimator filters the phase from what the station senses and the primitives
-commanded. The ground-truth phase is derived from the logged contacts after the trial, only to
-score it.
+commanded. A bundle learned on the sensed state (``bundle.state == "sensed"``) runs with a
+:class:`systems.phase.SensedPhaseState` in place of the ``PhaseStateFeatures``: its sensor
+models (noise, bias, bandwidth; seeded by the trial's ``sensor_seed``) feed both the estimator
+and the sequencer, and no contact threshold enters the loop. The ground-truth phase is derived
+from the logged contacts after the trial, only to score it.
 
 Timing (docs/ports.md): every system updates at the control period; the sequencer decides at
 t = settle time, then whenever the running primitive has been done for the settle time; the
@@ -30,10 +33,11 @@ from diagrams.bimanual._demonstrations import (
     ground_truth_phase,
 )
 from diagrams.bimanual._phase_tracking import add_phase_estimation
+from diagrams.bimanual._sensed_tracking import add_sensed_phase_estimation
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.station import make_station
-from models.phase import FIRST_SAMPLE, STATE_NAMES
-from models.sequencing import TaskBundle
+from models.phase import FIRST_SAMPLE, SensorModel
+from models.sequencing import TaskBundle, state_space
 from systems.phase import PhaseActionFeatures
 from systems.sequencing import DmpTrajectorySource, NpdpSequencer
 
@@ -41,6 +45,7 @@ __all__ = [
     "GROUND_TRUTH_ROLES",
     "TrialConfig",
     "TrialResult",
+    "add_bundle_estimation",
     "add_primitive_player",
     "build_task_loop",
     "run_trial",
@@ -75,6 +80,9 @@ class TrialConfig:
     contact_approximation : str
         Drake's discrete contact approximation, as in the demonstrations
         (:class:`diagrams.bimanual.DemonstrationConfig`); empty keeps the scenario's.
+    sensor_seed : int
+        Seed of the sensor noise and biases of a bundle learned on the sensed state
+        (:class:`systems.phase.SensedPhaseState`'s ``seed``); unused otherwise.
     """
 
     task: str = "lift"
@@ -88,6 +96,7 @@ class TrialConfig:
     scenario: str = "bimanual_box"
     contact_approximation: str = dc.field(
         default_factory=lambda: DemonstrationConfig().contact_approximation)
+    sensor_seed: int = 0
 
 
 @dc.dataclass
@@ -191,8 +200,44 @@ def add_primitive_player(builder: DiagramBuilder, station, bundle: TaskBundle, e
     return source, action
 
 
-def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=None):
+def add_bundle_estimation(builder: DiagramBuilder, station, bundle: TaskBundle,
+                          scenario: Scenario, sensor_seed: int = 0):
+    """Add the state the bundle was learned on and its phase estimator, fed by ``station``.
+
+    ``bundle.state == "phase"``: a :class:`systems.phase.PhaseStateFeatures`;
+    ``"sensed"``: a :class:`systems.phase.SensedPhaseState` with the bundle's noise scale and
+    seed ``sensor_seed``.
+
+    Returns
+    -------
+    state : LeafSystem
+    estimator : PhaseEstimator
+        Its ``action`` input is not connected.
+    ports : dict of str to OutputPort
+        ``state`` (the state the estimator reads at an update) and ``sampled`` (the state of the
+        latest update, from the Context).
+    """
+    period, rate = scenario.control_period, scenario.vibration.rate_hz
+    if bundle.state == "sensed":
+        state, estimator = add_sensed_phase_estimation(
+            builder, station, bundle.phase_model, period, rate,
+            SensorModel(bundle.noise_scale), noise_seed=int(sensor_seed))
+        names = ("phase.sensed", "phase.sensed_sampled")
+    elif bundle.state == "phase":
+        state, estimator = add_phase_estimation(builder, station, bundle.phase_model, period,
+                                                rate)
+        names = ("phase.state", "phase.state_sampled")
+    else:
+        raise ValueError(f"bundle.state must be 'phase' or 'sensed', got {bundle.state!r}")
+    return state, estimator, {"state": state.GetOutputPort(names[0]),
+                              "sampled": state.GetOutputPort(names[1])}
+
+
+def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=None,
+                    sensor_seed: int = 0):
     """Wire the closed loop for ``task`` around a station of ``scenario``.
+
+    ``sensor_seed`` seeds the sensor models of a bundle learned on the sensed state.
 
     Returns
     -------
@@ -208,12 +253,13 @@ def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=N
     period = scenario.control_period
     builder = DiagramBuilder()
     station = builder.AddSystem(make_station(scenario, meshcat=meshcat))
-    features, estimator = add_phase_estimation(builder, station, bundle.phase_model, period,
-                                               scenario.vibration.rate_hz)
+    features, estimator, state_ports = add_bundle_estimation(builder, station, bundle, scenario,
+                                                             sensor_seed)
     cols = [int(c) for c in bundle.settings["planning_columns"]]
-    select = builder.AddSystem(MatrixGain(_selection(cols, len(STATE_NAMES))))
+    n_state = len(state_space(bundle.state).names)
+    select = builder.AddSystem(MatrixGain(_selection(cols, n_state)))
     select.set_name("planning_features")
-    builder.Connect(features.GetOutputPort("phase.state"), select.get_input_port())
+    builder.Connect(state_ports["state"], select.get_input_port())
     sequencer = builder.AddSystem(NpdpSequencer(
         bundle.policies[task], n_features=len(cols), n_phases=bundle.phase_model.n_phases,
         period=period, settle_time=float(bundle.settings["settle_time"]),
@@ -227,7 +273,7 @@ def build_task_loop(bundle: TaskBundle, task: str, scenario: Scenario, meshcat=N
     for port in ("primitive.index", "primitive.trigger"):
         builder.Connect(sequencer.GetOutputPort(port), source.GetInputPort(port))
     ports = {"box_pose": station.GetOutputPort("box.pose"),
-             "phase.state": features.GetOutputPort("phase.state_sampled"),
+             "phase.state": state_ports["sampled"],
              "phase.action": action.get_output_port(),
              "phase.belief": estimator.GetOutputPort("phase.belief"),
              "phase.most_likely": estimator.GetOutputPort("phase.most_likely"),
@@ -276,7 +322,8 @@ def run_trial(bundle: TaskBundle, config: TrialConfig, meshcat=None,
     TrialResult
     """
     scenario = trial_scenario(config)
-    diagram, systems, loggers = build_task_loop(bundle, config.task, scenario, meshcat)
+    diagram, systems, loggers = build_task_loop(bundle, config.task, scenario, meshcat,
+                                                sensor_seed=config.sensor_seed)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     context = simulator.get_mutable_context()

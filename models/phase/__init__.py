@@ -89,6 +89,7 @@ from models.phase._sampling import (
 )
 from models.phase._sensing import (
     AREA_SCALE,
+    SENSED_LEVEL_COLUMNS,
     SENSED_STATE_NAMES,
     SENSOR_SPECS,
     ChannelSpec,
@@ -148,6 +149,7 @@ __all__ = [
     "STARHMM",
     "AREA_SCALE",
     "ChannelSpec",
+    "SENSED_LEVEL_COLUMNS",
     "SENSED_STATE_NAMES",
     "SENSOR_SPECS",
     "SensorModel",

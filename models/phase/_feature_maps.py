@@ -2,8 +2,10 @@
 
 A STARHMM's ``feature_map`` is code; a model file must not choose code to run. A file therefore
 records only a *name* from this registry, and loading looks the name up here (never importing
-anything a file names). The built-in maps are registered at import: ``"identity"`` and
-``"transition_features"`` (:func:`models.phase.transition_features`, the bimanual task's map).
+anything a file names). The built-in maps are registered at import: ``"identity"``,
+``"transition_features"`` (:func:`models.phase.transition_features`, the bimanual task's map on
+the phase state) and ``"sensed_transition_features"``
+(:func:`models.phase.sensed_transition_features`, its map on the sensed state).
 A user's own map is registered with :func:`register_feature_map` before saving (and again, in
 the loading process, before loading), or passed to ``STARHMM.load(path, feature_map=...)``.
 """
@@ -16,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from models.phase._features import transition_features
+from models.phase._sensing import sensed_transition_features
 
 __all__ = [
     "FEATURE_MAPS",
@@ -45,6 +48,7 @@ def identity_features(features: np.ndarray) -> np.ndarray:
 FEATURE_MAPS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "identity": identity_features,
     "transition_features": transition_features,
+    "sensed_transition_features": sensed_transition_features,
 }
 _BUILT_IN = frozenset(FEATURE_MAPS)
 # files written before the registry recorded the built-in map by its import path: the exact

@@ -35,6 +35,7 @@ def rollout(
     *,
     features_fn: Callable[[np.ndarray], np.ndarray] | None = None,
     deterministic: bool = False,
+    state_noise_scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Sample phases and states from a fitted STARHMM.
 
@@ -44,6 +45,18 @@ def rollout(
         A fitted model.
     initial_state, phase, controller, n_steps, rng, features_fn, deterministic
         As :meth:`models.phase.STARHMM.sample`.
+    state_noise_scale : float
+        Factor (>= 0) on the sampled dynamics noise of the auto-regressed columns (the level
+        columns keep theirs: their noise is a spread about the phase's level and does not
+        accumulate). 1 samples the fitted model as it is. Why less: the dynamics covariance is
+        the one-step residual of *measured* states, and on sensed data most of it is white
+        sensor noise (e.g. the tracker's, in the hands' positions relative to the box: the
+        residuals' lag-1 autocorrelation is near -0.3, where pure white measurement noise
+        gives -0.5 and pure process noise 0). In the measured system that noise does not
+        accumulate, but added at every step of a rollout it does: a random walk (2 mm per
+        10 ms step reaches about 27 mm after 190 steps), so the rolled state drifts away from
+        where the demonstrated actions put it. A factor below 1 samples only a part of the
+        residual as process noise. The phases are always sampled.
 
     Returns
     -------
@@ -65,6 +78,7 @@ def rollout(
     n_steps = check_scalar(n_steps, "n_steps", kind=int, low=1)
     check_memory(8.0 * n_steps * (ds + da + 1), f"sample with n_steps={n_steps}")
     deterministic = check_flag(deterministic, "deterministic")
+    state_noise_scale = check_scalar(state_noise_scale, "state_noise_scale", low=0.0)
     if phase is not None:
         phase = check_scalar(phase, "phase", kind=int)
     if model.uses_features_ and features_fn is None:
@@ -78,6 +92,10 @@ def rollout(
         check_magnitude(acts, "controller", limit=MAGNITUDE_LIMIT)
     gen = check_rng(rng)
     chol = np.linalg.cholesky(model.covariances_)
+    if state_noise_scale != 1.0:  # level columns are uncorrelated with the rest: rows scale
+        factor = np.full(ds, float(state_noise_scale))
+        factor[np.asarray(getattr(model, "level_columns_", []), dtype=int)] = 1.0
+        chol = chol * factor[None, :, None]
     states, phases = np.empty((int(n_steps), ds)), np.empty(int(n_steps), dtype=np.int64)
     actions = np.empty((max(int(n_steps) - 1, 0), da))
     states[0] = s0

@@ -19,10 +19,14 @@ Sensors (:data:`SENSOR_SPECS`, one :class:`ChannelSpec` each; figures at ``noise
   Robotics DSA 9205 class (6 x 14 taxels at 3.4 mm pitch, 12-bit pressure over 250 kPa): taxel
   pressure noise one count, 0.061 kPa; a taxel fires above 3 counts (0.18 kPa), so the area and
   centroid read 0 until the mean contact pressure (sensed normal force / contact area) exceeds
-  it; area noise 0.35 cm^2 (a 9 cm^2 patch has ~35 edge taxels of 0.1156 cm^2 that fire or not,
-  std ~ sqrt(35) x 0.1156 / 2), area bias 0.2 cm^2 (taxel threshold spread), centroid noise
-  0.5 mm (pitch / sqrt(12) / 2, sub-taxel interpolation), centroid bias 0.5 mm (mounting);
-  frame rate ~ 200 fps, modelled as a 25 Hz first-order low-pass.
+  it; the pad's 84 taxels cover 84 x 0.1156 = 9.71 cm^2 (:data:`PAD_AREA`), so the sensed area
+  saturates there (a contact patch larger than the pad, e.g. a palm pressed flat on the box,
+  reads as the whole pad: the true area is clipped to it before the sensor's filter and noise,
+  the reading after them); area noise 0.35 cm^2 (a 9 cm^2 patch has ~35 edge taxels of
+  0.1156 cm^2 that fire or not, std ~ sqrt(35) x 0.1156 / 2), area bias 0.2 cm^2 (taxel
+  threshold spread), centroid noise 0.5 mm (pitch / sqrt(12) / 2, sub-taxel interpolation),
+  centroid bias 0.5 mm (mounting); frame rate ~ 200 fps, modelled as a 25 Hz first-order
+  low-pass.
 - ``tracker_position``, ``tracker_orientation``: an RGB-D object pose tracker on an Intel
   RealSense D435 class camera at ~0.5 m (depth RMS error <= 2 % at 2 m in the datasheet, ~1 mm
   at 0.5 m): position noise 1.0 mm, per-demonstration extrinsic-calibration bias 1.5 mm,
@@ -90,10 +94,12 @@ from models.validation import check_array, check_positive_scalar, check_rng
 __all__ = [
     "AREA_SCALE",
     "ChannelSpec",
+    "PAD_AREA",
     "HEIGHT_REFERENCE",
     "LIFT_SMOOTHING",
     "SENSED_AREA_COLUMNS",
     "SENSED_FORCE_COLUMNS",
+    "SENSED_DYNAMIC_TRANSITION_COLUMNS",
     "SENSED_LEVEL_COLUMNS",
     "SENSED_STATE_NAMES",
     "SENSED_TRANSITION_COLUMNS",
@@ -104,10 +110,12 @@ __all__ = [
     "sensed_model_params",
     "sensed_sequence",
     "sensed_states",
+    "sensed_dynamic_transition_features",
     "sensed_transition_features",
 ]
 
 AREA_SCALE = 1e-3  # m^2 per state unit (10 cm^2)
+PAD_AREA = 6 * 14 * 3.4e-3 ** 2  # m^2, the tactile pad's 6 x 14 taxels at 3.4 mm pitch
 HEIGHT_REFERENCE = 10  # samples averaged for the resting box height
 GRAVITY = 9.81
 VIBRATION_RAW_RATE = 7000.0  # Hz, the F/T's raw sample rate for the vibration channel
@@ -127,6 +135,8 @@ LIFT_SMOOTHING = 0.2  # one-pole gain of the robot's own smoothing of the tracke
 # transition features: relative positions, tactile areas, box height, vibration energy and the
 # carried load (not the squeeze forces, the tactile centroids or the box's world position)
 SENSED_TRANSITION_COLUMNS = (0, 1, 2, 3, 4, 5, 7, 12, 16, 19, 20, 21)
+# the same without the level columns (areas, box_lift): what a phase's own dynamics move
+SENSED_DYNAMIC_TRANSITION_COLUMNS = (0, 1, 2, 3, 4, 5, 16, 19, 20)
 
 
 @dataclass(frozen=True)
@@ -385,7 +395,8 @@ def sensed_states(demo: dict, sensors: SensorModel, rng: int | np.random.Generat
         pressure = sensors.measure("tactile_pressure", pressure_true / 1e3, rng, dt)  # kPa
         s_p = sensors.specs["tactile_pressure"]  # the taxels' own threshold: datasheet counts
         fires = pressure > TAXEL_THRESHOLD_COUNTS * s_p.noise_std
-        area = np.maximum(sensors.measure("tactile_area", area_true, rng, dt), 0.0) * fires
+        area = np.clip(sensors.measure("tactile_area", np.minimum(area_true, PAD_AREA), rng, dt),
+                       0.0, PAD_AREA) * fires
         offset_true = np.where(c[:, :1] > 0, c[:, 3:6] - rel[h], 0.0)
         centroid = sensors.measure("tactile_centroid", offset_true, rng, dt) * fires[:, None]
         cols += [force[:, None] / FORCE_SCALE, area[:, None] / AREA_SCALE, centroid]
@@ -468,7 +479,33 @@ def sensed_transition_features(states: np.ndarray) -> np.ndarray:
     return s[:, SENSED_TRANSITION_COLUMNS]
 
 
-def sensed_model_params(level_variance: float = 0.002, min_phase_length: int = 10) -> dict:
+def sensed_dynamic_transition_features(states: np.ndarray) -> np.ndarray:
+    """Transition features a sampled rollout can reach: ``SENSED_DYNAMIC_TRANSITION_COLUMNS``
+    and the closer hand's lateral distance ``min(|left_rel_y|, |right_rel_y|)`` (T, 10).
+
+    The transition into ``z_{t+1}`` reads the state at ``t``. A level column (tactile area,
+    ``box_lift``) is set by the current phase itself, so in a sample it stays at that phase's
+    level until the phase has changed: it can tell a filter that a contact was made, but it
+    cannot make a rollout leave the phase. These features are moved by the phase's dynamics
+    under the commanded action (the hands' positions relative to the box, box height,
+    vibration, carried load). The last column makes "either hand reaches the box" (the box
+    frame's y axis is the grasp axis) one threshold instead of a sum of both hands' distances.
+
+    Parameters
+    ----------
+    states : ndarray, shape (T, 22)
+
+    Returns
+    -------
+    ndarray, shape (T, 10)
+    """
+    s = check_array(states, "states", shape=(None, len(SENSED_STATE_NAMES)))
+    closer = np.minimum(np.abs(s[:, 1]), np.abs(s[:, 4]))
+    return np.hstack([s[:, SENSED_DYNAMIC_TRANSITION_COLUMNS], closer[:, None]])
+
+
+def sensed_model_params(level_variance: float = 0.002, min_phase_length: int = 10,
+                        transition_features: str = "all") -> dict:
     """STARHMM hyper-parameters for the sensed state (a new dict).
 
     The level columns (:data:`SENSED_LEVEL_COLUMNS`: the two tactile areas, zero until the
@@ -483,11 +520,19 @@ def sensed_model_params(level_variance: float = 0.002, min_phase_length: int = 1
     shorter than this are merged before the transition graph is pruned (a 1-2-step flicker
     through another phase at the second hand's impact otherwise keeps spurious moves). The
     run settings (restarts, iterations, ``min_transition_count``, seed) are the caller's.
+    ``transition_features``: ``"all"`` (:func:`sensed_transition_features`) or ``"dynamic"``
+    (:func:`sensed_dynamic_transition_features`: no level column, plus the closer hand's
+    distance; rollouts follow the demonstrated phase order far more often, see
+    benchmarks/results/phase_sensing.md).
     """
+    maps = {"all": sensed_transition_features, "dynamic": sensed_dynamic_transition_features}
+    if transition_features not in maps:
+        raise ValueError(f"transition_features must be one of {sorted(maps)}, got "
+                         f"{transition_features!r}")
     regressors = tuple(i for i in range(len(SENSED_STATE_NAMES))
                        if i not in SENSED_LEVEL_COLUMNS)
     return dict(init="contacts", contact_columns=SENSED_LEVEL_COLUMNS,
                 regressor_columns=regressors, level_columns=SENSED_LEVEL_COLUMNS,
                 level_variance=level_variance, transition_actions=True,
-                feature_map=sensed_transition_features, transition_reg=0.3,
+                feature_map=maps[transition_features], transition_reg=0.3,
                 min_phase_length=min_phase_length)

@@ -24,6 +24,7 @@ from models.sequencing._planner import (
     expand_prototypes,
 )
 from models.sequencing._segments import Segment, moving_hands, phase_runs, transition_segments
+from models.sequencing._state_spaces import STATE_SPACES, StateSpace, state_space
 from models.sequencing._tasks import TASKS, LiftTask, PushLeftTask, make_task
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "DEFAULT_BANDWIDTH",
     "HAND_COLUMNS",
     "PATTERN_NAMES",
+    "STATE_SPACES",
     "TASKS",
     "TASK_PRIMITIVES",
     "TRANSITION_DMP_OPTIONS",
@@ -39,6 +41,7 @@ __all__ = [
     "Prototype",
     "PushLeftTask",
     "Segment",
+    "StateSpace",
     "TaskBundle",
     "TaskPlanner",
     "applicable_primitives",
@@ -55,6 +58,7 @@ __all__ = [
     "primitive_actions",
     "rollout_batch",
     "spread_start_states",
+    "state_space",
     "task_primitive",
     "transition_segments",
 ]

@@ -86,6 +86,17 @@ class TaskBundle:
     policies: dict[str, NPDPPolicyIteration] = field(default_factory=dict)
     settings: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def state(self) -> str:
+        """The state the bundle was learned on: ``"phase"`` (bundles written before the
+        setting existed) or ``"sensed"`` (:data:`models.sequencing.STATE_SPACES`)."""
+        return str(self.settings.get("state", "phase"))
+
+    @property
+    def noise_scale(self) -> float:
+        """The sensor models' noise scale of a ``"sensed"`` bundle (1 when not recorded)."""
+        return float(self.settings.get("noise_scale", 1.0))
+
     def primitive_names(self) -> list[str]:
         """Names of the library's primitives, in index order."""
         return [p.name for p in self.primitives]

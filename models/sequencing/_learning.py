@@ -1,7 +1,8 @@
 """Learning the whole task system from demonstrations: phases, primitives, policies.
 
-:func:`learn_task_bundle` fits the phase model by EM, names its phases from their contact
-patterns, cuts every demonstration at the model's Viterbi transitions, learns one DMP per phase
+:func:`learn_task_bundle` fits the phase model by EM on the phase state or on the sensed state
+(:mod:`models.sequencing._state_spaces`), names its phases from their contact patterns, cuts every
+demonstration at the model's Viterbi transitions, learns one DMP per phase
 transition and moving-hand set, adds the two task primitives, and plans each task with
 :class:`models.sequencing.TaskPlanner` from start states spread over the demonstrations' box
 positions. Ground-truth phases, if the demonstrations carry them, are never read.
@@ -14,15 +15,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from tqdm import tqdm
 
-from models.phase import (
-    CONTACT_COLUMNS,
-    FIRST_SAMPLE,
-    PLANNING_COLUMNS,
-    STARHMM,
-    STATE_NAMES,
-    demonstration_sequence,
-    phase_model_params,
-)
+from models.phase import FIRST_SAMPLE, STARHMM, STATE_NAMES
 from models.sequencing._bundle import TaskBundle
 from models.sequencing._library_learning import (
     TASK_PRIMITIVES,
@@ -33,6 +26,7 @@ from models.sequencing._library_learning import (
 from models.sequencing._phase_roles import phase_contact_patterns, phase_names
 from models.sequencing._planner import TaskPlanner
 from models.sequencing._segments import transition_segments
+from models.sequencing._state_spaces import state_space
 from models.sequencing._tasks import make_task
 from models.validation import check_rng
 
@@ -40,13 +34,15 @@ __all__ = ["DEFAULT_BANDWIDTH", "learn_task_bundle", "spread_start_states"]
 
 #: kernel standard deviations of the planning features (m): box position, hands relative to it
 DEFAULT_BANDWIDTH = (0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02)
+_SENSOR_STREAM = 4099  # the training demonstrations' sensor noise: default_rng([seed, this])
 
 
-def spread_start_states(first_states: np.ndarray, n: int) -> np.ndarray:
-    """Indices of ``n`` of the given first states (k, ds), evenly spread over their box y (rank
-    order), shape (min(n, k),)."""
+def spread_start_states(first_states: np.ndarray, n: int,
+                        box_y_column: int = STATE_NAMES.index("box_y")) -> np.ndarray:
+    """Indices of ``n`` of the given first states (k, ds), evenly spread over their box y
+    (column ``box_y_column``, rank order), shape (min(n, k),)."""
     S = np.asarray(first_states, float)
-    order = np.argsort(S[:, STATE_NAMES.index("box_y")], kind="stable")
+    order = np.argsort(S[:, int(box_y_column)], kind="stable")
     pick = np.unique(np.round(np.linspace(0, len(S) - 1, min(int(n), len(S)))).astype(int))
     return order[pick]
 
@@ -55,6 +51,8 @@ def learn_task_bundle(
     demonstrations: Sequence[Mapping[str, np.ndarray]],
     *,
     scenario: str = "bimanual_box",
+    state: str = "phase",
+    noise_scale: float = 1.0,
     tasks: Sequence[str] = ("lift", "push-left"),
     n_phases: int = 5,
     n_restarts: int = 3,
@@ -81,6 +79,15 @@ def learn_task_bundle(
         ``vibration``).
     scenario : str
         Recorded in the bundle.
+    state : str
+        What the phase model and the planner read (:data:`models.sequencing.STATE_SPACES`):
+        ``"phase"``, the 16-number phase state with its contact flags, or ``"sensed"``, the
+        22-number sensed state (sensor models, no contact threshold), with its phases named
+        from the learned levels of the tactile areas and the lift indicator.
+    noise_scale : float
+        ``"sensed"`` only: the sensor models' noise and bias scale
+        (:class:`models.phase.SensorModel`); the training demonstrations' sensor noise is
+        drawn from ``numpy.random.default_rng([random_state, 4099])``.
     tasks : sequence of str
         Tasks to plan (:data:`models.sequencing.TASKS`).
     n_phases, n_restarts : int
@@ -121,16 +128,18 @@ def learn_task_bundle(
         if missing:
             raise ValueError(f"demonstrations[{k}] lacks the arrays {missing} (expected those "
                              f"of diagrams.bimanual.Demonstration)")
+    space = state_space(state)
     rng = check_rng(random_state)
     steps = tqdm(total=3 + len(tasks), desc="learning", disable=not progress)
-    sequences = [demonstration_sequence(d) for d in demonstrations]
-    model = STARHMM(n_phases, **phase_model_params(), n_restarts=n_restarts,
-                    min_transition_count=min_transition_count,
-                    min_phase_length=min_phase_length, dynamics_reg=dynamics_reg,
+    sensor_rng = np.random.default_rng([int(random_state), _SENSOR_STREAM])
+    sequences = space.sequences(demonstrations, noise_scale, sensor_rng)
+    params = {**space.model_params(), "min_transition_count": min_transition_count,
+              "min_phase_length": min_phase_length, "dynamics_reg": dynamics_reg}
+    model = STARHMM(n_phases, **params, n_restarts=n_restarts,
                     random_state=int(rng.integers(2**31))).fit(sequences)
     steps.update()
-    names = phase_names(model, CONTACT_COLUMNS)
-    patterns = phase_contact_patterns(model, CONTACT_COLUMNS)
+    names = phase_names(model, space.pattern_columns, space.off_table_cue)
+    patterns = phase_contact_patterns(model, space.pattern_columns, space.off_table_cue)
     lift_targets = [k for k in range(n_phases) if not patterns[k, -1]]  # no table contact
     phases = []
     for s, a in sequences:
@@ -147,7 +156,7 @@ def learn_task_bundle(
         entries.append(LibraryEntry(name, None, None, 0))
     steps.update()
     first = np.array([s[0] for s, _ in sequences])
-    start_index = spread_start_states(first, n_starts)
+    start_index = spread_start_states(first, n_starts, space.column("box_y"))
     starts = first[start_index]
     steps.update()
     policies = {}
@@ -155,7 +164,8 @@ def learn_task_bundle(
     first: TaskPlanner | None = None
     prototypes = None  # the same for every task: expanded once
     for task in tasks:
-        planner = TaskPlanner(make_task(task), PLANNING_COLUMNS, bandwidth=bandwidth,
+        planner = TaskPlanner(make_task(task, space.names), space.planning_columns,
+                              bandwidth=bandwidth,
                               n_samples=n_samples, dt=dt, settle_time=settle_time,
                               random_state=int(rng.integers(2**31)))
         # the model's transitions do not depend on the task: drawn once, shared by the tasks
@@ -174,7 +184,8 @@ def learn_task_bundle(
         first = first or planner
         steps.update()
     steps.close()
-    settings = {"planning_columns": [int(c) for c in PLANNING_COLUMNS], "dt": float(dt),
+    settings = {"state": space.name, "noise_scale": float(noise_scale),
+                "planning_columns": [int(c) for c in space.planning_columns], "dt": float(dt),
                 "settle_time": float(settle_time), "n_starts": int(len(starts)),
                 "n_samples": int(n_samples), "bandwidth": [float(b) for b in bandwidth],
                 "n_demonstrations": len(demonstrations), "random_state": int(random_state),

@@ -6,7 +6,9 @@
   discount 0.95 (the lower discount asks for a quick push).
 
 A reward is computed from a primitive's predicted (or simulated) state path, one value per
-sample; the lift reward is paid when the trial ends (the task primitive's transition into the
+sample, reading the columns ``box_height`` and ``box_y`` of the state the task is given
+(``state_names``: the phase state's by default, the sensed state's for a bundle learned on it); the
+lift reward is paid when the trial ends (the task primitive's transition into the
 absorbing state), the push reward for every primitive. The reward weights are not given by the
 thesis; these are chosen so that a 10 cm lift or push is worth 1.
 
@@ -18,6 +20,7 @@ References
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,8 +31,10 @@ from models.validation import check_array
 __all__ = ["TASKS", "LiftTask", "PushLeftTask", "make_task"]
 
 
-def _column(name: str) -> int:
-    return STATE_NAMES.index(name)
+def _column(state_names: Sequence[str], name: str) -> int:
+    if name not in state_names:
+        raise ValueError(f"state_names must name a column {name!r}, got {list(state_names)}")
+    return list(state_names).index(name)
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,8 @@ class LiftTask:
         Table centre (m, world y).
     gamma : float
         Discount per primitive.
+    state_names : tuple of str
+        Column names of the planned state (it must have ``box_height`` and ``box_y``).
     """
 
     height_weight: float = 10.0
@@ -54,6 +61,7 @@ class LiftTask:
     centre_y: float = 0.0
     gamma: float = 0.99
     name: str = "lift"
+    state_names: tuple[str, ...] = tuple(STATE_NAMES)
 
     def reward(self, paths: np.ndarray, terminal: bool) -> np.ndarray:
         """Reward of each sampled path (m, T + 1, ds) of one primitive, shape (m,)."""
@@ -62,9 +70,9 @@ class LiftTask:
             return np.zeros(len(p))
         end = p[:, -1]
         # a box cannot end below the table: a model path that says so scores as on the table
-        height = np.maximum(end[:, _column("box_height")], 0.0)
-        return (self.height_weight * height
-                - self.centre_weight * np.abs(end[:, _column("box_y")] - self.centre_y))
+        height = np.maximum(end[:, _column(self.state_names, "box_height")], 0.0)
+        y = end[:, _column(self.state_names, "box_y")]
+        return self.height_weight * height - self.centre_weight * np.abs(y - self.centre_y)
 
 
 @dataclass(frozen=True)
@@ -79,17 +87,21 @@ class PushLeftTask:
         Penalty per metre of the box's highest point above its start during a primitive.
     gamma : float
         Discount per primitive.
+    state_names : tuple of str
+        Column names of the planned state (it must have ``box_height`` and ``box_y``).
     """
 
     left_weight: float = 10.0
     height_weight: float = 20.0
     gamma: float = 0.95
     name: str = "push-left"
+    state_names: tuple[str, ...] = tuple(STATE_NAMES)
 
     def reward(self, paths: np.ndarray, terminal: bool) -> np.ndarray:
         """Reward of each sampled path (m, T + 1, ds) of one primitive, shape (m,)."""
         p = check_array(paths, "paths", ndim=3)
-        y, h = p[:, :, _column("box_y")], p[:, :, _column("box_height")]
+        y = p[:, :, _column(self.state_names, "box_y")]
+        h = p[:, :, _column(self.state_names, "box_height")]
         return self.left_weight * (y[:, -1] - y[:, 0]) - self.height_weight * np.maximum(
             h.max(axis=1), 0.0)
 
@@ -97,8 +109,12 @@ class PushLeftTask:
 TASKS = {"lift": LiftTask, "push-left": PushLeftTask}
 
 
-def make_task(name: str) -> LiftTask | PushLeftTask:
-    """The task called ``name`` (one of :data:`TASKS`) with its default weights."""
+def make_task(name: str, state_names: Sequence[str] = STATE_NAMES) -> LiftTask | PushLeftTask:
+    """The task called ``name`` (one of :data:`TASKS`) with its default weights, on the state
+    whose columns are ``state_names``."""
     if name not in TASKS:
         raise ValueError(f"task must be one of {sorted(TASKS)}, got {name!r}")
-    return TASKS[name]()
+    names = tuple(str(n) for n in state_names)
+    for column in ("box_height", "box_y"):
+        _column(names, column)
+    return TASKS[name](state_names=names)

@@ -71,6 +71,7 @@ from models.phase._sensing import (
     GRAVITY,
     HEIGHT_REFERENCE,
     LIFT_SMOOTHING,
+    PAD_AREA,
     SENSED_STATE_NAMES,
     TAXEL_THRESHOLD_COUNTS,
     VIBRATION_RAW_RATE,
@@ -345,7 +346,7 @@ class SensedPhaseState(LeafSystem):
             area_true = c[2] if active else 0.0
             pressure_true = force_true / max(area_true, 1e-12) if area_true > 0 else 0.0
             fires = float(sense(f + 1, pressure_true / 1e3, b + 1) > self._fires)
-            area = max(sense(f + 2, area_true, b + 2), 0.0) * fires
+            area = min(max(sense(f + 2, min(area_true, PAD_AREA), b + 2), 0.0), PAD_AREA) * fires
             offset_true = c[3:6] - rel_true[h] if active else np.zeros(3)
             centroid = sense(slice(f + 3, f + 6), offset_true, slice(b + 3, b + 6)) * fires
             k = 6 + 5 * j

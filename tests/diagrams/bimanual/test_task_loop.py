@@ -1,8 +1,10 @@
 """The learned task system end to end: demonstrations -> bundle -> closed-loop trials.
 
 The regression test learns a small bundle from 16 simulated demonstrations and runs seeded
-trials of both tasks in the closed-loop Diagram; the full evaluation (20 + 20 trials on the
-30-demonstration bundle) is a slow test run by ``make bench``.
+trials of both tasks in the closed-loop Diagram, once on the phase state and once on the sensed
+state (sensor models with noise, bias and bandwidth; phases named from the sensed levels; no
+contact threshold in the loop); the full evaluation (20 + 20 trials on the 30-demonstration
+bundle) is a slow test run by ``make bench``.
 """
 
 from __future__ import annotations
@@ -18,14 +20,16 @@ from diagrams.bimanual import (
     evaluate,
     run_trial,
 )
+from models.phase import FIRST_SAMPLE
 from models.sequencing import TaskBundle
 from tests._regression_data import regression_demonstrations
 
 
-@pytest.fixture(scope="module")
-def bundle() -> TaskBundle:
-    # learned once per machine and learning-code version (the notebook reads the same file)
-    learned, _ = cached_bundle(regression_demonstrations(), progress=False)
+@pytest.fixture(scope="module", params=["phase", "sensed"])
+def bundle(request) -> TaskBundle:
+    # learned once per machine and learning-code version (the notebook reads the phase one)
+    learned, _ = cached_bundle(regression_demonstrations(), progress=False, state=request.param)
+    assert learned.state == request.param
     return learned
 
 
@@ -58,12 +62,27 @@ def test_push_left_moves_the_box_left_without_lifting_it(bundle):
     assert result.primitives[-1] == "task_left"
 
 
+def test_sensed_bundle_loop_reads_the_sensed_state(bundle):
+    if bundle.state != "sensed":
+        pytest.skip("the phase-state bundle")
+    result = run_trial(bundle, TrialConfig("push-left", box_y=-0.06, max_time=3.0))
+    state = result.arrays["phase.state"]
+    assert state.shape[1] == 22
+    # tracker noise on the box's world y (column 18) while it rests: about its 1 mm figure
+    rest = state[FIRST_SAMPLE + 20:100, 18] - result.arrays["box_pose"][FIRST_SAMPLE + 19:99, 1]
+    assert 0.2e-3 < np.std(rest) < 2e-3
+    other = run_trial(bundle, TrialConfig("push-left", box_y=-0.06, max_time=3.0,
+                                          sensor_seed=5))
+    assert not np.allclose(other.arrays["phase.state"][50:], state[50:])
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("state", ["phase", "sensed"])
 @pytest.mark.parametrize("task", ["lift", "push-left"])
-def test_full_evaluation_twenty_trials(task):
+def test_full_evaluation_twenty_trials(task, state):
     # the bundle `make demo` learns (learned here if missing or stale)
-    learned, _ = cached_bundle(cached_demonstrations(30, seed=0), path=default_bundle_path(),
-                               progress=False)
+    learned, _ = cached_bundle(cached_demonstrations(30, seed=0),
+                               path=default_bundle_path(state), progress=False, state=state)
     results = evaluate(learned, task, trials=20, seed=0, progress=False)
     ok = [r.meta["success"] for r in results]
     assert sum(ok) == 20, [r.summary() for r in results if not r.meta["success"]]
