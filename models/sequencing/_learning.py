@@ -87,7 +87,8 @@ def learn_task_bundle(
     noise_scale : float
         ``"sensed"`` only: the sensor models' noise and bias scale
         (:class:`models.phase.SensorModel`); the training demonstrations' sensor noise is
-        drawn from ``numpy.random.default_rng([random_state, 4099])``.
+        drawn from ``numpy.random.default_rng([random_state, 4099])`` (an int
+        ``random_state``; a Generator seeds it with its first draw).
     tasks : sequence of str
         Tasks to plan (:data:`models.sequencing.TASKS`).
     n_phases, n_restarts : int
@@ -131,7 +132,11 @@ def learn_task_bundle(
     space = state_space(state)
     rng = check_rng(random_state)
     steps = tqdm(total=3 + len(tasks), desc="learning", disable=not progress)
-    sensor_rng = np.random.default_rng([int(random_state), _SENSOR_STREAM])
+    sensor_rng = None  # the phase state has no sensor noise
+    if space.name != "phase":
+        sensor_rng = (np.random.default_rng([int(random_state), _SENSOR_STREAM])
+                      if isinstance(random_state, (int, np.integer))
+                      else np.random.default_rng(rng.integers(2**63)))
     sequences = space.sequences(demonstrations, noise_scale, sensor_rng)
     params = {**space.model_params(), "min_transition_count": min_transition_count,
               "min_phase_length": min_phase_length, "dynamics_reg": dynamics_reg}

@@ -25,12 +25,16 @@ from models.sequencing import TaskBundle
 from tests._regression_data import regression_demonstrations
 
 
+def _learned(state: str) -> TaskBundle:
+    # learned once per machine and learning-code version (the notebook reads the phase one)
+    learned, _ = cached_bundle(regression_demonstrations(), progress=False, state=state)
+    assert learned.state == state
+    return learned
+
+
 @pytest.fixture(scope="module", params=["phase", "sensed"])
 def bundle(request) -> TaskBundle:
-    # learned once per machine and learning-code version (the notebook reads the phase one)
-    learned, _ = cached_bundle(regression_demonstrations(), progress=False, state=request.param)
-    assert learned.state == request.param
-    return learned
+    return _learned(request.param)
 
 
 def test_bundle_has_the_demonstrated_transitions_and_the_task_primitives(bundle):
@@ -62,9 +66,8 @@ def test_push_left_moves_the_box_left_without_lifting_it(bundle):
     assert result.primitives[-1] == "task_left"
 
 
-def test_sensed_bundle_loop_reads_the_sensed_state(bundle):
-    if bundle.state != "sensed":
-        pytest.skip("the phase-state bundle")
+def test_sensed_bundle_loop_reads_the_sensed_state():
+    bundle = _learned("sensed")
     result = run_trial(bundle, TrialConfig("push-left", box_y=-0.06, max_time=3.0))
     state = result.arrays["phase.state"]
     assert state.shape[1] == 22
