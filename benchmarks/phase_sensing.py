@@ -54,10 +54,11 @@ from models.phase import (  # noqa: E402
     match_phases,
     matched_accuracy,
 )
+from models.phase._rollout_scores import FAILURE_KINDS, rollout_scores  # noqa: E402
+from models.phase._sensed_model import sensed_model_params  # noqa: E402
 from models.phase._sensing import (  # noqa: E402
     SENSED_STATE_NAMES,
     SensorModel,
-    sensed_model_params,
     sensed_sequence,
 )
 from models.phase._threshold_rule import ThresholdPhaseRule  # noqa: E402
@@ -73,12 +74,12 @@ def _shown(path: Path) -> str:
 N_PHASES = 5
 N_TEST = 6
 NOISE_SCALES = (1.0, 3.0)
-
-
-def _runs(labels: np.ndarray) -> np.ndarray:
-    """Distinct consecutive labels, e.g. [0, 0, 1, 3, 3] -> [0, 1, 3]."""
-    labels = np.asarray(labels)
-    return labels[np.r_[True, labels[1:] != labels[:-1]]] if len(labels) else labels
+#: the STARHMM rows' transition features (``sensed_model_params(transition_features=...)``)
+STAR_TRANSITION_FEATURES = "dynamic"
+#: the rollout sampler's ``state_noise_scale`` values tried on the training demonstrations
+#: (0, the mean state under sampled phases, is not a sample of the model's state: not tried)
+STATE_NOISE_CANDIDATES = (1.0, 0.5, 0.35, 0.25, 0.15, 0.1)
+N_ROLLOUTS = 10  # rollouts per held-out (and validation) start
 
 
 def transition_scores(phases: list[np.ndarray], causal: list[np.ndarray], dt: float) -> dict:
@@ -156,23 +157,31 @@ def dynamax_labels(fitted, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return vit, causal
 
 
-def rollout_scores(model, test: list, phases: list, mapping: np.ndarray, n_samples: int,
-                   rng: np.random.Generator) -> dict:
-    """Sampled rollouts from each held-out start under its demonstrated actions: the share that
-    end in the demonstrated final phase, and that pass through the demonstrated phase order."""
-    final, order = [], []
-    for (s, a), z in zip(test, phases, strict=True):
+def dynamax_rollouts(fitted, test: list, phases: list, mapping: np.ndarray, n_samples: int,
+                     seed: int) -> dict:
+    """dynamax's own ``sample`` from each held-out start state (its lag), ``len(s)`` steps,
+    start phase from its initial distribution; no actions (the model has none). Scored like
+    the others; filed under the unscaled columns (its noise is not scaled)."""
+    import jax.random as jr
+
+    from models.phase._rollout_scores import rollout_failure
+
+    model, params, mean, scale = fitted
+    key, final, order = jr.PRNGKey(seed), [], []
+    failures = dict.fromkeys(FAILURE_KINDS, 0)
+    for (s, _), z in zip(test, phases, strict=True):
         for _ in range(n_samples):
-            try:
-                with np.errstate(all="ignore"):
-                    _, sampled, _ = model.sample(s[0], None, a, len(s), rng)
-            except ValueError:  # the rolled state diverged: a failure
-                final.append(False)
-                order.append(False)
-                continue
-            final.append(bool(mapping[sampled[-1]] == z[-1]))
-            order.append(bool(np.array_equal(_runs(mapping[sampled]), _runs(z))))
-    return {"rollout_final_phase": float(np.mean(final)), "rollout_order": float(np.mean(order)),
+            key, sub = jr.split(key)
+            ph, em = model.sample(params, sub, len(s), prev_emissions=((s[0] - mean) / scale)[None])
+            named = mapping[np.asarray(ph)]
+            kind = "diverged" if not np.all(np.isfinite(np.asarray(em))) else \
+                rollout_failure(named, z)
+            final.append(kind != "diverged" and bool(named[-1] == z[-1]))
+            order.append(kind is None)
+            if kind is not None:
+                failures[kind] += 1
+    return {"rollout_final_phase_unscaled": float(np.mean(final)),
+            "rollout_order_unscaled": float(np.mean(order)), "rollout_failures_unscaled": failures,
             "n_rollouts": len(final)}
 
 
@@ -180,16 +189,40 @@ def make_models(quick: bool, seed: int, n_train: int) -> dict:
     """STARHMM and ARHMM, each from the sensed contact patterns (tactile areas and lift > 0.5
     units, ``sensed_model_params``) and from ``init="auto"`` (the best training likelihood
     over k-means, segments, random blocks, the ARHMM's labels and the contact patterns).
-    Neither reads the ground truth."""
+    Neither reads the ground truth. The STARHMM rows use the proposed transition features
+    (``transition_features="dynamic"``); "(default features)" is ``sensed_model_params()``
+    as it is. The ARHMM has no transition features, so both give it the same model."""
     run = dict(n_restarts=1, max_iter=30 if quick else 60, tol=1e-6,
                reg=1e-6, random_state=seed, min_transition_count=max(2, n_train // 5))
-    star = sensed_model_params()
-    plain = {k: v for k, v in star.items() if k not in ("transition_actions", "feature_map")}
+    star = sensed_model_params(transition_features=STAR_TRANSITION_FEATURES)
+    default = sensed_model_params()
+    plain = {k: v for k, v in default.items() if k not in ("transition_actions", "feature_map")}
     auto = {"init": "auto"}
     return {"STARHMM": lambda: STARHMM(N_PHASES, **star, **run),
+            "STARHMM (default features)": lambda: STARHMM(N_PHASES, **default, **run),
             "STARHMM (auto init)": lambda: STARHMM(N_PHASES, **{**star, **auto}, **run),
             "ARHMM": lambda: ARHMM(N_PHASES, **plain, **run),
             "ARHMM (auto init)": lambda: ARHMM(N_PHASES, **{**plain, **auto}, **run)}
+
+
+def select_state_noise_scale(make, train: list, z_train: list, n_samples: int, seed: int
+                             ) -> tuple[float, dict]:
+    """The rollout sampler's ``state_noise_scale`` chosen on the TRAINING demonstrations only:
+    fit on all but the last ``N_TEST`` of them, match on those ``N_TEST`` and score their
+    rollouts at every :data:`STATE_NOISE_CANDIDATES` entry; the best phase-order share wins
+    (ties: the larger scale, nearer the fitted model). Returns ``(scale, {scale: share})``."""
+    fit, val, z_val = train[:-N_TEST], train[-N_TEST:], z_train[-N_TEST:]
+    model = make().fit(fit)
+    true = np.concatenate(z_val)
+    mapping = match_phases(true, np.concatenate([model.predict(s, a) for s, a in val]),
+                           N_PHASES, N_PHASES)
+    shares = {}
+    for scale in STATE_NOISE_CANDIDATES:
+        gen = np.random.default_rng([seed, int(round(100 * scale))])
+        shares[scale] = rollout_scores(model, val, z_val, mapping, n_samples, gen,
+                                       state_noise_scale=scale)["rollout_order"]
+    best = max(STATE_NOISE_CANDIDATES, key=lambda c: (shares[c], c))
+    return float(best), {f"{k:g}": v for k, v in shares.items()}
 
 
 def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, dict]:
@@ -240,23 +273,37 @@ def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, 
             "fit_cpu_s": fit_cpu,
             "accuracy_viterbi": matched_accuracy(true, np.concatenate(vit), mapping),
             "accuracy_filter": matched_accuracy(true, np.concatenate(causal), mapping),
-            **transition_scores(z_test, [mapping[c] for c in causal], dt)}
-    # ARHMM, STARHMM
-    for name, make in make_models(args.quick, args.seed, len(train)).items():
+            **transition_scores(z_test, [mapping[c] for c in causal], dt),
+            **dynamax_rollouts(fitted, test, z_test, mapping,
+                               2 if args.quick else N_ROLLOUTS, args.seed)}
+    # ARHMM, STARHMM; the rollout sampler's state noise scale chosen on the training split
+    models = make_models(args.quick, args.seed, len(train))
+    n_roll = 2 if args.quick else N_ROLLOUTS
+    t0 = time.process_time()
+    scale, shares = select_state_noise_scale(models["STARHMM"], train, z_train, n_roll,
+                                             args.seed)
+    select_cpu = time.process_time() - t0
+    for name, make in models.items():
         t0 = time.process_time()
         model = make().fit(train)
         fit_cpu = time.process_time() - t0
         vit = [model.predict(s, a) for s, a in test]
         causal = [np.argmax(model.filter(s, a), axis=1) for s, a in test]
         mapping = match_phases(true, np.concatenate(vit), N_PHASES, N_PHASES)
+        unscaled = rollout_scores(model, test, z_test, mapping, n_roll, rng)
         out[name] = {
             "fit_cpu_s": fit_cpu, "init_kind": model.init_kind_,
             "accuracy_viterbi": matched_accuracy(true, np.concatenate(vit), mapping),
             "accuracy_filter": matched_accuracy(true, np.concatenate(causal), mapping),
             **transition_scores(z_test, [mapping[c] for c in causal], dt),
-            **rollout_scores(model, test, z_test, mapping, 2 if args.quick else 5, rng),
+            **rollout_scores(model, test, z_test, mapping, n_roll, rng,
+                             state_noise_scale=scale),
+            **{f"{k}_unscaled": unscaled[k] for k in
+               ("rollout_final_phase", "rollout_order", "rollout_failures")},
             "transition_mask": model.transition_mask_.astype(int).tolist(),
             "mapping": mapping.tolist()}
+        if name == "STARHMM":
+            out[name].update(state_noise_selection=shares, selection_cpu_s=select_cpu)
         traces[name] = mapping[vit[0]]
     traces["true"] = z_test[0]
     return out, traces
@@ -422,6 +469,10 @@ def main(argv: list[str] | None = None) -> dict:
         summary = json.loads(json_path.read_text()) if json_path.exists() else {"results": {}}
     else:
         summary = offline_summary(demos, args)
+        if not args.in_loop and json_path.exists():  # keep the earlier in-loop rows
+            earlier = json.loads(json_path.read_text()).get("in_loop")
+            if earlier is not None:
+                summary["in_loop"] = earlier
     if args.in_loop:
         summary["in_loop"] = {
             "command": "python benchmarks/phase_sensing.py --in-loop-only"
@@ -474,13 +525,15 @@ def write_markdown(summary: dict, path: Path) -> None:
         "",
         f"Command: `{summary['command']}` (one core, `OPENBLAS_NUM_THREADS=1`). Data: "
         f"{summary['n_demos']} station demonstrations, {summary['n_demos'] - summary['n_test']}"
-        f" train / {summary['n_test']} held-out per split; dt = {1e3 * summary['dt_s']:.0f} ms;"
+        f" train / {summary['n_test']} held-out per split ({summary['data']}); dt ="
+        f" {1e3 * summary['dt_s']:.0f} ms;"
         f" {len(summary['state'])}-number sensed state (`models.phase._sensing`,"
         " docs/sensing.md); 5 phases.",
         "",
         "| split, noise | model | acc. Viterbi | acc. filter | median / max delay [ms] |"
-        " missed | false | rollouts: final phase | rollouts: phase order | fit CPU [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        " missed | false | rollouts: final phase | rollouts: phase order |"
+        " unscaled noise: final phase | unscaled noise: phase order | fit CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for key, res in summary["results"].items():
         for name, r in res.items():
@@ -489,7 +542,20 @@ def write_markdown(summary: dict, path: Path) -> None:
                 f" | {r['delay_median_ms']:.0f} / {r['delay_max_ms']:.0f} |"
                 f" {r['n_missed']}/{r['n_transitions']} | {r['n_false']} |"
                 f" {_pct(r.get('rollout_final_phase'))} | {_pct(r.get('rollout_order'))} |"
-                f" {r['fit_cpu_s']:.1f} |")
+                f" {_pct(r.get('rollout_final_phase_unscaled'))} |"
+                f" {_pct(r.get('rollout_order_unscaled'))} | {r['fit_cpu_s']:.1f} |")
+    lines += ["", "Rollouts that leave the demonstrated phase order, by kind"
+              " (`models.phase._rollout_scores.rollout_failure`; counts of the rollouts):", "",
+              "| split, noise | model | state noise scale | rollouts | "
+              + " | ".join(FAILURE_KINDS) + " |", "|---|---|---|---|" + "---|" * len(FAILURE_KINDS)]
+    for key, res in summary["results"].items():
+        for name, r in res.items():
+            for tag, scale in (("", r.get("state_noise_scale")), ("_unscaled", 1.0)):
+                if f"rollout_failures{tag}" not in r:
+                    continue
+                counts = r[f"rollout_failures{tag}"]
+                lines.append(f"| {key} | {name} | {scale:g} | {r['n_rollouts']} | "
+                             + " | ".join(str(counts[k]) for k in FAILURE_KINDS) + " |")
     lines += ["", "Targets of the issue (held-out):", ""]
     for key, res in summary["results"].items():
         star = res["STARHMM"]["accuracy_viterbi"]
@@ -503,7 +569,12 @@ def write_markdown(summary: dict, path: Path) -> None:
             f"{100 * (star - rule):+.1f} points (target at 3x: >= +3: "
             f"{'met' if star - rule >= 0.03 else 'NOT met'}); minus the best HMM baseline "
             f"{100 * (star - best_hmm):+.1f} points; rollouts in the demonstrated order "
-            f"{_pct(res['STARHMM']['rollout_order'])} (target >= 95 %).")
+            f"{_pct(res['STARHMM']['rollout_order'])} (target >= 95 %: "
+            f"{'met' if res['STARHMM']['rollout_order'] >= 0.95 else 'NOT met'}; state noise"
+            f" scale {res['STARHMM']['state_noise_scale']:g}, chosen on the training split:"
+            " order share per candidate " + ", ".join(
+                f"{k}: {_pct(v)}" for k, v in res['STARHMM']['state_noise_selection'].items())
+            + ").")
     first = next(iter(summary["results"].values()))["threshold rule"]["params"]
     lines += [
         "",
@@ -520,20 +591,32 @@ def write_markdown(summary: dict, path: Path) -> None:
         " indicator > 0.5), or `init=\"auto\"` (best training likelihood over k-means,"
         " segments, random blocks, ARHMM labels and the patterns); no initialisation reads the"
         " labels; one EM run each; learned transition graph (moves made fewer than"
-        " n_train / 5 times pruned, runs < 10 steps merged first). The ARHMM has the same"
+        " n_train / 5 times pruned, runs < 10 steps merged first). The STARHMM rows (not"
+        " \"default features\") transition on `sensed_dynamic_transition_features`"
+        " (`sensed_model_params(transition_features=\"dynamic\")`: the hands' positions"
+        " relative to the box, box height, vibration, carried load, the closer hand's lateral"
+        " distance, and the action; no level column). The ARHMM has the same"
         " emissions with state-independent transitions. GaussianHMM: hmmlearn, full"
         " covariances, the sensed states only (no actions).",
         "- Delay: steps from a true transition until the causal estimate shows the new phase;"
         " missed: never shown before the next true transition; false: estimate switches beyond"
         " the detected transitions.",
-        "- Rollouts: `sample` from each held-out start state (phase drawn from `startprob_`) under"
-        " the demonstrated actions; the share ending in the demonstrated final phase, and"
-        " passing through exactly the demonstrated phase sequence.",
+        f"- Rollouts: {next(iter(summary['results'].values()))['STARHMM']['n_rollouts']} per"
+        " row: the sampler (`models.phase._sampling.rollout`) from each held-out start state"
+        " (phase drawn from `p(z_0 | s_0)`) under the demonstrated actions; the share ending in"
+        " the demonstrated final phase, and passing through exactly the demonstrated phase"
+        " sequence. \"rollouts\" columns: the auto-regressed columns' sampled dynamics noise"
+        " scaled by `state_noise_scale` (the residual of the measured states is mostly white"
+        " sensor noise, which a rollout would integrate into a random walk; docstring of"
+        " `rollout`), chosen per split on its training demonstrations (fit on the first 18,"
+        " best order share on the last 6; STARHMM's choice used for every row); \"unscaled\":"
+        " the fitted noise as it is (`STARHMM.sample`).",
         "- dynamax LinearAutoregressiveHMM (peer, if installed): one lag, k-means init, EM on"
         " standardised states (+ N(0, 1e-3) jitter: exact zeros made its covariance update"
         " NaN) cut to the shortest training sequence (dynamax batches equal"
-        " lengths); no actions (the model has no input term besides the lagged state), so no"
-        " rollouts.",
+        " lengths); no actions (the model has no input term besides the lagged state): its"
+        " rollouts are its own `sample` from the held-out start state (as the lag), under no"
+        " actions (unscaled columns only).",
         "",
         *loop,
         "![phases](phase_sensing.png)",

@@ -34,7 +34,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from diagrams.bimanual._demonstrations import Demonstration, DemonstrationConfig, run_demonstration
 from diagrams.bimanual._phase_tracking import connect_teacher_actions
 from models.phase import FIRST_SAMPLE, STARHMM, match_phases
-from models.phase._sensing import SensorModel, sensed_model_params, sensed_sequence
+from models.phase._sensed_model import sensed_model_params
+from models.phase._sensing import SensorModel, sensed_sequence
 from models.phase._threshold_rule import ThresholdPhaseRule
 from models.validation import check_scalar
 from systems.phase import PhaseEstimator, SensedPhaseState

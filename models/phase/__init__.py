@@ -87,6 +87,11 @@ from models.phase._persistence import (
 from models.phase._sampling import (
     rollout,
 )
+from models.phase._sensed_model import (
+    sensed_dynamic_transition_features,
+    sensed_model_params,
+    sensed_transition_features,
+)
 from models.phase._sensing import (
     AREA_SCALE,
     SENSED_LEVEL_COLUMNS,
@@ -96,10 +101,8 @@ from models.phase._sensing import (
     SensorModel,
     low_pass,
     pole_gain,
-    sensed_model_params,
     sensed_sequence,
     sensed_states,
-    sensed_transition_features,
 )
 from models.phase._sequence_checks import (
     MAGNITUDE_LIMIT,
@@ -160,6 +163,7 @@ __all__ = [
     "sensed_sequence",
     "sensed_states",
     "sensed_transition_features",
+    "sensed_dynamic_transition_features",
     "STATE_NAMES",
     "SYNTHETIC_SYSTEMS",
     "TRANSITION_COLUMNS",

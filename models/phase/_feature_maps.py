@@ -5,7 +5,9 @@ records only a *name* from this registry, and loading looks the name up here (ne
 anything a file names). The built-in maps are registered at import: ``"identity"``,
 ``"transition_features"`` (:func:`models.phase.transition_features`, the bimanual task's map on
 the phase state) and ``"sensed_transition_features"``
-(:func:`models.phase.sensed_transition_features`, its map on the sensed state).
+(:func:`models.phase.sensed_transition_features`, its map on the sensed state) and
+``"sensed_dynamic_transition_features"`` (:func:`models.phase.sensed_dynamic_transition_features`,
+the sensed state's map without level columns).
 A user's own map is registered with :func:`register_feature_map` before saving (and again, in
 the loading process, before loading), or passed to ``STARHMM.load(path, feature_map=...)``.
 """
@@ -18,7 +20,10 @@ from collections.abc import Callable
 import numpy as np
 
 from models.phase._features import transition_features
-from models.phase._sensing import sensed_transition_features
+from models.phase._sensed_model import (
+    sensed_dynamic_transition_features,
+    sensed_transition_features,
+)
 
 __all__ = [
     "FEATURE_MAPS",
@@ -49,6 +54,7 @@ FEATURE_MAPS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "identity": identity_features,
     "transition_features": transition_features,
     "sensed_transition_features": sensed_transition_features,
+    "sensed_dynamic_transition_features": sensed_dynamic_transition_features,
 }
 _BUILT_IN = frozenset(FEATURE_MAPS)
 # files written before the registry recorded the built-in map by its import path: the exact

@@ -50,9 +50,10 @@ def rollout(
         columns keep theirs: their noise is a spread about the phase's level and does not
         accumulate). 1 samples the fitted model as it is. Why less: the dynamics covariance is
         the one-step residual of *measured* states, and on sensed data most of it is white
-        sensor noise (e.g. the tracker's, in the hands' positions relative to the box: the
-        residuals' lag-1 autocorrelation is near -0.3, where pure white measurement noise
-        gives -0.5 and pure process noise 0). In the measured system that noise does not
+        sensor noise (e.g. the tracker's, in the hands' positions relative to the box: their
+        residual std grows 2.9-3.0 times from 1x to 3x sensor noise, so at least about 90 %
+        of its variance is sensor noise; and its lag-1 autocorrelation is near -0.3, where
+        white measurement noise alone gives -0.5). In the measured system that noise does not
         accumulate, but added at every step of a rollout it does: a random walk (2 mm per
         10 ms step reaches about 27 mm after 190 steps), so the rolled state drifts away from
         where the demonstrated actions put it. A factor below 1 samples only a part of the

@@ -9,6 +9,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 import models.phase._features as features_module
 import models.phase._sensing as sensing_module
 from models.phase import make_synthetic_demonstrations
+from models.phase._sensed_model import sensed_model_params, sensed_transition_features
 from models.phase._sensing import (
     SENSED_AREA_COLUMNS,
     SENSED_FORCE_COLUMNS,
@@ -17,10 +18,8 @@ from models.phase._sensing import (
     SensorModel,
     low_pass,
     pole_gain,
-    sensed_model_params,
     sensed_sequence,
     sensed_states,
-    sensed_transition_features,
 )
 from models.phase._threshold_rule import ThresholdPhaseRule, hysteresis_grid
 
