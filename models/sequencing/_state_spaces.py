@@ -9,6 +9,9 @@ vector per control period. Two are built in:
 - ``"sensed"``: :func:`models.phase.sensed_sequence`'s 22 numbers, what the robot's own sensors
   report through sensor models with noise, bias and bandwidth
   (:data:`models.phase.SENSED_STATE_NAMES`); no column is computed with a contact threshold.
+  Its STARHMM conditions the transitions on
+  :func:`models.phase.sensed_dynamic_transition_features` (no level column: a level is set by
+  the phase itself, so in a rollout it cannot drive the phase's exit).
 
 A :class:`StateSpace` says where each space keeps what the learning reads: the planning
 features (box position and height, both hands relative to the box), the columns whose per-phase
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -109,7 +113,10 @@ STATE_SPACES = {
         tuple(SENSED_STATE_NAMES.index(n) for n in (
             "box_x", "box_y", "box_height", "left_rel_x", "left_rel_y", "left_rel_z",
             "right_rel_x", "right_rel_y", "right_rel_z")),
-        tuple(SENSED_LEVEL_COLUMNS), True, sensed_model_params),
+        tuple(SENSED_LEVEL_COLUMNS), True,
+        # transitions on features a sampled rollout moves (no level column): the planner rolls
+        # the model out, and with them its rollouts follow the demonstrated phase order
+        partial(sensed_model_params, transition_features="dynamic")),
 }
 
 

@@ -20,6 +20,7 @@ from models.phase import (
     SensorModel,
     demonstration_sequence,
     make_synthetic_demonstrations,
+    sensed_dynamic_transition_features,
     sensed_sequence,
 )
 from models.sequencing import (
@@ -50,8 +51,11 @@ def test_both_spaces_plan_on_the_same_named_features():
         "left_area", "right_area", "box_lift"]
     assert sensed.off_table_cue and not phase.off_table_cue
     assert sensed.column("box_y") == 18 and phase.column("box_y") == 15
-    # the sensed model predicts its pattern columns by levels (the names read them)
-    assert sensed.model_params()["level_columns"] == (7, 12, 21)
+    # the sensed model predicts its pattern columns by levels (the names read them), and its
+    # transitions read no level column
+    params = sensed.model_params()
+    assert params["level_columns"] == (7, 12, 21)
+    assert params["feature_map"] is sensed_dynamic_transition_features
 
 
 def test_state_space_bad_names():
