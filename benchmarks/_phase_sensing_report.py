@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from models.phase._rollout_scores import FAILURE_KINDS
 
 __all__ = ["in_loop_lines", "write_markdown"]
@@ -54,6 +56,12 @@ def in_loop_lines(in_loop: dict, offline_data: str | None) -> list[str]:
 
 def _pct(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:.1f} %"
+
+
+def _order_se(row: dict) -> float:
+    """Standard error of a row's phase-order share over its ``n_rollouts`` rollouts."""
+    share = row["rollout_order"]
+    return float(np.sqrt(share * (1.0 - share) / max(int(row["n_rollouts"]), 1)))
 
 
 def write_markdown(summary: dict, path: Path) -> None:
@@ -111,7 +119,8 @@ def write_markdown(summary: dict, path: Path) -> None:
             f"{100 * (star - rule):+.1f} points (target at 3x: >= +3: "
             f"{'met' if star - rule >= 0.03 else 'NOT met'}); minus the best HMM baseline "
             f"{100 * (star - best_hmm):+.1f} points; rollouts in the demonstrated order "
-            f"{_pct(res['STARHMM']['rollout_order'])} (target >= 95 %: "
+            f"{_pct(res['STARHMM']['rollout_order'])} +- {_pct(_order_se(res['STARHMM']))}"
+            " (standard error; target >= 95 %: "
             f"{'met' if res['STARHMM']['rollout_order'] >= 0.95 else 'NOT met'}; state noise"
             f" scale {res['STARHMM']['state_noise_scale']:g}, chosen on the training split:"
             " order share per candidate " + ", ".join(
@@ -144,7 +153,8 @@ def write_markdown(summary: dict, path: Path) -> None:
         " missed: never shown before the next true transition; false: estimate switches beyond"
         " the detected transitions.",
         f"- Rollouts: {next(iter(summary['results'].values()))['STARHMM']['n_rollouts']} per"
-        " row: the sampler (`models.phase._sampling.rollout`) from each held-out start state"
+        " row: the vectorised sampler (`models.phase.rollout_batch`) from each held-out start"
+        " state"
         " (phase drawn from `p(z_0 | s_0)`) under the demonstrated actions; the share ending in"
         " the demonstrated final phase, and passing through exactly the demonstrated phase"
         " sequence. \"rollouts\" columns: the auto-regressed columns' sampled dynamics noise"
@@ -152,7 +162,7 @@ def write_markdown(summary: dict, path: Path) -> None:
         " sensor noise, which a rollout would integrate into a random walk; docstring of"
         " `rollout`), chosen per split on its training demonstrations (fit on the first 18,"
         " best order share on the last 6; STARHMM's choice used for every row); \"unscaled\":"
-        " the fitted noise as it is (`STARHMM.sample`).",
+        " the fitted noise as it is (`state_noise_scale=1`, what `STARHMM.sample` draws).",
         "- dynamax LinearAutoregressiveHMM (peer, if installed): one lag, k-means init, EM on"
         " standardised states (+ N(0, 1e-3) jitter: exact zeros made its covariance update"
         " NaN) cut to the shortest training sequence (dynamax batches equal"

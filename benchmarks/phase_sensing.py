@@ -80,7 +80,9 @@ STAR_TRANSITION_FEATURES = "dynamic"
 #: the rollout sampler's ``state_noise_scale`` values tried on the training demonstrations
 #: (0, the mean state under sampled phases, is not a sample of the model's state: not tried)
 STATE_NOISE_CANDIDATES = (1.0, 0.5, 0.35, 0.25, 0.15, 0.1)
-N_ROLLOUTS = 10  # rollouts per held-out (and validation) start
+#: rollouts per held-out (and validation) start: 300 per row, a share's standard error about
+#: 1.3 points at 95 %
+N_ROLLOUTS = 50
 
 
 def transition_scores(phases: list[np.ndarray], causal: list[np.ndarray], dt: float) -> dict:

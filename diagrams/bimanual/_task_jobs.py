@@ -138,6 +138,14 @@ def learning_code_key() -> str:
     return digest.hexdigest()[:16]
 
 
+def _state_tail(state: str, separator: str = "_") -> str:
+    """What a bundle learned on ``state`` adds to its file name (and stamp): nothing for the
+    phase state (the names bundles had before the sensed state existed), else the state's
+    name after ``separator``."""
+    state_space(state)  # a clear error for an unknown state
+    return "" if state == "phase" else f"{separator}{state}"
+
+
 def cached_bundle(directory: str | Path, path: str | Path | None = None,
                   random_state: int = 0, progress: bool = True,
                   state: str = "phase") -> tuple[TaskBundle, bool]:
@@ -159,12 +167,10 @@ def cached_bundle(directory: str | Path, path: str | Path | None = None,
     directory = Path(directory)
     rs = int(random_state)
     state_space(state)  # a clear error for an unknown state, before anything is learned
-    tail = "" if state == "phase" else f"_{state}"
     path = Path(path) if path is not None else (
-        cache_dir() / "bundles" / f"{directory.name}_rs{rs}{tail}.npz")
+        cache_dir() / "bundles" / f"{directory.name}_rs{rs}{_state_tail(state)}.npz")
     stamp = path.with_suffix(".source")
-    key = f"{directory.name} {rs} {learning_code_key()}" + ("" if state == "phase" else
-                                                           f" {state}")
+    key = f"{directory.name} {rs} {learning_code_key()}{_state_tail(state, ' ')}"
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path.with_suffix(".lock"), "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process learning the same bundle: wait
@@ -181,9 +187,7 @@ def cached_bundle(directory: str | Path, path: str | Path | None = None,
 
 def default_bundle_path(state: str = "phase") -> Path:
     """Where ``make demo`` writes the bundle learned on ``state`` (in the cache)."""
-    state_space(state)
-    return cache_dir() / "bundles" / (
-        "bimanual_box.npz" if state == "phase" else f"bimanual_box_{state}.npz")
+    return cache_dir() / "bundles" / f"bimanual_box{_state_tail(state)}.npz"
 
 
 def evaluation_configs(task: str, trials: int = 20, seed: int = 0) -> list[TrialConfig]:

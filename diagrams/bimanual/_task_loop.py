@@ -200,13 +200,35 @@ def add_primitive_player(builder: DiagramBuilder, station, bundle: TaskBundle, e
     return source, action
 
 
+def _add_phase_state(builder, station, bundle: TaskBundle, period: float, rate: float,
+                     sensor_seed: int):
+    return add_phase_estimation(builder, station, bundle.phase_model, period, rate)
+
+
+def _add_sensed_state(builder, station, bundle: TaskBundle, period: float, rate: float,
+                      sensor_seed: int):
+    return add_sensed_phase_estimation(builder, station, bundle.phase_model, period, rate,
+                                       SensorModel(bundle.noise_scale),
+                                       noise_seed=int(sensor_seed))
+
+
+#: the diagram's source of each state of :data:`models.sequencing.STATE_SPACES`: how to add the
+#: state system with its phase estimator, and the state system's output ports for the state an
+#: update reads and the state of the latest update (from the Context)
+STATE_SOURCES = {
+    "phase": (_add_phase_state, ("phase.state", "phase.state_sampled")),
+    "sensed": (_add_sensed_state, ("phase.sensed", "phase.sensed_sampled")),
+}
+
+
 def add_bundle_estimation(builder: DiagramBuilder, station, bundle: TaskBundle,
                           scenario: Scenario, sensor_seed: int = 0):
     """Add the state the bundle was learned on and its phase estimator, fed by ``station``.
 
-    ``bundle.state == "phase"``: a :class:`systems.phase.PhaseStateFeatures`;
-    ``"sensed"``: a :class:`systems.phase.SensedPhaseState` with the bundle's noise scale and
-    seed ``sensor_seed``.
+    The state system comes from :data:`STATE_SOURCES`: ``bundle.state == "phase"``, a
+    :class:`systems.phase.PhaseStateFeatures`; ``"sensed"``, a
+    :class:`systems.phase.SensedPhaseState` with the bundle's noise scale and seed
+    ``sensor_seed``.
 
     Returns
     -------
@@ -217,18 +239,12 @@ def add_bundle_estimation(builder: DiagramBuilder, station, bundle: TaskBundle,
         ``state`` (the state the estimator reads at an update) and ``sampled`` (the state of the
         latest update, from the Context).
     """
-    period, rate = scenario.control_period, scenario.vibration.rate_hz
-    if bundle.state == "sensed":
-        state, estimator = add_sensed_phase_estimation(
-            builder, station, bundle.phase_model, period, rate,
-            SensorModel(bundle.noise_scale), noise_seed=int(sensor_seed))
-        names = ("phase.sensed", "phase.sensed_sampled")
-    elif bundle.state == "phase":
-        state, estimator = add_phase_estimation(builder, station, bundle.phase_model, period,
-                                                rate)
-        names = ("phase.state", "phase.state_sampled")
-    else:
-        raise ValueError(f"bundle.state must be 'phase' or 'sensed', got {bundle.state!r}")
+    if bundle.state not in STATE_SOURCES:
+        raise ValueError(f"bundle.state must be one of {sorted(STATE_SOURCES)}, got "
+                         f"{bundle.state!r}")
+    add, names = STATE_SOURCES[bundle.state]
+    state, estimator = add(builder, station, bundle, scenario.control_period,
+                           scenario.vibration.rate_hz, sensor_seed)
     return state, estimator, {"state": state.GetOutputPort(names[0]),
                               "sampled": state.GetOutputPort(names[1])}
 

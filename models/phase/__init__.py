@@ -85,7 +85,10 @@ from models.phase._persistence import (
     save_phase_model,
 )
 from models.phase._sampling import (
+    noise_factors,
     rollout,
+    rollout_batch,
+    start_distribution,
 )
 from models.phase._sensed_model import (
     sensed_dynamic_transition_features,
@@ -207,7 +210,10 @@ __all__ = [
     "register_feature_map",
     "regressors",
     "relative_positions",
+    "noise_factors",
     "rollout",
+    "rollout_batch",
+    "start_distribution",
     "sample_phase_system",
     "save_demonstration",
     "save_phase_model",

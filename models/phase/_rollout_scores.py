@@ -1,7 +1,7 @@
 """Scoring sampled rollouts of a phase model against demonstrations (planning value).
 
 A fitted STARHMM (or ARHMM) is a simulator of the state and the phase
-(:func:`models.phase._sampling.rollout`). From each demonstration's first state and under its
+(:mod:`models.phase._sampling`). From each demonstration's first state and under its
 demonstrated actions, a rollout samples the start phase (``p(z_0 | s_0)``), then every phase
 and state. It is scored by whether its phase sequence, named by the learned-to-true
 ``mapping``, passes through exactly the demonstrated phase sequence (the order of distinct
@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from models.phase._sampling import rollout
+from models.phase._sampling import rollout, rollout_batch
 from models.validation import check_array, check_rng, check_scalar
 
 __all__ = ["FAILURE_KINDS", "phase_runs", "rollout_failure", "rollout_scores"]
@@ -94,6 +94,30 @@ def rollout_failure(sampled: object, demonstrated: object, flicker_steps: int = 
     return "wrong branch" if mine[first] not in ref else "other"
 
 
+def _sampled_phases(model, states: np.ndarray, actions: np.ndarray, n_samples: int,
+                    gen: np.random.Generator, state_noise_scale: float) -> list:
+    """``n_samples`` rollouts' phases (T,) from ``states[0]`` under ``actions[:T - 1]``, drawn
+    together (:func:`models.phase.rollout_batch`); if one diverges, drawn one at a time
+    (:func:`models.phase.rollout`) with None for each that diverges."""
+    T = len(states)
+    try:
+        with np.errstate(all="ignore"):
+            _, sampled = rollout_batch(model, states[0], None, actions[:T - 1], n_samples, gen,
+                                       state_noise_scale=state_noise_scale)
+        return list(sampled)
+    except ValueError:
+        pass
+    out = []
+    for _ in range(n_samples):
+        try:
+            with np.errstate(all="ignore"):
+                out.append(rollout(model, states[0], None, actions, T, gen,
+                                   state_noise_scale=state_noise_scale)[1])
+        except ValueError:
+            out.append(None)
+    return out
+
+
 def rollout_scores(model, sequences: Sequence[tuple[np.ndarray, np.ndarray]],
                    phases: Sequence[np.ndarray], mapping: np.ndarray, n_samples: int,
                    rng: int | np.random.Generator | None = None, *,
@@ -115,7 +139,7 @@ def rollout_scores(model, sequences: Sequence[tuple[np.ndarray, np.ndarray]],
     rng : int or Generator, optional
         Seed or generator of the rollouts (consumed in order).
     state_noise_scale : float
-        As :func:`models.phase._sampling.rollout` (1: the fitted model as it is).
+        As :func:`models.phase.rollout` (1: the fitted model as it is).
 
     Returns
     -------
@@ -135,12 +159,8 @@ def rollout_scores(model, sequences: Sequence[tuple[np.ndarray, np.ndarray]],
     failures = dict.fromkeys(FAILURE_KINDS, 0)
     for (s, a), z in zip(sequences, phases, strict=True):
         z = _labels(z, "phases")
-        for _ in range(n_samples):
-            try:
-                with np.errstate(all="ignore"):
-                    _, sampled, _ = rollout(model, s[0], None, a, len(s), gen,
-                                            state_noise_scale=state_noise_scale)
-            except ValueError:  # the rolled state diverged: a failure
+        for sampled in _sampled_phases(model, s, a, n_samples, gen, state_noise_scale):
+            if sampled is None:  # the rolled state diverged: a failure
                 final.append(False)
                 order.append(False)
                 failures["diverged"] += 1

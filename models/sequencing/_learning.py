@@ -61,6 +61,7 @@ def learn_task_bundle(
     dynamics_reg: float = 0.3,
     n_starts: int = 20,
     n_samples: int = 8,
+    state_noise_scale: float = 1.0,
     dt: float = 0.01,
     settle_time: float = 0.3,
     segment_margin: float = 0.3,
@@ -105,6 +106,9 @@ def learn_task_bundle(
         Start states for the prototypes (first states of demonstrations spread over box y).
     n_samples : int
         Model executions per prototype and primitive.
+    state_noise_scale : float
+        Factor on the phase model's sampled state noise in those executions
+        (:class:`models.sequencing.TaskPlanner`).
     dt : float
         Control period of the demonstrations (s).
     settle_time : float
@@ -171,7 +175,8 @@ def learn_task_bundle(
     for task in tasks:
         planner = TaskPlanner(make_task(task, space.names), space.planning_columns,
                               bandwidth=bandwidth,
-                              n_samples=n_samples, dt=dt, settle_time=settle_time,
+                              n_samples=n_samples, state_noise_scale=state_noise_scale,
+                              dt=dt, settle_time=settle_time,
                               random_state=int(rng.integers(2**31)))
         # the model's transitions do not depend on the task: drawn once, shared by the tasks
         # (the prototypes are the same: the same model, library and start states)
@@ -192,7 +197,8 @@ def learn_task_bundle(
     settings = {"state": space.name, "noise_scale": float(noise_scale),
                 "planning_columns": [int(c) for c in space.planning_columns], "dt": float(dt),
                 "settle_time": float(settle_time), "n_starts": int(len(starts)),
-                "n_samples": int(n_samples), "bandwidth": [float(b) for b in bandwidth],
+                "n_samples": int(n_samples), "state_noise_scale": float(state_noise_scale),
+                "bandwidth": [float(b) for b in bandwidth],
                 "n_demonstrations": len(demonstrations), "random_state": int(random_state),
                 "start_demonstrations": [int(i) for i in start_index]}
     return TaskBundle(scenario, model, names, primitives, entries, policies, settings)

@@ -5,7 +5,7 @@ in its frame; the phase model then predicts what they do to the state (the hands
 contacts) and which phases the task goes through [1]_. Both the maximum-likelihood rollout (the
 most likely phase and the mean state at every step, for prototypes) and stochastic samples (for
 the transition probabilities, so that they carry the primitives' failure rates) are batched over
-samples.
+samples (:func:`models.phase.rollout_batch`, re-exported here).
 
 The state has no object orientation, so object-frame velocities are taken as world velocities:
 exact for an object that is not turned about the vertical, a rotation by its yaw otherwise.
@@ -23,8 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from models.dmp import Primitive
-from models.phase import action_features
-from models.validation import check_array, check_rng
+from models.phase import action_features, rollout_batch
+from models.validation import check_array
 
 __all__ = [
     "HAND_COLUMNS",
@@ -96,96 +96,3 @@ def initial_phase(model, state: np.ndarray) -> int:
     """Most likely phase of a first state, ``argmax p(z_0) p(levels of s_0 | z_0)``."""
     s = check_array(state, "state", shape=(model.n_states_in_,))
     return int(np.argmax(np.log(model.startprob_) + model.initial_log_likelihood(s[None])[0]))
-
-
-def _transition_inputs(model, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """The model's standardised transition features of rollout states (``model._phi`` of
-    ``model._raw_features``) without their input checks: the rollout made these states and
-    checks each step's for finiteness."""
-    if not model.state_dependent:
-        return np.ones((len(states), 1))
-    f = states if model.feature_map is None else model.feature_map(states)
-    raw = np.hstack([f, actions]) if model.transition_actions else f
-    return np.hstack([(raw - model.feature_mean_) / model.feature_scale_,
-                      np.ones((len(states), 1))])
-
-
-def rollout_batch(model, state: np.ndarray, phase: int, actions: np.ndarray, n_samples: int,
-                  rng: int | np.random.Generator | None = None, deterministic: bool = False,
-                  state_noise: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Roll the phase model forward under fixed actions, ``n_samples`` times at once.
-
-    Parameters
-    ----------
-    model : STARHMM
-        Fitted.
-    state : ndarray, shape (ds,)
-        Start state.
-    phase : int
-        Start phase.
-    actions : ndarray, shape (T, da)
-        Action of each step.
-    n_samples : int
-        Rollouts drawn together.
-    rng : int or Generator, optional
-    deterministic : bool
-        Maximum-likelihood rollout (all samples then equal): the phase marginal is propagated
-        through the transition model, the state follows the mean dynamics of its most likely
-        phase.
-    state_noise : float
-        Scale of the dynamics' noise in a stochastic rollout (1: the model's covariance; 0: mean
-        dynamics, the phases still sampled).
-
-    Returns
-    -------
-    states : ndarray, shape (n_samples, T + 1, ds)
-    phases : ndarray of int, shape (n_samples, T + 1)
-
-    Raises
-    ------
-    ValueError
-        On bad arguments or a diverging state (unstable learned dynamics).
-    """
-    ds, da, k = model.n_states_in_, model.n_actions_in_, model.n_phases
-    s0 = check_array(state, "state", shape=(ds,))
-    acts = check_array(actions, "actions", shape=(None, da))
-    m = int(n_samples)
-    if m < 1:
-        raise ValueError(f"n_samples must be >= 1, got {n_samples!r}")
-    if not 0 <= int(phase) < k:
-        raise ValueError(f"phase must lie in [0, {k}), got {phase!r}")
-    gen = check_rng(rng)
-    chol = np.linalg.cholesky(model.covariances_)
-    reg = np.asarray(model.regressor_columns_)
-    T = len(acts)
-    states = np.empty((m, T + 1, ds))
-    phases = np.empty((m, T + 1), dtype=np.int64)
-    states[:, 0], phases[:, 0] = s0, int(phase)
-    rows = np.arange(m)
-    ones = np.ones((m, 1))
-    belief = np.zeros((m, k))
-    belief[:, int(phase)] = 1.0
-    noise = 0.0 if deterministic else float(state_noise)
-    if not noise >= 0.0:
-        raise ValueError(f"state_noise must be >= 0, got {state_noise!r}")
-    for t in range(T):
-        S, Z = states[:, t], phases[:, t]
-        A = np.broadcast_to(acts[t], (m, da))
-        phi = _transition_inputs(model, S, A)
-        logT = model.transitions_.log_matrices(phi)
-        if deterministic:
-            belief = np.einsum("mi,mij->mj", belief, np.exp(logT))
-            belief /= belief.sum(axis=1, keepdims=True)
-            Z = np.argmax(belief, axis=1)
-        else:
-            P = np.exp(logT[rows, Z])
-            P /= P.sum(axis=1, keepdims=True)
-            Z = np.minimum((gen.random((m, 1)) > np.cumsum(P, axis=1)).sum(axis=1), k - 1)
-        X = np.hstack([S[:, reg], A, ones])
-        nxt = np.einsum("mij,mj->mi", model.dynamics_[Z], X)
-        if noise > 0.0:
-            nxt += noise * np.einsum("mij,mj->mi", chol[Z], gen.standard_normal((m, ds)))
-        if not np.all(np.isfinite(nxt)):
-            raise ValueError(f"the sampled state diverged at step {t + 1} (unstable dynamics)")
-        states[:, t + 1], phases[:, t + 1] = nxt, Z
-    return states, phases

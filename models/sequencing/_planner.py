@@ -152,6 +152,11 @@ class TaskPlanner:
         Longest primitive sequence sampled for prototypes.
     max_iter : int
         Policy-iteration steps.
+    state_noise_scale : float
+        Factor (>= 0) on the phase model's sampled state noise in the stochastic executions
+        (:func:`models.phase.rollout_batch`; the level columns keep theirs). 1 samples the
+        fitted model as it is; on sensed states most of the fitted noise is sensor noise,
+        which a rollout integrates into a drift (:func:`models.phase.rollout`).
     random_state : int or numpy.random.Generator, optional
 
     Attributes
@@ -165,8 +170,8 @@ class TaskPlanner:
     def __init__(self, task, planning_columns: Sequence[int], *,
                  bandwidth: float | Sequence[float] = 0.03, n_samples: int = 8,
                  dt: float = 0.01, settle_time: float = 0.3, max_depth: int = 5,
-                 max_iter: int = 50, random_state: int | np.random.Generator | None = None
-                 ) -> None:
+                 max_iter: int = 50, state_noise_scale: float = 1.0,
+                 random_state: int | np.random.Generator | None = None) -> None:
         self.task = task
         self.planning_columns = planning_columns
         self.bandwidth = bandwidth
@@ -175,6 +180,7 @@ class TaskPlanner:
         self.settle_time = settle_time
         self.max_depth = max_depth
         self.max_iter = max_iter
+        self.state_noise_scale = state_noise_scale
         self.random_state = random_state
 
     def extended(self, states: np.ndarray, phases: np.ndarray) -> np.ndarray:
@@ -192,7 +198,8 @@ class TaskPlanner:
         def sample(i: int, a: int, m: int, rng: np.random.Generator):
             proto = self.prototypes_[i]
             acts = phase_actions(primitives[a], proto.state, self.dt, self.settle_steps())
-            S, Z = rollout_batch(model, proto.state, proto.phase, acts, m, rng)
+            S, Z = rollout_batch(model, proto.state, proto.phase, acts, m, rng,
+                                 state_noise_scale=self.state_noise_scale)
             return S, Z[:, -1]
 
         return sample

@@ -96,3 +96,16 @@ def test_full_evaluation_twenty_trials(task, state):
         assert all(abs(r.meta["box_final"][1]) < abs(r.meta["box_start"][1]) for r in results)
     agreement = np.mean([r.meta["phase_agreement"] for r in results])
     assert agreement >= 0.95
+
+
+def test_every_state_space_has_a_diagram_source_and_a_bundle_file():
+    from diagrams.bimanual._task_jobs import _state_tail
+    from diagrams.bimanual._task_loop import STATE_SOURCES
+    from models.sequencing import STATE_SPACES
+
+    assert sorted(STATE_SOURCES) == sorted(STATE_SPACES)
+    assert default_bundle_path("phase").name == "bimanual_box.npz"
+    assert default_bundle_path("sensed").name == "bimanual_box_sensed.npz"
+    assert _state_tail("sensed", " ") == " sensed" and _state_tail("phase") == ""
+    with pytest.raises(ValueError, match="state must be one of"):
+        default_bundle_path("joints")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from models.phase import STARHMM, match_phases
+from models.phase import STARHMM, match_phases, rollout_batch, start_distribution
 from models.phase._rollout_scores import (
     FAILURE_KINDS,
     phase_runs,
@@ -73,12 +73,11 @@ def test_scores_count_every_rollout_and_repeat_with_the_seed(chain_model):
     n_failed = sum(out["rollout_failures"].values())
     assert set(out["rollout_failures"]) == set(FAILURE_KINDS)
     assert round(out["rollout_order"] * 12) == 12 - n_failed
-    # the same seed, the same rollouts: a direct recomputation with STARHMM.sample
+    # the same seed, the same rollouts: a direct recomputation with rollout_batch
     gen, ok = np.random.default_rng(0), []
     for (s, a), z in zip(seqs, phases, strict=True):
-        for _ in range(6):
-            ok.append(rollout_failure(mapping[model.sample(s[0], None, a, len(s), gen)[1]], z)
-                      is None)
+        _, Z = rollout_batch(model, s[0], None, a[:len(s) - 1], 6, gen)
+        ok.extend(rollout_failure(mapping[zs], z) is None for zs in Z)
     assert out["rollout_order"] == np.mean(ok)
     # the learned chain (mask CHAIN, start in phase 0) cannot branch, move back or start
     # elsewhere: its rollouts fail only by timing (the random demonstrated actions leave
@@ -97,3 +96,29 @@ def test_a_wrong_naming_fails_every_rollout(chain_model):
     assert out["rollout_order"] == 0.0
     assert out["state_noise_scale"] == 0.5
     assert out["rollout_failures"]["start phase"] == 6
+
+
+def test_the_two_samplers_draw_the_same_distribution(chain_model):
+    """``rollout`` (one at a time, as STARHMM.sample) and ``rollout_batch`` (vectorised) sample
+    the same model: start phase from p(z_0 | s_0), the steps of the first and second switch,
+    and the end state, compared over 300 draws each (within 4 standard errors)."""
+    model, seqs, _, _ = chain_model
+    s, a = seqs[0]
+    T = len(s)
+    gen = np.random.default_rng(7)
+    one = [model.sample(s[0], None, a, T, gen) for _ in range(300)]
+    S1, Z1 = np.array([o[0] for o in one]), np.array([o[1] for o in one])
+    S2, Z2 = rollout_batch(model, s[0], None, a[:T - 1], 300, gen)
+    assert S2.shape == S1.shape and Z2.shape == Z1.shape
+    start = start_distribution(model, s[0])
+    for Z in (Z1, Z2):
+        assert np.all(np.abs(np.bincount(Z[:, 0], minlength=3) / 300 - start)
+                      <= 4 * np.sqrt(start * (1 - start) / 300) + 1e-12)
+    for stat in (lambda Z, S: np.argmax(Z >= 1, axis=1), lambda Z, S: np.argmax(Z >= 2, axis=1),
+                 lambda Z, S: S[:, -1, 0]):
+        x, y = stat(Z1, S1).astype(float), stat(Z2, S2).astype(float)
+        se = np.sqrt(x.var() / 300 + y.var() / 300) + 1e-12
+        assert abs(x.mean() - y.mean()) < 4 * se
+    # deterministic: the most likely start phase for every sample
+    _, Zd = rollout_batch(model, s[0], None, a[:T - 1], 3, deterministic=True)
+    assert np.all(Zd[:, 0] == np.argmax(start))

@@ -30,6 +30,7 @@ from tests.models.sequencing.helpers import (
     GRASP_Y,
     LIFT,
     LIFTED,
+    NOISE,
     NONE,
     REG,
     RELEASE,
@@ -132,21 +133,26 @@ def test_stochastic_rollout_without_noise_follows_the_mean_dynamics(library):
     prims, _ = library
     s0 = start_state()
     acts = phase_actions(prims[GRASP], s0, DT, settle_steps=5)
-    S, Z = rollout_batch(model, s0, NONE, acts, 16, rng=3, state_noise=0.0)
+    S, Z = rollout_batch(model, s0, NONE, acts, 16, rng=3, state_noise_scale=0.0)
     assert S.shape == (16, len(acts) + 1, DS)
     reg = model.regressor_columns_
+    level = list(CONTACT_COLUMNS)  # they keep their spread about the phase's level
+    free = np.setdiff1d(np.arange(DS), level)
     for t in range(len(acts)):
         X = np.hstack([S[:, t, reg], np.tile(acts[t], (16, 1)), np.ones((16, 1))])
         expected = np.einsum("mij,mj->mi", model.dynamics_[Z[:, t + 1]], X)
-        assert_allclose(S[:, t + 1], expected, rtol=1e-12, atol=1e-15)
+        assert_allclose(S[:, t + 1, free], expected[:, free], rtol=1e-12, atol=1e-15)
+        assert np.all(np.abs(S[:, t + 1, level] - expected[:, level]) < 6 * np.sqrt(NOISE))
     # only allowed moves, and every sample takes the (sharp) grasp transition
     moves = set(zip(Z[:, :-1].ravel(), Z[:, 1:].ravel(), strict=True))
     assert moves <= {(0, 0), (0, 1), (1, 1)}
     assert np.all(Z[:, -1] == BOTH)
-    # the sampled switch steps are within a step or two of the maximum-likelihood one
+    # the sampled switch steps spread a few steps about the maximum-likelihood one
     _, Z_ml = rollout_batch(model, s0, NONE, acts, 1, deterministic=True)
-    first = np.argmax(Z == BOTH, axis=1)
-    assert np.all(np.abs(first - np.argmax(Z_ml[0] == BOTH)) <= 3)
+    _, Z = rollout_batch(model, s0, NONE, acts, 400, rng=4, state_noise_scale=0.0)
+    offset = np.argmax(Z == BOTH, axis=1) - np.argmax(Z_ml[0] == BOTH)
+    assert abs(np.median(offset)) <= 1 and np.all(np.abs(offset) <= 12)
+    assert 1.2 < offset.std() < 2.5
 
 
 def test_stochastic_rollout_samples_the_transition_probability():
@@ -154,22 +160,27 @@ def test_stochastic_rollout_samples_the_transition_probability():
     model.transitions_.exit_weights[NONE] = 0.0
     model.transitions_.exit_weights[NONE, -1] = np.log(0.3 / 0.7)
     _, Z = rollout_batch(model, start_state(), NONE, np.zeros((1, DA)), 4000, rng=1,
-                         state_noise=0.0)
+                         state_noise_scale=0.0)
     share = np.mean(Z[:, 1] == BOTH)
     assert abs(share - 0.3) < 3 * np.sqrt(0.3 * 0.7 / 4000)
     assert set(np.unique(Z[:, 1])) == {NONE, BOTH}
 
 
-def test_state_noise_scales_the_dynamics_noise():
+def test_state_noise_scale_scales_the_auto_regressed_columns_noise_only():
+    """The auto-regressed columns' step noise is ``scale`` times the fitted one; the level
+    (contact) columns keep theirs: it is a spread about the phase's level."""
     model = toy_model(noise=1e-4)
     s0 = start_state()
     acts = np.zeros((1, DA))
-    for scale in (1.0, 2.0):
-        S, _ = rollout_batch(model, s0, LIFTED, acts, 20000, rng=2, state_noise=scale)
+    level = list(CONTACT_COLUMNS)
+    for scale in (1.0, 2.0, 0.25):
+        S, _ = rollout_batch(model, s0, LIFTED, acts, 20000, rng=2, state_noise_scale=scale)
         step = S[:, 1] - S[:, 0]
-        step[:, list(CONTACT_COLUMNS)] = S[:, 1, list(CONTACT_COLUMNS)] - [1.0, 1.0, 0.0]
-        assert_allclose(step.std(axis=0), scale * 1e-2, rtol=0.03)
-        assert_allclose(step.mean(axis=0), 0.0, atol=4 * scale * 1e-2 / np.sqrt(20000))
+        step[:, level] = S[:, 1, level] - [1.0, 1.0, 0.0]
+        expected = np.full(DS, scale * 1e-2)
+        expected[level] = 1e-2
+        assert_allclose(step.std(axis=0), expected, rtol=0.03)
+        assert np.all(np.abs(step.mean(axis=0)) < 4 * expected / np.sqrt(20000))
     a, _ = rollout_batch(model, s0, LIFTED, acts, 5, rng=4)
     b, _ = rollout_batch(model, s0, LIFTED, acts, 5, rng=4)
     assert_array_equal(a, b)  # seeded
@@ -184,8 +195,8 @@ def test_state_noise_scales_the_dynamics_noise():
         ({"n_samples": 0}, "n_samples"),
         ({"phase": 3}, "phase"),
         ({"phase": -1}, "phase"),
-        ({"state_noise": -0.5}, "state_noise"),
-        ({"state_noise": np.nan}, "state_noise"),
+        ({"state_noise_scale": -0.5}, "state_noise_scale"),
+        ({"state_noise_scale": np.nan}, "state_noise_scale"),
     ],
 )
 def test_rollout_batch_bad_arguments(kwargs, match):
@@ -335,6 +346,28 @@ def test_planner_is_seeded(library, lift_planner):
     assert_array_equal(again.policy_.theta_, lift_planner.policy_.theta_)
     assert_array_equal(again.policy_.next_state_samples_,
                        lift_planner.policy_.next_state_samples_)
+
+
+def test_planner_samples_the_model_with_its_state_noise_scale(library):
+    """The planner's model executions are ``rollout_batch`` draws at its
+    ``state_noise_scale``: the same draws for the same seed, and the auto-regressed columns'
+    spread about the mean execution shrinks with the scale."""
+    model = toy_model(noise=1e-6)
+    prims, entries = library
+    spreads = {}
+    for scale in (1.0, 0.1):
+        planner = make_planner("lift", state_noise_scale=scale).fit(model, prims, entries,
+                                                                    STARTS)
+        assert planner.state_noise_scale == scale
+        draw = planner.model_sampler(model, prims)
+        S, _ = draw(0, GRASP, 200, np.random.default_rng(3))
+        proto = planner.prototypes_[0]
+        acts = phase_actions(prims[GRASP], proto.state, DT, planner.settle_steps())
+        S_ref, _ = rollout_batch(model, proto.state, proto.phase, acts, 200,
+                                 np.random.default_rng(3), state_noise_scale=scale)
+        assert_array_equal(S, S_ref)
+        spreads[scale] = S[:, -1, COL["box_x"]].std()
+    assert spreads[0.1] < 0.5 * spreads[1.0]
 
 
 def test_planner_with_a_sampler(library):
