@@ -41,6 +41,7 @@ BENCHMARKS = [
     ("phase_estimation.py", ["--data", ".cache/demos"]),  # station demonstrations (see README)
     ("phase_initialisation.py", []),  # STARHMM init="auto" against single kinds
     ("phase_sensing.py", ["--splits", "2"]),  # the sensed state, no ground-truth columns
+    ("phase_sensing_errors.py", []),  # where those estimators err (reads phase_sensing.json)
     ("npdp_table51.py", []),
     ("npdp_scaling.py", []),
     ("vibration_spectra.py", []),
@@ -219,7 +220,9 @@ SECTIONS = [
     Section("Phase estimation from the sensed state", "phase_sensing",
             "python benchmarks/phase_sensing.py --splits 2",
             "STARHMM >= 95 % held-out, >= 3 points above the best threshold rule at 3x noise, "
-            "above every HMM baseline; rollouts in the demonstrated order >= 95 %", _sensing),
+            "above every HMM baseline; rollouts in the demonstrated order >= 95 %", _sensing,
+            related=[("phase_sensing_errors", "where the estimators err and why the STARHMM "
+                      "and the ARHMM tie (`python benchmarks/phase_sensing_errors.py`)")]),
     Section("NPDP policy evaluation (thesis Table 5.1)", "npdp_table51",
             "python benchmarks/npdp_table51.py",
             "thesis: NPDP 0.581 ± 0.033, the lowest of the four on all three errors", _npdp),
