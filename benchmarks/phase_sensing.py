@@ -165,6 +165,7 @@ def dynamax_rollouts(fitted, test: list, phases: list, mapping: np.ndarray, n_sa
     """dynamax's own ``sample`` from each held-out start state (its lag), ``len(s)`` steps,
     start phase from its initial distribution; no actions (the model has none). Scored like
     the others; filed under the unscaled columns (its noise is not scaled)."""
+    import jax
     import jax.random as jr
 
     from models.phase._rollout_scores import rollout_failure
@@ -173,12 +174,19 @@ def dynamax_rollouts(fitted, test: list, phases: list, mapping: np.ndarray, n_sa
     key, final, order = jr.PRNGKey(seed), [], []
     failures = dict.fromkeys(FAILURE_KINDS, 0)
     for (s, _), z in zip(test, phases, strict=True):
-        for _ in range(n_samples):
-            key, sub = jr.split(key)
-            ph, em = model.sample(params, sub, len(s), prev_emissions=((s[0] - mean) / scale)[None])
-            named = mapping[np.asarray(ph)]
-            kind = "diverged" if not np.all(np.isfinite(np.asarray(em))) else \
-                rollout_failure(named, z)
+        key, sub = jr.split(key)
+        lag = ((s[0] - mean) / scale)[None]
+        # a demonstration's rollouts in one vectorised call: one call per rollout ran the JIT
+        # out of memory at 300 rollouts per row
+        n_steps = len(s)
+
+        def draw(k, n_steps=n_steps, lag=lag):
+            return model.sample(params, k, n_steps, prev_emissions=lag)
+
+        ph_all, em_all = jax.vmap(draw)(jr.split(sub, n_samples))
+        for ph, em in zip(np.asarray(ph_all), np.asarray(em_all), strict=True):
+            named = mapping[ph]
+            kind = "diverged" if not np.all(np.isfinite(em)) else rollout_failure(named, z)
             final.append(kind != "diverged" and bool(named[-1] == z[-1]))
             order.append(kind is None)
             if kind is not None:
