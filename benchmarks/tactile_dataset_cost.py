@@ -18,8 +18,8 @@ machine distorts less than wall time; wall time and the load average are reporte
   (``.cache/tactile/full.npz``, made by ``python -m diagrams.tactile --out ...``).
 
 Usage: ``python benchmarks/tactile_dataset_cost.py [--quick] [--output-dir DIR]
-[--report-only]``; writes ``tactile_dataset_cost{_quick}.{md,json}`` to ``benchmarks/results``
-(or ``DIR``).
+[--report-only | --update-generation [--load-note TEXT]]``; writes
+``tactile_dataset_cost{_quick}.{md,json}`` to ``benchmarks/results`` (or ``DIR``).
 """
 
 from __future__ import annotations
@@ -134,6 +134,8 @@ def main() -> None:
                         help="only refresh the full data set's section of the existing results")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite the markdown from the existing JSON")
+    parser.add_argument("--load-note", default="",
+                        help="with --update-generation: what else ran on the machine meanwhile")
     parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args()
     out = args.output_dir
@@ -142,6 +144,8 @@ def main() -> None:
         result = json.loads((out / f"{name}.json").read_text())
         if args.update_generation:
             result["generation"] = generation_cost()
+            if result["generation"] is not None:
+                result["generation"]["load_note"] = args.load_note
         result.setdefault("reps", 1 if args.quick else 2)
         result.setdefault("old_stroke", dc.asdict(_old_stroke(args.quick)))
         result.setdefault("rig_stroke", dc.asdict(_rig_stroke(args.quick)))
@@ -213,8 +217,16 @@ def generation_cost() -> dict | None:
     generation = dict(meta["cost"])
     generation["path"] = str(full.relative_to(ROOT))
     generation["n_images"] = int(arrays["images"].shape[0])
-    generation["full_stroke_simulated_s"] = (
-        ds.press_time + ds.settle_time + ds.stroke_length / ds.stroke_speed)
+    generation["full_stroke_simulated_s"] = StrokeConfig(
+        length=ds.stroke_length, speed=ds.stroke_speed, press_time=ds.press_time,
+        settle_time=ds.settle_time, lift_time=0.0, accel_time=ds.accel_time).duration
+    generation.setdefault("n_passes", generation["n_strokes"])
+    generation["n_passes_per_region"] = ds.n_passes
+    generation["kept_seconds_per_region"] = ds.n_region_samples / 5000.0
+    generation["stroke"] = (f"{ds.stroke_length * 100:g} cm at {ds.stroke_speed * 100:g} cm/s, "
+                            f"{ds.press_depth * 1e3:g} mm press = "
+                            f"{500 * ds.press_depth:g} N preload")
+    generation["contact_loss"] = meta.get("contact_loss")
     return generation
 
 
@@ -251,12 +263,23 @@ def write_report(result: dict, out: Path = RESULTS) -> None:
     if generation:
         g = generation
         md += ["", "## Full data set", "",
-               f"`{g['path']}`: {g['n_strokes']} strokes ({g['full_stroke_simulated_s']:.2f} s "
-               f"simulated each), {g['n_images']} images; generated in {g['wall_seconds']:.0f} s "
-               f"wall with {g['processes']} processes (`nice`, shared machine); "
-               f"{g['cpu_seconds']:.0f} CPU s in all = {g['cpu_seconds_per_stroke']:.1f} CPU s "
-               f"per stroke including builds and images, "
-               f"{g['cpu_per_simulated_second']:.1f} CPU s per simulated second."]
+               f"`{g['path']}`: {g['n_strokes']} regions x {g.get('n_passes_per_region', 1)} "
+               f"passes = {g['n_passes']} strokes ({g.get('stroke', '')}; "
+               f"{g['full_stroke_simulated_s']:.2f} s simulated each, "
+               f"{g.get('kept_seconds_per_region', float('nan')):.2f} s kept per region), "
+               f"{g['n_images']} images; generated in {g['wall_seconds']:.0f} s "
+               f"wall ({g['wall_seconds'] / 60:.1f} min) with {g['processes']} processes "
+               f"(shared machine{'; ' + g['load_note'] if g.get('load_note') else ''}); "
+               f"{g['cpu_seconds']:.0f} CPU s in all = {g['cpu_seconds'] / g['n_strokes']:.1f} "
+               f"CPU s per region including builds and images, "
+               f"{g['cpu_per_simulated_second']:.1f} CPU s per simulated second "
+               f"({g['cpu_seconds'] / 2 / 60:.1f} min of wall on 2 unshared cores)."]
+        if g.get("contact_loss"):
+            c = g["contact_loss"]
+            md += ["", f"Loss of contact: {100 * c['mean']:.2f} % of the kept samples; worst "
+                   f"pass {100 * c['max_pass']:.1f} %; {c['passes_over_5pct']} of "
+                   f"{c['n_passes']} passes above 5 %. Per material (%): " + ", ".join(
+                       f"{m} {100 * v:.1f}" for m, v in c["per_material"].items()) + "."]
     md += ["", "## Details", "", "### Per plant step (CPU microseconds)", "",
            "| variant | free space | settling (in contact) | stroke (contact) | "
            "contact polygons | build (CPU s) |", "|---|---|---|---|---|---|"]

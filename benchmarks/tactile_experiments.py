@@ -20,11 +20,15 @@ The repetitions are independent work units (each seeded by its index) run by
 ``diagrams.executors``: ``--workers N`` local processes (default 0: serial, in this process) or
 ``--scheduler ADDRESS`` (a Dask cluster); the numbers do not depend on it.
 
+Robot vibration level (simulated data sets store the texture and the level-1 robot vibration
+apart, ``models.tactile.with_robot_level``): ``--robot-level L`` runs at L times the data set's
+level rule (``diagrams.tactile`` protocol rule 4); the file stem gets ``_robot{L}``.
+
 Usage: ``python benchmarks/tactile_experiments.py [--quick] [--dataset PATH | --simulated]
-[--repetitions N] [--workers N | --scheduler ADDRESS] [--output-dir DIR]
+[--robot-level L] [--repetitions N] [--workers N | --scheduler ADDRESS] [--output-dir DIR]
 [--report-only --name STEM]``; writes
-``tactile_experiments{_synthetic}{_quick}.{md,json,png}`` to ``benchmarks/results`` (or ``DIR``;
-``_synthetic`` without ``--dataset``).
+``tactile_experiments{_synthetic}{_robotL}{_quick}.{md,json,png}`` to ``benchmarks/results`` (or
+``DIR``; ``_synthetic`` without ``--dataset``).
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ from models.tactile import (  # noqa: E402
     paired_drop,
     run_experiment,
     segment_signal,
+    with_robot_level,
 )
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -263,6 +268,78 @@ def findings(results: dict) -> tuple[list[str], list[str]]:
     return out, diag
 
 
+def spectrum_diagnostic(ds: dict, levels: tuple[float, ...] = (0.0, 0.3, 1.0, 3.0)) -> dict:
+    """Is the material in the signal? Leave-one-out 1-NN over all regions on whole-region spectra.
+
+    Per region the mean log power spectral density of its passes (Welch, 256-sample = 51 ms
+    windows, 20 Hz - 2.4 kHz), each frequency standardised over all regions; leave-one-out 1-NN
+    over all regions (not the experiments' splits: a diagnostic of the signal, not a method).
+    """
+    from scipy.signal import welch
+
+    from models.tactile import loo_nn_accuracy
+
+    n = int(ds["tactile_pass_samples"]) if "tactile_pass_samples" in ds else ds[
+        "tactile_signals"].shape[1]
+    out = {}
+    for level in levels:
+        x = with_robot_level(ds, level)["tactile_signals"].astype(float)
+        f, p = welch(x.reshape(len(x), -1, n), fs=float(ds["tactile_fs"]), nperseg=256, axis=-1)
+        logp = np.log(p.mean(1) + 1e-20)[:, (f > 20) & (f < 2400)]
+        z = (logp - logp.mean(0)) / logp.std(0)
+        out[f"{level:g}"] = loo_nn_accuracy(z, ds["stroke_material"])
+    return out
+
+
+def sweep_row(name: str, results: dict) -> dict:
+    """The headline numbers of one run (for the robot-level sweep table)."""
+    e1, e2, e3 = (results[f"experiment_{k}"]["methods"] for k in (1, 2, 3))
+    qs = results["experiment_1"]["qs"]
+    row = {"name": name, "robot_level": results.get("robot_level"),
+           "n_words": results["n_words"], "segments": results["segments_per_stroke"],
+           "command": results["command"], "repetitions": results["experiment_1"]["repetitions"]}
+    for m in ("naive", "pca", "umca", "wmca"):
+        row[m] = {"acc1": _best(e1[m], "accuracy", qs, True)[0],
+                  "ent1": _best(e1[m], "entropy", qs, False)[0],
+                  "acc2": _best(e2[m], "accuracy", qs, True)[0],
+                  "acc3": _best(e3[m], "accuracy", qs, True)[0]}
+    w3 = results["experiment_3"]["methods"]["wmca"]
+    i3 = int(np.argmax(w3["accuracy"]["mean"]))
+    row["pairing"] = float(w3["pairing"]["mean"][i3])
+    row["pairing_chance"] = float(w3["pairing_chance"])
+    return row
+
+
+def sweep_table(rows: list[dict]) -> list[str]:
+    """Markdown: every run of the sweep (feature setting x robot level), beside the thesis."""
+    out = ["## The whole robot-level sweep (every run, best q per method)", "",
+           "Accuracy % (leave-one-out 1-NN); entropy H(material | cluster) in bits; exp. 3 WMCA "
+           "pairing: % of its pairs joining one material at its best q (random strip of the "
+           "mixed group in brackets).", "",
+           "| features | robot level | exp 1 acc naive / PCA / uMCA / WMCA | exp 1 entropy naive "
+           "/ PCA / uMCA / WMCA | exp 2 acc naive / PCA / uMCA / WMCA | exp 3 acc naive / PCA "
+           "/ uMCA / WMCA | exp 3 WMCA pairing | reps | report |",
+           "|---|---|---|---|---|---|---|---|---|",
+           "| thesis (17 materials, 44.1 kHz, ~17 s per region) | real robot | 72.1 / 90.9 / "
+           "95.2 / similar | 0.90 / 0.52 / 0.26 / 0.34 | 92.0 / 96.5 / 96.5 / 96.5 | - / - / "
+           "falls / within 3 pts | - | 500 | - |"]
+    for r in rows:
+        ms = ("naive", "pca", "umca", "wmca")
+
+        def cells(key, pct=True, r=r, ms=ms):
+            return " / ".join(f"{100 * r[m][key]:.1f}" if pct else f"{r[m][key]:.2f}"
+                              for m in ms)
+
+        feats = f"{r['n_words']} words, {r['segments']} segments per region"
+        lvl = "-" if r["robot_level"] is None else f"{r['robot_level']:g}x"
+        out.append(f"| {feats} | {lvl} | {cells('acc1')} | {cells('ent1', False)} | "
+                   f"{cells('acc2')} | {cells('acc3')} | {100 * r['pairing']:.1f} "
+                   f"({100 * r['pairing_chance']:.1f}) | {r['repetitions']} | "
+                   f"[{r['name']}]({r['name']}.md) |")
+    out += ["", "Commands: " + "; ".join(f"`{r['command']}`" for r in rows) + "."]
+    return out
+
+
 def write_markdown(results: dict, path: Path, command: str) -> None:
     """The report: headline (tables beside the thesis, findings, speed, figure), then details."""
     e1, e2, e3 = (results[f"experiment_{k}"] for k in (1, 2, 3))
@@ -313,6 +390,16 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
               "experiment\"); only the groups are mixed, so the last column is a paired "
               "difference."]
     lines += ["", "## The thesis' findings on these data", "", *found]
+    if results.get("spectrum_diagnostic"):
+        sd = results["spectrum_diagnostic"]
+        lines += ["", "Diagnostic (is the material in the signal?): leave-one-out 1-NN over all "
+                  f"{results['n_strokes']} regions on their whole-region log spectra (Welch, 51 ms "
+                  "windows; a check of the data, not a method of the thesis): " + ", ".join(
+                      f"{100 * v:.1f} % at robot level {k}x" for k, v in sd.items()) + "."]
+    if results.get("note"):
+        lines += ["", results["note"]]
+    if results.get("sweep"):
+        lines += ["", *sweep_table(results["sweep"])]
     sp = results["speed"]
     lines += ["", "## Learning speed (median of repeated fits, one process)", "",
               f"Learning-set size: tactile {sp['x_shape'][0]} x {sp['x_shape'][1]}, visual "
@@ -346,14 +433,29 @@ def _dataset_summary(ds: dict) -> str:
     c, cost = meta.get("config", {}), meta.get("cost", {})
     if not c:
         return ""
-    return (f"Simulated data set: {len(meta['material_names'])} materials, "
-            f"{len(meta['surfaces'])} surfaces x {c['n_regions']} lines, strokes of "
-            f"{100 * c['stroke_length']:g} cm at {100 * c['stroke_speed']:g} cm/s "
-            f"({c['stroke_length'] / c['stroke_speed']:g} s kept per stroke), robot hum "
-            f"{c['hum_hz_range'][0]:g}-{c['hum_hz_range'][1]:g} Hz, {c['n_images']} images of "
+    if "n_passes" not in c:  # a data set of the earlier protocol (one stroke per region)
+        return (f"Simulated data set: {len(meta['material_names'])} materials, "
+                f"{len(meta['surfaces'])} surfaces x {c['n_regions']} lines, strokes of "
+                f"{100 * c['stroke_length']:g} cm at {100 * c['stroke_speed']:g} cm/s, seed "
+                f"{c['seed']}.")
+    loss = meta.get("contact_loss", {})
+    rule = meta.get("robot_level_rule", {})
+    n_keep = int(ds["tactile_pass_samples"]) if "tactile_pass_samples" in ds else 0
+    return (f"Simulated data set (protocol of diagrams/tactile/_dataset_plan.py): "
+            f"{len(meta['material_names'])} materials, {len(meta['surfaces'])} surfaces (each "
+            f"its own object) x {c['n_regions']} regions x {c['n_passes']} parallel passes "
+            f"{1e3 * c['pass_spacing']:g} mm apart, {100 * c['stroke_length']:g} cm at "
+            f"{100 * c['stroke_speed']:g} cm/s, preload {500 * c['press_depth']:g} N; "
+            f"{n_keep / 5000.0:.3f} s kept per pass, "
+            f"{c['n_passes'] * n_keep / 5000.0:.2f} s per region pooled into one histogram; "
+            f"loss of contact {100 * loss.get('mean', float('nan')):.1f} % of the kept samples "
+            f"(worst pass {100 * loss.get('max_pass', float('nan')):.1f} %); robot vibration "
+            f"(motion-tied hum {c['hum_hz_per_rad_s']:g} Hz per rad/s + joint noise) at level 1: "
+            f"rms {rule.get('robot_rms', float('nan')):.3g} = median texture rms "
+            f"{rule.get('texture_rms_median', float('nan')):.3g}; {c['n_images']} images of "
             f"{c['image_pixels']} px per surface, seed {c['seed']}; generated in "
             f"{cost.get('wall_seconds', float('nan')):.0f} s wall on {cost.get('processes')} "
-            f"processes ({cost.get('cpu_seconds_per_stroke', float('nan')):.1f} CPU s per stroke, "
+            f"processes ({cost.get('cpu_seconds', float('nan')):.0f} CPU s, "
             f"{cost.get('cpu_per_simulated_second', float('nan')):.1f} CPU s per simulated s).")
 
 
@@ -373,6 +475,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--n-coefficients", type=int, default=None,
                    help="cepstrum quefrencies kept (default: all)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--robot-level", type=float, default=None,
+                   help="simulated data only: robot vibration at this multiple of the data "
+                        "set's level rule (default: as stored, level 1)")
     p.add_argument("--hum-level", type=float, default=None,
                    help="synthetic data only: motor hum relative to the texture (default 1)")
     p.add_argument("--quick", action="store_true", help="5 repetitions, 12 values of q")
@@ -389,6 +494,12 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--output-dir", type=Path, default=RESULTS)
     p.add_argument("--report-only", action="store_true",
                    help="rewrite the markdown and figure of --name from its JSON")
+    p.add_argument("--spectrum-diagnostic", action="store_true",
+                   help="with --report-only and --dataset / --simulated: add the whole-region "
+                        "spectrum 1-NN diagnostic at robot levels 0, 0.3, 1, 3")
+    p.add_argument("--sweep", nargs="+", default=None, metavar="STEM",
+                   help="with --report-only: add the table of these runs (their JSON in the "
+                        "output dir) to --name's report")
     add_executor_arguments(p, default_workers=0)
     args = p.parse_args(argv)
     out = args.output_dir
@@ -396,6 +507,19 @@ def main(argv: list[str] | None = None) -> dict:
     if args.report_only:
         name = args.name or "tactile_experiments"
         results = json.loads((out / f"{name}.json").read_text())
+        if args.sweep:
+            results["sweep"] = [sweep_row(stem, json.loads((out / f"{stem}.json").read_text()))
+                                for stem in args.sweep]
+        if args.spectrum_diagnostic:
+            if args.simulated:
+                from diagrams.tactile import DatasetConfig, build_dataset
+
+                args.dataset = str(build_dataset(DatasetConfig()))
+            results["spectrum_diagnostic"] = spectrum_diagnostic(
+                load_materials_dataset(args.dataset))
+        if args.note:
+            results["note"] = args.note
+        (out / f"{name}.json").write_text(json.dumps(results, indent=1))
         plot(results, out / f"{name}.png")
         write_markdown(results, out / f"{name}.md", results["command"])
         return results
@@ -405,6 +529,15 @@ def main(argv: list[str] | None = None) -> dict:
         qs = sorted({q for q in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 45, 55) if q <= args.q_max})
     with executor_from_args(args) as executor:
         return _run(args, argv, reps, qs, executor)
+
+
+def _segments_per_sample(ds: dict, overlap: float) -> int:
+    """50 ms segments of one stroke (region: all its passes) at ``overlap``."""
+    x = ds["tactile_signals"][0]
+    if "tactile_pass_samples" in ds:
+        n = int(ds["tactile_pass_samples"])
+        return len(x) // n * len(segment_signal(x[:n], float(ds["tactile_fs"]), 0.05, overlap))
+    return len(segment_signal(x, float(ds["tactile_fs"]), 0.05, overlap))
 
 
 def _repetitions(fn, reps, executor, exp: int, seed: int) -> list:
@@ -424,17 +557,23 @@ def _run(args, argv, reps: int, qs: list[int], executor) -> dict:
     t = time.perf_counter()
     synthetic_kw = {} if args.hum_level is None else {"hum_level": args.hum_level}
     ds = load_materials_dataset(args.dataset, seed=args.seed, small=args.small, **synthetic_kw)
+    if args.robot_level is not None:
+        ds = with_robot_level(ds, args.robot_level)
     ds_seconds = time.perf_counter() - t
     synthetic = bool(ds.get("synthetic", False))
     dataset = None if args.dataset is None else repo_path(args.dataset)
     # simulated results are the main report; synthetic ones go to *_synthetic
     name = args.name or ("tactile_experiments" + ("_synthetic" if synthetic else "")
+                         + (f"_robot{args.robot_level:g}" if args.robot_level is not None
+                            else "")
                          + ("_anneal_to_zero" if args.anneal_to_zero else "")
                          + ("_quick" if args.quick else ""))
     label = ("SYNTHETIC data (models.tactile, not the Drake simulation"
              + (f", hum_level={args.hum_level})" if args.hum_level is not None else ")")
              if synthetic else
-             f"SIMULATED data (Drake tactile_bench, diagrams.tactile): {dataset}")
+             f"SIMULATED data (Drake tactile_bench, diagrams.tactile): {dataset}"
+             + (f", robot vibration {args.robot_level:g}x the level rule"
+                if args.robot_level is not None else ""))
     print(label, flush=True)
     F = compute_features(ds, n_words=args.n_words, seed=args.seed, log_compress=args.log_compress,
                          overlap=args.overlap, n_coefficients=args.n_coefficients)
@@ -446,8 +585,8 @@ def _run(args, argv, reps: int, qs: list[int], executor) -> dict:
                "dataset": dataset,
                "n_strokes": int(len(F["X"])), "n_strips": int(len(F["Y"])),
                "n_words": int(F["X"].shape[1]), "dataset_seconds": ds_seconds,
-               "segments_per_stroke": len(segment_signal(
-                   ds["tactile_signals"][0], float(ds["tactile_fs"]), 0.05, args.overlap)),
+               "segments_per_stroke": _segments_per_sample(ds, args.overlap),
+               "robot_level": args.robot_level,
                "feature_seconds": {"tactile": F["tactile_seconds"], "visual": F["visual_seconds"]},
                "thesis_numbers": THESIS_NUMBERS,
                "machine": f"{platform.processor() or platform.machine()}, Python "

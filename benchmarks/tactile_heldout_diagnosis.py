@@ -7,8 +7,9 @@ heldout_stroke_dataset``: 4 materials, 6 surfaces, 5 learned lines per surface, 
 halfway between them), measured side by side in one run:
 
 1. The relief under the pin along every learned and held-out line: the height field
-   (``sdf.surfaces``, the plates' own seeds) seen by a rigid 1 mm-radius sphere dragged along the
-   line (the envelope ``max(h - sag)`` over the sphere's footprint); its standard deviation.
+   (``sdf.surfaces``, the plates' own seeds) seen by a rigid 2.5 mm-radius sphere (the pin's
+   tip) dragged along the line (the envelope ``max(h - sag)`` over the sphere's footprint); its
+   standard deviation.
 2. The held-out strokes through the data set's own pipeline (``StrokeRig`` on the noise-free
    bench, then the robot's vibrations drawn as the data set draws them and filtered by the
    sensor offline), ``draws`` noise draws per stroke.
@@ -58,7 +59,7 @@ from sdf.surfaces import SurfaceSpec, height_field, surface_grid
 from systems.tactile import simulate_sensor
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PIN_RADIUS = 1e-3
+PIN_RADIUS = 2.5e-3  # the tip sphere of hand_sprung_pin.sdf
 MODELS = {
     "previous (1 stroke per learned line)": (1, {"method": "umca", "n_components": 4,
                                                  "n_words": 32, "overlap": 0.045}),
@@ -199,7 +200,7 @@ def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str,
              f"Learned lines y = {', '.join(f'{y:g}' for y in result['learned_lines_y_mm'])} mm; "
              f"held-out lines y = {', '.join(f'{y:g}' for y in result['held_out_lines_y_mm'])} "
              "mm (halfway between).\n",
-             "## Relief under the pin (std of the 1 mm-sphere envelope along the line, um)\n",
+             "## Relief under the pin (std of the 2.5 mm-sphere envelope along the line, um)\n",
              "| surface | material | learned lines | held-out lines |", "|---|---|---|---|"]
     for r in result["relief"]:
         lines.append(f"| {r['surface']} | {r['material']} | "

@@ -10,9 +10,13 @@ the loop*) -> ``TactileClassifier`` -> loggers of ``material.label`` and ``mater
 :func:`surface_plate` rebuilds a data-set surface (:func:`diagrams.tactile.plan_surfaces`) as a
 plate, relief seed included, so a learned classifier can be tried on a line of that surface that
 was never stroked for learning (:func:`held_out_starts`; :func:`heldout_stroke_dataset` is a small
-data set for this). :func:`robot_noise` draws the robot's vibrations from the data set's
-distribution (hum fundamental, levels, broadband), which here reach the signal through the
-station's ``RobotNoise`` instead of being added offline.
+data set for this, with the earlier slow single-stroke motion: 3 cm at 6 cm/s, 0.5 s per stroke,
+since a held-out stroke is classified on its own). :func:`robot_noise` gives the station's
+in-loop ``RobotNoise`` (one hum fundamental and white noise) the learned data set's robot
+vibration statistics (its passes' mean hum fundamental, its level rule's hum and joint-noise
+power, per-stroke spreads): an approximation of the data set's motion-tied vibration (one hum line
+instead of one per joint), which here reaches the signal in the loop instead of being added
+offline.
 
 The classifier sees exactly the segments the learning pipeline cuts from a data-set stroke: its
 ``period`` defaults to the model's segment hop (``segment_duration - overlap``) and, with the
@@ -97,17 +101,18 @@ class ClassifiedStroke:
     counts: np.ndarray
 
 
-def heldout_stroke_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetConfig:
+def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConfig:
     """A small data set to learn from before classifying held-out strokes in a diagram.
 
-    The small preset's 4 materials and 6 surfaces, 5 lines per surface 7 mm apart (leaving 4
-    held-out lines between them, :func:`held_out_starts`), each stroked ``n_repeats`` times,
-    strokes of 3 cm (as in the full set) on 4.5 x 4 cm plates.
+    The small preset's 4 materials and 6 surfaces, 5 regions per surface 7 mm apart (leaving 4
+    held-out lines between them, :func:`held_out_starts`), each of ``n_passes`` parallel passes
+    0.6 mm apart, with the earlier slow motion (3 cm at 6 cm/s, 1 mm preload, no speed ramp):
+    every pass keeps 0.5 s, what one held-out stroke gives the classifier in the loop.
 
     Parameters
     ----------
-    n_repeats : int
-        Strokes per learned line (they differ by the robot's vibrations).
+    n_passes : int
+        Passes per learned region.
     processes : int
         Worker processes of :func:`diagrams.tactile.build_dataset` (does not change the data).
 
@@ -118,14 +123,16 @@ def heldout_stroke_dataset(n_repeats: int = 3, processes: int = 2) -> DatasetCon
     Examples
     --------
     >>> from diagrams.tactile import heldout_stroke_dataset, held_out_starts
-    >>> config = heldout_stroke_dataset(n_repeats=1)
-    >>> config.materials, config.n_regions, config.stroke_length
-    (('ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic'), 5, 0.03)
+    >>> config = heldout_stroke_dataset(n_passes=1)
+    >>> config.materials, config.n_regions, config.stroke_length, config.n_stroke_samples
+    (('ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic'), 5, 0.03, 2500)
     >>> [round(y, 4) for _, y in held_out_starts(config)]  # held-out lines (plate frame, m)
     [-0.0105, -0.0035, 0.0035, 0.0105]
     """
     return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.03,
-                      plate_size=(0.045, 0.04), n_regions=5, n_repeats=n_repeats)
+                      stroke_speed=0.06, press_depth=1e-3, press_time=0.03, settle_time=0.03,
+                      accel_time=0.0, plate_size=(0.045, 0.04), n_regions=5,
+                      n_passes=n_passes)
 
 
 def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None = None
@@ -161,23 +168,51 @@ def dataset_stroke(config, start: tuple[float, float]) -> StrokeConfig:
         plate="surface", start=tuple(start), angle_deg=0.0, length=config.stroke_length,
         speed=config.stroke_speed, press_depth=config.press_depth, press_time=config.press_time,
         settle_time=config.settle_time, lift_time=0.0, approach_height=config.approach_height,
+        accel_time=config.accel_time,
     )
 
 
-def robot_noise(config, rng: np.random.Generator) -> dict:
-    """The robot's vibrations of one stroke, drawn with ``rng`` as the data set draws them.
+def robot_noise(config, rng: np.random.Generator, meta: dict) -> dict:
+    """In-loop robot vibrations of one stroke with the learned data set's statistics.
+
+    Parameters
+    ----------
+    config : DatasetConfig
+        The learned data set's config (spreads, ``hum_harmonics``, ``hum_power_share``).
+    rng : numpy.random.Generator
+        Draws this stroke's hum fundamental (the data set's mean x U(0.98, 1.02)), hum level
+        (x U(1 -+ ``hum_level_spread``)), joint-noise level (log-normal, ``joint_noise_spread``)
+        and noise seed.
+    meta : dict
+        The learned data set's metadata (:func:`diagrams.tactile.load_tactile_dataset`): its
+        level rule (``robot_level_rule``) and its passes' hum fundamentals.
 
     Returns
     -------
     dict
         ``VibrationConfig`` fields: ``robot_hum_hz``, ``robot_hum_amplitudes`` (N),
-        ``robot_broadband_std`` (N) and ``noise_seed``.
+        ``robot_broadband_std`` (N) and ``noise_seed``: the hum's rms is the level rule's hum
+        share of the median texture rms, the white noise's rms at the sensor output its joint
+        noise share.
     """
-    scale = rng.uniform(*config.noise_scale_range)
+    from systems.tactile import simulate_sensor
+
+    rule = meta["robot_level_rule"]
+    hz = np.mean([q["hum_hz_mean"] for s in meta["strokes"] for q in s["passes"]])
+    tex = rule["texture_rms_median"]
+    share = rule["hum_power_share"]
+    harmonics = np.asarray(config.hum_harmonics, float)
+    hum_rms = np.sqrt(share) * tex * rng.uniform(1 - config.hum_level_spread,
+                                                 1 + config.hum_level_spread)
+    amps = harmonics * hum_rms * np.sqrt(2.0 / np.sum(harmonics**2))
+    impulse = np.zeros(5000)
+    impulse[0] = 1.0
+    white_gain = np.sqrt(np.sum(simulate_sensor(impulse, 2e-4) ** 2))  # output rms per input std
+    noise_rms = np.sqrt(1 - share) * tex * np.exp(config.joint_noise_spread * rng.standard_normal())
     return {
-        "robot_hum_hz": float(rng.uniform(*config.hum_hz_range)),
-        "robot_hum_amplitudes": [float(scale * a) for a in config.hum_amplitudes],
-        "robot_broadband_std": float(config.broadband_std * rng.uniform(*config.noise_scale_range)),
+        "robot_hum_hz": float(hz * rng.uniform(0.98, 1.02)),
+        "robot_hum_amplitudes": [float(a) for a in amps],
+        "robot_broadband_std": float(noise_rms / white_gain),
         "noise_seed": int(rng.integers(0, 2**31)),
     }
 

@@ -5,24 +5,31 @@ What is made (materials, surfaces, lines, noise and image parameters) is planned
 simulates and caches it.
 
 Touch (:class:`diagrams.tactile.StrokeRig` on the ``tactile_bench`` station, plant at the
-sensor's 5 kHz): each surface is a ``plate_size`` plate; ``n_regions`` parallel lines
-``region_spacing`` apart, all with the same task-space motion (the pin starts ``approach_height``
-above the line, presses ``press_depth`` in ``press_time``, settles, strokes ``stroke_length`` at
-``stroke_speed``; no lift is simulated). The signal kept is the vibration sensor's output during the
-constant-speed part. The robot's own vibrations (motor hum with harmonics, broadband noise; per
-stroke a seeded hum fundamental, level and noise) reach the tactile signal through the same sensor
-chain: the sensor (``systems.tactile``) is linear, so they are filtered offline with
-``simulate_sensor`` and added to the station's noise-free signal, exactly what the in-loop
-``RobotNoise`` would give, but without rebuilding the station per stroke.
+sensor's 5 kHz): each surface is a ``plate_size`` plate; ``n_regions`` regions ``region_spacing``
+apart, each of ``n_passes`` parallel passes ``pass_spacing`` apart, all with the same task-space
+motion (the pin starts ``approach_height`` above its line, presses ``press_depth`` in
+``press_time``, settles, speeds up in ``accel_time`` and strokes ``stroke_length`` at
+``stroke_speed``; no lift is simulated). The signal kept per pass is the vibration sensor's
+output during the constant-speed part; a region's passes are concatenated (the features segment
+them apart and pool them, ``tactile_pass_samples``). The robot's own vibrations
+(:func:`robot_vibration`: a hum per joint tied to the simulated joint speeds and joint noise, the
+protocol's rule 4) reach the tactile signal through the same sensor chain: the sensor
+(``systems.tactile``) is linear, so they are filtered offline with ``simulate_sensor`` and added
+to the station's noise-free signal, exactly what an in-loop source would give, without
+rebuilding the station per stroke. The file stores the noise-free signal (``tactile_texture``),
+the robot's vibration at level 1 of the level rule (``tactile_robot``, :func:`robot_scales`) and
+their sum (``tactile_signals``).
 
 Vision (:func:`diagrams.tactile.render_plate_images`): ``n_images`` grayscale images per surface
 from ``RgbdSensor`` cameras (VTK, headless) with different in-plane rotations and light
 intensities, under a raking light; the robot's vibrations do not reach them.
 
 Output: one npz in the layout of ``models.tactile.DATASET_LAYOUT`` (``synthetic`` =
-False) plus JSON metadata (``models.persistence.save_model``, kind ``TactileMaterialsDataset``):
-material names and specs, surface colours and seeds, stroke parameters, the bench scenario
-(:meth:`diagrams.scenario.Scenario.to_dict`), per-stroke noise and per-image rotation and light.
+False, plus the arrays above) and JSON metadata (``models.persistence.save_model``, kind
+``TactileMaterialsDataset``): material names and specs, surfaces (each its own object: relief,
+scale, colour, seeds), the bench scenario (:meth:`diagrams.scenario.Scenario.to_dict`), per pass
+its robot-vibration draws, mean force and loss of contact, the level rule's scales, the loss of
+contact summed up (``contact_loss``), per-image rotation and light, and the generation cost.
 Cached under ``sdf.cache_dir() / "tactile_datasets"`` by a hash of the :class:`DatasetConfig` and
 of the bench; generated one work unit per surface (seeded by the surface's own seed, so the data
 are the same on any number of workers) with a progress bar, serially, on local worker processes
@@ -55,8 +62,8 @@ from diagrams.tactile._dataset_plan import (
     DATASET_MATERIALS,
     SCHEMA_VERSION,
     DatasetConfig,
+    pass_starts,
     plan_surfaces,
-    region_starts,
 )
 from models.persistence import load_model, save_model
 
@@ -71,56 +78,77 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- one surface
-def robot_vibration(config: DatasetConfig, n: int, period: float, rng: np.random.Generator):
-    """The robot's own vibration force over ``n`` samples, drawn from ``config``'s distribution.
+def robot_vibration(config: DatasetConfig, t_joint: np.ndarray, qdot: np.ndarray, n: int,
+                    period: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The robot's own vibration of one pass, from its joint velocities (unit levels).
+
+    Per joint ``j`` a torque-ripple hum at ``f_j(t) = hum_hz_per_rad_s * |qdot_j(t)|`` (phase
+    integrated along the motion, random start phase) with harmonics of relative amplitudes
+    ``hum_harmonics``, its amplitude fading in with the joint's speed (``min(|qdot_j| / 0.05
+    rad/s, 1)``), the pass's hum level x U(1 -+ ``hum_level_spread``); and joint noise: white
+    noise times the summed joint speed (rad/s), the pass's level x a log-normal factor
+    (``joint_noise_spread``). Both are force-equivalents at the sensor input in arbitrary units:
+    the data set scales them by its level rule (:func:`diagrams.tactile.build_dataset`).
 
     Parameters
     ----------
     config : DatasetConfig
-        The distribution (hum fundamental range, hum amplitudes, broadband level, their scale).
+        The robot model's parameters.
+    t_joint : ndarray, shape (T,)
+        Times of the joint velocities (s).
+    qdot : ndarray, shape (T, n_joints)
+        The arm's joint velocities (rad/s) during the pass, as simulated.
     n : int
-        Number of samples.
+        Number of sensor samples.
     period : float
-        Sample period (s).
+        Sensor sample period (s).
     rng : numpy.random.Generator
-        Draws the hum fundamental, level, broadband noise and phase seed.
+        Draws the phases, the pass's levels and the noise.
 
     Returns
     -------
-    force : ndarray, shape (n,)
-        Force-equivalent at the sensor's input (N).
+    hum, noise : ndarray, shape (n,)
+        Force-equivalents at the sensor input (arbitrary units).
     meta : dict
-        ``hum_hz``, ``hum_amplitudes``, ``broadband_std`` and ``hum_phase_seed``.
+        ``hum_level``, ``joint_noise_level`` (the pass's factors) and ``hum_hz_mean`` (the mean
+        fundamental of the fastest joint over the pass's constant-speed part is not known here:
+        over all samples with motion).
     """
-    from systems.tactile import RobotNoise, robot_hum
-
-    scale = rng.uniform(*config.noise_scale_range)
-    noise = RobotNoise(
-        hum_fundamental_hz=float(rng.uniform(*config.hum_hz_range)),
-        hum_amplitudes=tuple(float(scale * a) for a in config.hum_amplitudes),
-        broadband_std=float(config.broadband_std * rng.uniform(*config.noise_scale_range)),
-        seed=int(rng.integers(0, 2**31)),
-    )
     t = np.arange(n) * period
-    force = robot_hum(t, noise) + noise.broadband_std * rng.standard_normal(n)
-    meta = {"hum_hz": noise.hum_fundamental_hz, "hum_amplitudes": list(noise.hum_amplitudes),
-            "broadband_std": noise.broadband_std, "hum_phase_seed": noise.seed}
-    return force, meta
+    qd = np.column_stack([np.interp(t, t_joint, qdot[:, j]) for j in range(qdot.shape[1])])
+    speed = np.abs(qd)
+    freq = config.hum_hz_per_rad_s * speed  # (n, J)
+    phase = 2 * np.pi * np.cumsum(freq, axis=0) * period + rng.uniform(0, 2 * np.pi, qd.shape[1])
+    fade = np.minimum(speed / 0.05, 1.0)
+    hum = np.zeros(n)
+    for k, a in enumerate(config.hum_harmonics):
+        extra = rng.uniform(0, 2 * np.pi, qd.shape[1])
+        hum += a * (fade * np.sin((k + 1) * phase + extra)).sum(axis=1)
+    hum_level = float(rng.uniform(1 - config.hum_level_spread, 1 + config.hum_level_spread))
+    noise_level = float(np.exp(config.joint_noise_spread * rng.standard_normal()))
+    noise = speed.sum(axis=1) * rng.standard_normal(n)
+    moving = speed.max(axis=1) > 0.05
+    f_top = freq.max(axis=1)
+    meta = {"hum_level": hum_level, "joint_noise_level": noise_level,
+            "hum_hz_mean": float(f_top[moving].mean()) if moving.any() else 0.0}
+    return hum_level * hum, noise_level * noise, meta
 
 
 def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dict:
     """Strokes and images of one planned surface (see :func:`plan_surfaces`).
 
     Simulated on ``scenario`` (default: ``tactile_bench`` as loaded now), whose plates and contact
-    pairs are replaced by the surface's plate.
+    pairs are replaced by the surface's plate. Every region is ``n_passes`` strokes
+    (:func:`diagrams.tactile.pass_starts`), their constant-speed parts concatenated.
 
     Returns
     -------
     dict
-        ``signals`` (n_regions * n_repeats, n_stroke_samples) float32 (the repeats of a line
-        consecutive), ``images`` (n_images, P, P) uint8,
-        ``strokes`` / ``images_meta`` (lists of dicts), ``cpu_seconds``, ``sim_seconds``
-        (simulated time) and ``wall_seconds``.
+        ``texture``, ``hum`` and ``noise`` (n_regions, n_region_samples) float32: the noise-free
+        sensor signal and the robot's hum and joint noise through the sensor (unit levels),
+        ``images`` (n_images, P, P) uint8, ``strokes`` (one dict per region, with its passes) /
+        ``images_meta`` (lists of dicts), ``cpu_seconds``, ``sim_seconds`` (simulated time) and
+        ``wall_seconds``.
     """
     from diagrams.scenario import PlateConfig, load_scenario
     from diagrams.tactile._stroke import StrokeConfig, StrokeRig
@@ -141,33 +169,48 @@ def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dic
     vib = dc.replace(scenario.vibration, robot_hum_amplitudes=[], robot_broadband_std=0.0)
     scenario.vibration = vib  # noise-free in the loop; the robot's vibrations are added below
     period = 1.0 / vib.rate_hz
-    strokes = [
-        StrokeConfig(plate="surface", start=start, angle_deg=0.0, length=config.stroke_length,
-                     speed=config.stroke_speed, press_depth=config.press_depth,
-                     press_time=config.press_time, settle_time=config.settle_time,
-                     lift_time=0.0, approach_height=config.approach_height)
-        for start in region_starts(config)
-    ]
-    rig = StrokeRig("surface", scenario, first=strokes[0])
+
+    def stroke(start):
+        return StrokeConfig(plate="surface", start=start, angle_deg=0.0,
+                            length=config.stroke_length, speed=config.stroke_speed,
+                            press_depth=config.press_depth, press_time=config.press_time,
+                            settle_time=config.settle_time, lift_time=0.0,
+                            approach_height=config.approach_height,
+                            accel_time=config.accel_time)
+
+    regions = pass_starts(config)
+    rig = StrokeRig("surface", scenario, first=stroke(regions[0][0]))
     n_keep = config.n_stroke_samples
-    signals, meta, sim_seconds = [], [], 0.0
-    for r, stroke in enumerate(strokes):
-        result = rig.run(stroke)
-        sim_seconds += stroke.duration
-        a, b = stroke.stroke_window
-        first = int(np.searchsorted(result.t_sensor, a - 1e-9))
-        fz = result.force[first:first + n_keep, 2]
-        contact = float(np.mean(np.linalg.norm(result.force[first:first + n_keep], axis=1) > 1e-6))
-        for k in range(config.n_repeats):
-            force, noise_meta = robot_vibration(config, len(result.vibration), period, rng)
-            # the station's logged signal lags its input by one sample: so does the added one
-            y = result.vibration + np.r_[0.0, simulate_sensor(force, period)[:-1]]
-            seg = y[first:first + n_keep]
-            if len(seg) != n_keep:
-                raise RuntimeError(f"stroke {r} logged {len(seg)} samples, expected {n_keep}")
-            signals.append(seg.astype(np.float32))
-            meta.append({"region": r, "repeat": k, "start": list(stroke.start), **noise_meta,
-                         "mean_force_n": float(fz.mean()), "contact_fraction": contact})
+    out = {"texture": [], "hum": [], "noise": []}
+    meta, sim_seconds = [], 0.0
+    for r, starts in enumerate(regions):
+        parts = {k: [] for k in out}
+        passes = []
+        for p, start in enumerate(starts):
+            st = stroke(start)
+            result = rig.run(st)
+            sim_seconds += st.duration
+            first = int(np.searchsorted(result.t_sensor, st.stroke_window[0] - 1e-9))
+            window = slice(first, first + n_keep)
+            force = result.force[window]
+            hum, noise, noise_meta = robot_vibration(
+                config, result.t, result.joint_velocity, len(result.vibration), period, rng)
+            # the station's logged signal lags its input by one sample: so do the added ones
+            for key, sig in (("texture", result.vibration),
+                             ("hum", np.r_[0.0, simulate_sensor(hum, period)[:-1]]),
+                             ("noise", np.r_[0.0, simulate_sensor(noise, period)[:-1]])):
+                seg = sig[window]
+                if len(seg) != n_keep:
+                    raise RuntimeError(f"region {r} pass {p} logged {len(seg)} samples, "
+                                       f"expected {n_keep}")
+                parts[key].append(seg)
+            passes.append({"start": list(start), **noise_meta,
+                           "mean_force_n": float(force[:, 2].mean()),
+                           "contact_loss": float(np.mean(np.linalg.norm(force, axis=1) < 1e-6))})
+        for key in out:
+            out[key].append(np.concatenate(parts[key]).astype(np.float32))
+        meta.append({"region": r, "passes": passes,
+                     "contact_loss": float(np.mean([q["contact_loss"] for q in passes]))})
     # images: the same relief (same grid), dense visual mesh, colour + albedo map
     spec = SurfaceSpec(surface["kind"], dict(surface["params"]), seed=surface["relief_seed"])
     sdf_path = write_surface_sdf(
@@ -184,7 +227,7 @@ def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dic
     images = render_plate_images(sdf_path.with_name(sdf_path.stem + "_visual.obj"), yaws,
                                  intensities, camera)
     return {
-        "signals": np.stack(signals),
+        **{key: np.stack(v) for key, v in out.items()},
         "images": images,
         "strokes": meta,
         "images_meta": [{"yaw_deg": float(a), "light_intensity": float(b)}
@@ -299,13 +342,42 @@ def build_dataset(
     return cached
 
 
+def robot_scales(texture: np.ndarray, hum: np.ndarray, noise: np.ndarray,
+                 hum_power_share: float) -> tuple[float, float, float]:
+    """The level rule: scales of the hum and the joint noise at robot level 1.
+
+    At level 1 the robot vibration's mean power at the sensor output (over all kept samples)
+    equals the squared median over regions of the texture signal's rms; the hum carries
+    ``hum_power_share`` of it, the joint noise the rest.
+
+    Parameters
+    ----------
+    texture, hum, noise : ndarray, shape (n_regions, n_samples)
+        Noise-free sensor signals and the robot's hum and noise through the sensor (unit levels).
+    hum_power_share : float
+        In [0, 1].
+
+    Returns
+    -------
+    hum_scale, noise_scale, texture_rms : float
+    """
+    texture_rms = float(np.median(np.sqrt(np.mean(np.square(texture, dtype=float), axis=1))))
+    p_hum = float(np.mean(np.square(hum, dtype=float)))
+    p_noise = float(np.mean(np.square(noise, dtype=float)))
+    hum_scale = texture_rms * np.sqrt(hum_power_share / p_hum) if p_hum > 0 else 0.0
+    noise_scale = texture_rms * np.sqrt((1 - hum_power_share) / p_noise) if p_noise > 0 else 0.0
+    return float(hum_scale), float(noise_scale), texture_rms
+
+
 def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dict,
            wall: float, scenario, where: tuple[str, int] = ("serial", 1)) -> None:
-    signals, s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], [], []
+    parts = {"texture": [], "hum": [], "noise": []}
+    s_mat, s_surf, s_reg, images, i_surf, strokes, imeta = [], [], [], [], [], [], []
     for s in surfaces:
         res = results[s["surface"]]
-        for sig, m in zip(res["signals"], res["strokes"], strict=True):
-            signals.append(sig)
+        for key in parts:
+            parts[key] += list(res[key])
+        for m in res["strokes"]:
             s_mat.append(s["material"])
             s_surf.append(s["surface"])
             s_reg.append(m["region"])
@@ -314,10 +386,18 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
             i_surf.append(s["surface"])
         strokes += [{"surface": s["surface"], **m} for m in res["strokes"]]
         imeta += [{"surface": s["surface"], **m} for m in res["images_meta"]]
+    texture, hum, noise = (np.stack(parts[k]) for k in ("texture", "hum", "noise"))
+    hum_scale, noise_scale, texture_rms = robot_scales(texture, hum, noise,
+                                                       config.hum_power_share)
+    robot = (hum_scale * hum.astype(float) + noise_scale * noise.astype(float)).astype(np.float32)
+    signals = (texture.astype(float) + robot).astype(np.float32)
     surface_material = np.array([s["material"] for s in surfaces])
     i_surf = np.array(i_surf)
     arrays = {
-        "tactile_signals": np.stack(signals).astype(np.float32),
+        "tactile_signals": signals,
+        "tactile_texture": texture.astype(np.float32),
+        "tactile_robot": robot,
+        "tactile_pass_samples": np.array(config.n_stroke_samples),
         "tactile_fs": np.array(5000.0),
         "stroke_material": np.array(s_mat),
         "stroke_surface": np.array(s_surf),
@@ -327,10 +407,22 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
         "image_material": surface_material[i_surf],
         "synthetic": np.array(False),
     }
+    loss = np.array([q["contact_loss"] for m in strokes for q in m["passes"]])
     cpu = sum(r["cpu_seconds"] for r in results.values())
     sim = sum(r["sim_seconds"] for r in results.values())
     n_strokes = len(signals)
     metadata = {
+        "robot_level_rule": {
+            "texture_rms_median": texture_rms, "hum_scale": hum_scale,
+            "noise_scale": noise_scale, "hum_power_share": config.hum_power_share,
+            "robot_rms": float(np.sqrt(np.mean(np.square(robot, dtype=float))))},
+        "contact_loss": {"mean": float(loss.mean()), "max_pass": float(loss.max()),
+                         "passes_over_5pct": int(np.sum(loss > 0.05)), "n_passes": len(loss),
+                         "per_material": {
+                             config.materials[m]: float(np.mean(
+                                 [q["contact_loss"] for st, mm in zip(strokes, s_mat, strict=True)
+                                  if mm == m for q in st["passes"]]))
+                             for m in sorted(set(s_mat))}},
         "config": config.to_dict(),
         "config_key": config.key(),
         "bench": scenario.to_dict(),
@@ -341,7 +433,8 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
         "images": imeta,
         "cost": {"wall_seconds": wall, "processes": where[1], "executor": where[0],
                  "cpu_seconds": cpu,
-                 "simulated_seconds": sim, "n_strokes": n_strokes,
+                 "simulated_seconds": sim, "n_strokes": n_strokes, "n_regions": n_strokes,
+                 "n_passes": int(len(loss)),
                  "cpu_seconds_per_stroke": cpu / n_strokes,
                  "cpu_per_simulated_second": cpu / sim},
     }

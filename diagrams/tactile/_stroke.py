@@ -51,7 +51,9 @@ class StrokeConfig:
     the stroke runs ``length`` along ``angle_deg`` (plate frame, 0 = +x) at ``speed`` (m/s). The
     pin is pressed ``press_depth`` below the plate's top in ``press_time`` from
     ``approach_height`` above it, held for ``settle_time``, and lifted in ``lift_time`` after the
-    stroke (0: no lift).
+    stroke (0: no lift). With ``accel_time`` > 0 the pin's speed rises from 0 to ``speed`` along a
+    minimum-jerk profile in ``accel_time`` (covering ``speed * accel_time / 2`` of ``length``)
+    instead of stepping to it; :attr:`stroke_window` is the constant-speed part after it.
 
     Examples
     --------
@@ -72,25 +74,29 @@ class StrokeConfig:
     settle_time: float = 0.04
     lift_time: float = 0.03
     approach_height: float = 1e-3
+    accel_time: float = 0.0
 
     def __post_init__(self):
         for name in ("length", "speed", "press_time", "approach_height"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"StrokeConfig.{name} must be > 0, got {getattr(self, name)}")
-        for name in ("press_depth", "settle_time", "lift_time"):
+        for name in ("press_depth", "settle_time", "lift_time", "accel_time"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"StrokeConfig.{name} must be >= 0, got {getattr(self, name)}")
+        if not self.speed * self.accel_time / 2 < self.length:
+            raise ValueError(f"StrokeConfig.accel_time ({self.accel_time} s) leaves no "
+                             f"constant-speed part of the {self.length} m stroke")
 
     @property
     def duration(self) -> float:
         """Total time of the motion, s."""
-        return self.press_time + self.settle_time + self.length / self.speed + self.lift_time
+        return self.stroke_window[1] + self.lift_time
 
     @property
     def stroke_window(self) -> tuple[float, float]:
-        """Start and end time of the constant-speed part, s."""
-        t2 = self.press_time + self.settle_time
-        return t2, t2 + self.length / self.speed
+        """Start and end time of the constant-speed part, s (after the ``accel_time`` ramp)."""
+        t2 = self.press_time + self.settle_time + self.accel_time
+        return t2, t2 + (self.length - 0.5 * self.speed * self.accel_time) / self.speed
 
 
 @dc.dataclass
@@ -109,6 +115,8 @@ class StrokeResult:
         Sample times of the pin position (s), at the control period.
     pin : ndarray, shape (T, 3)
         Pin tip position in the world (m), from the measured palm pose.
+    joint_velocity : ndarray, shape (T, n_joints)
+        The arm's measured joint velocities (rad/s), at the control period (``arm.velocity``).
     stroke_window : tuple of float
         Start and end time of the constant-speed part (s).
     rate_hz : float
@@ -122,6 +130,7 @@ class StrokeResult:
     force: np.ndarray
     t: np.ndarray
     pin: np.ndarray
+    joint_velocity: np.ndarray
     stroke_window: tuple[float, float]
     rate_hz: float
     wall_time: float
@@ -234,7 +243,15 @@ def stroke_poses(
     if config.lift_time > 0:
         up = (2e-3 + config.press_depth) * min_jerk((t - t3) / config.lift_time)
         z = np.where(t > t3, -config.press_depth + up, z)
-    s = np.clip((t - t2) * config.speed, 0.0, config.length)
+    ta = config.accel_time
+    t_ramp = t2 - ta  # the speed ramp starts here (min-jerk speed profile over ta)
+    if ta > 0:
+        tau = np.clip((t - t_ramp) / ta, 0.0, 1.0)
+        ramp = config.speed * ta * (2.5 * tau**4 - 3.0 * tau**5 + tau**6)  # integral of min_jerk
+        s = np.where(t < t2, ramp, 0.5 * config.speed * ta + (t - t2) * config.speed)
+    else:
+        s = (t - t2) * config.speed
+    s = np.clip(s, 0.0, config.length)
     xy = start[None] + s[:, None] * direction[None]
     p_P = np.column_stack([xy, z])
     p_W = (X_WP.rotation().matrix() @ p_P.T).T + X_WP.translation()
@@ -295,6 +312,9 @@ class StrokeRig:
             )
         self._pose = LogVectorOutput(
             station.GetOutputPort(f"{arm.hand_name}.pose"), builder, self.dt
+        )
+        self._qdot = LogVectorOutput(
+            station.GetOutputPort(f"{arm.name}.velocity"), builder, self.dt
         )
         self.diagram = builder.Build()
         self.diagram.set_name("tactile_stroke")
@@ -383,6 +403,7 @@ class StrokeRig:
             force=force,
             t=plog.sample_times(),
             pin=pin,
+            joint_velocity=self._qdot.FindLog(context).data().T,
             stroke_window=config.stroke_window,
             rate_hz=self.rate_hz,
             wall_time=wall,

@@ -18,6 +18,7 @@ from models.tactile._experiment_protocol import (
     paired_drop,
     run_experiment,
     split_rng,
+    with_robot_level,
 )
 from models.tactile._standardizer import (
     FeatureStandardizer,
@@ -69,5 +70,6 @@ __all__ = [
     "split_rng",
     "strip_histograms",
     "uniform_lbp_bins",
+    "with_robot_level",
     "word_histograms",
 ]

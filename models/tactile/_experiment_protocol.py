@@ -60,6 +60,7 @@ __all__ = [
     "paired_drop",
     "run_experiment",
     "split_rng",
+    "with_robot_level",
 ]
 
 #: Arrays a data-set npz must hold (the full layout: ``DATASET_LAYOUT``).
@@ -142,10 +143,45 @@ def _check_dataset(ds: dict[str, np.ndarray], path: Path) -> None:
         raise ValueError(f"{path}: " + "; ".join(problems))
 
 
+def with_robot_level(ds: dict, level: float) -> dict[str, np.ndarray]:
+    """The data set with its robot vibration at ``level`` times the data set's level-1 rule.
+
+    Simulated data sets (``diagrams.tactile``) store the noise-free texture signal
+    (``tactile_texture``) and the robot's vibration at level 1 (``tactile_robot``) apart;
+    ``tactile_signals`` becomes ``tactile_texture + level * tactile_robot`` (float32, as stored).
+
+    Raises
+    ------
+    ValueError
+        When ``ds`` lacks ``tactile_texture`` / ``tactile_robot``, or ``level`` < 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.tactile import with_robot_level
+    >>> ds = {"tactile_texture": np.ones((1, 3), np.float32),
+    ...       "tactile_robot": np.full((1, 3), 2.0, np.float32)}
+    >>> with_robot_level(ds, 0.5)["tactile_signals"]
+    array([[2., 2., 2.]], dtype=float32)
+    """
+    level = check_scalar(level, "level", low=0.0)
+    missing = [k for k in ("tactile_texture", "tactile_robot") if k not in ds]
+    if missing:
+        raise ValueError(f"ds lacks {missing}: only a simulated data set (diagrams.tactile) "
+                         "stores the texture and the robot vibration apart")
+    out = dict(ds)
+    out["tactile_signals"] = (ds["tactile_texture"].astype(float)
+                              + level * ds["tactile_robot"].astype(float)).astype(np.float32)
+    return out
+
+
 def compute_features(ds: dict, n_words: int = 1000, n_strips: int = 32, seed: int = 0,
                      log_compress: bool = False, overlap: float = 0.0125,
                      n_coefficients: int | None = None) -> dict[str, np.ndarray]:
     """Standardised tactile histograms and visual strip features of a data set.
+
+    When ``ds`` holds ``tactile_pass_samples`` (a region's signal is several passes), each pass
+    is segmented on its own and a region's segments are pooled into one histogram.
 
     Returns
     -------
@@ -160,9 +196,10 @@ def compute_features(ds: dict, n_words: int = 1000, n_strips: int = 32, seed: in
     check_scalar(n_strips, "n_strips", kind=int, low=1)
     check_scalar(seed, "seed", kind=int, low=0)
     t0 = time.perf_counter()
+    pass_samples = int(ds["tactile_pass_samples"]) if "tactile_pass_samples" in ds else None
     bag = TactileBagOfFeatures(float(ds["tactile_fs"]), n_words=n_words, overlap=overlap,
                                n_coefficients=n_coefficients, log_compress=log_compress,
-                               random_state=seed)
+                               random_state=seed, pass_samples=pass_samples)
     H = bag.fit_transform(list(ds["tactile_signals"]))
     t1 = time.perf_counter()
     V, strip_image = StripLBPFeatures(n_strips).transform(ds["images"],

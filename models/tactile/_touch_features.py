@@ -328,6 +328,11 @@ class TactileBagOfFeatures:
         k-means iterations.
     random_state : int or Generator, optional
         Random generator (or its seed) of the codebook initialisation.
+    pass_samples : int, optional
+        A signal is several passes of this many samples each, concatenated (e.g. the parallel
+        passes of one region): each pass is segmented on its own (no segment straddles two
+        passes) and the segments of all passes are pooled into one histogram. None (default):
+        the whole signal is one pass.
 
     Attributes
     ----------
@@ -369,7 +374,8 @@ class TactileBagOfFeatures:
     def __init__(self, fs: float, n_words: int = 1000, segment_duration: float = 0.05,
                  overlap: float = 0.0125, n_coefficients: int | None = None,
                  log_compress: bool = False, n_iter: int = 20,
-                 random_state: int | np.random.Generator | None = None) -> None:
+                 random_state: int | np.random.Generator | None = None,
+                 pass_samples: int | None = None) -> None:
         self.fs = fs
         self.n_words = n_words
         self.segment_duration = segment_duration
@@ -378,10 +384,20 @@ class TactileBagOfFeatures:
         self.log_compress = log_compress
         self.n_iter = n_iter
         self.random_state = random_state
+        self.pass_samples = pass_samples
 
     def segment_features(self, signal: np.ndarray) -> np.ndarray:
-        """Cepstrum features of one signal, shape (n_segments, n_dims)."""
-        seg = segment_signal(signal, self.fs, self.segment_duration, self.overlap)
+        """Cepstrum features of one signal, shape (n_segments, n_dims) (all passes pooled)."""
+        if self.pass_samples is None:
+            seg = segment_signal(signal, self.fs, self.segment_duration, self.overlap)
+        else:
+            x = check_array(signal, "signal", ndim=1)
+            n = int(self.pass_samples)
+            if x.shape[0] % n:
+                raise ValueError(f"signal length ({x.shape[0]}) must be a multiple of "
+                                 f"pass_samples ({n})")
+            seg = np.vstack([segment_signal(p, self.fs, self.segment_duration, self.overlap)
+                             for p in x.reshape(-1, n)])
         c = power_cepstrum(seg, self.n_coefficients)
         return np.log1p(c) if self.log_compress else c
 
@@ -408,6 +424,8 @@ class TactileBagOfFeatures:
             check_scalar(self.n_coefficients, "n_coefficients", kind=int, low=1)
         check_flag(self.log_compress, "log_compress")
         check_scalar(self.n_iter, "n_iter", kind=int, low=1)
+        if self.pass_samples is not None:
+            check_scalar(self.pass_samples, "pass_samples", kind=int, low=1)
         if not isinstance(self.random_state, np.random.Generator):
             check_rng(self.random_state)
 
@@ -455,6 +473,8 @@ class TactileBagOfFeatures:
                 "segment_duration": float(self.segment_duration), "overlap": float(self.overlap),
                 "n_coefficients": self.n_coefficients, "log_compress": bool(self.log_compress),
                 "n_iter": int(self.n_iter)}
+        if self.pass_samples is not None:
+            meta["pass_samples"] = int(self.pass_samples)
         return {"codebook": self.codebook_}, meta
 
     @classmethod
@@ -480,7 +500,9 @@ class TactileBagOfFeatures:
                   n_coefficients=None if meta["n_coefficients"] is None else meta_scalar(
                       meta, "n_coefficients", path, kind=int, low=1),
                   log_compress=meta_choice(meta, "log_compress", path, (True, False)),
-                  n_iter=meta_scalar(meta, "n_iter", path, kind=int, low=1))
+                  n_iter=meta_scalar(meta, "n_iter", path, kind=int, low=1),
+                  pass_samples=meta_scalar(meta, "pass_samples", path, kind=int, low=1)
+                  if meta.get("pass_samples") is not None else None)
         try:
             n_dims = obj.n_dims()
         except ValueError as exc:

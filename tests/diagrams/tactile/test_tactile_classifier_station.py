@@ -2,25 +2,26 @@
 and the ``TactileClassifier`` (fed by the station's ``vibration.window``) names the material.
 
 A small simulated data set (``DATASET``, :func:`diagrams.tactile.heldout_stroke_dataset`: the
-small preset's 4 materials and 6 surfaces, 5 lines per surface, each stroked ``n_repeats`` = 3
-times, strokes of ``STROKE_LENGTH`` = 3 cm as in the full set) is built once and cached
+small preset's 4 materials and 6 surfaces, 5 regions per surface, each of ``n_passes`` = 3
+parallel passes, strokes of ``STROKE_LENGTH`` = 3 cm at 6 cm/s) is built once and cached
 (``sdf.cache_dir()``, keyed by its config and the bench), a uMCA ``MaterialClassifier`` is learned
-from all its strokes and images and saved; then each surface is stroked in a new station diagram
-on the 4 lines halfway between the learned ones, with the robot's vibrations in the loop drawn
-from the data set's distribution (seed 61). The final accumulated label must be right for at
-least 90% of those strokes.
+from all its passes (one learning stroke each) and images and saved; then each surface is stroked
+in a new station diagram on the 4 lines halfway between the learned ones, with the robot's
+vibrations in the loop drawn with the data set's statistics (:func:`diagrams.tactile.robot_noise`,
+seed 61). The final accumulated label must be right for at least 90% of those strokes.
 
-The repeats of a learned line share one simulated contact signal and differ by the robot's
-vibrations (a new draw per stroke), so the classifier learns how those vibrations spread a
-line's histograms. The classifier's hyper-parameters (``CLASSIFIER``) were chosen by 5-fold
-cross-validation over the learned lines only (``fold_accuracy``, lines as folds so the repeats
-of a line stay together, 4 codebook seeds), never on the held-out strokes: the grid
+The passes of a learned region are different lines 0.6 mm apart with their own robot vibration
+(tied to the motion), so the classifier learns how a region's histograms spread. The
+classifier's hyper-parameters (``CLASSIFIER``) were chosen, on the earlier data set (3 robot-noise
+repeats per line), by 5-fold cross-validation over the learned lines only (``fold_accuracy``,
+lines as folds so the strokes of a line stay together, 4 codebook seeds), never on the held-out
+strokes: the grid
 ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components), rule: best mean, ties to
 fewer words then fewer components. The slow test below re-runs the selection.
 
 The hardest held-out lines are the studs lines at y = +-10.5 mm, which run between two rows of the
-3 mm stud lattice, where the pin (a 2 mm sphere) hardly touches the studs; no learned line runs
-between stud rows. ``benchmarks/tactile_heldout_diagnosis.py`` studies these strokes.
+3 mm stud lattice, where the pin (a 2.5 mm-radius sphere) hardly touches the studs; no learned
+line runs between stud rows. ``benchmarks/tactile_heldout_diagnosis.py`` studies these strokes.
 """
 
 import numpy as np
@@ -40,7 +41,7 @@ from diagrams.tactile import (
 )
 from models.tactile import MaterialClassifier, fold_accuracy
 
-DATASET = heldout_stroke_dataset(n_repeats=3)
+DATASET = heldout_stroke_dataset(n_passes=3)
 STROKE_LENGTH = DATASET.stroke_length
 LINES = held_out_starts(DATASET)  # the 4 lines halfway between the 5 learned ones
 # chosen by 5-fold cross-validation over the learned lines (module docstring; slow test below)
@@ -50,13 +51,22 @@ SELECTION_GRID = [{"method": m, "n_components": q, "n_words": w, "overlap": 0.04
                   for m in ("umca", "wmca") for w in (16, 24, 32, 48) for q in (2, 4)]
 
 
+def _passes(arrays):
+    """Every pass a learning stroke: signals (n_regions * n_passes, n_samples), materials and
+    region lines (the passes of a region consecutive)."""
+    n = int(arrays["tactile_pass_samples"])
+    X = arrays["tactile_signals"].astype(float).reshape(-1, n)
+    k = X.shape[0] // len(arrays["stroke_material"])
+    return X, np.repeat(arrays["stroke_material"], k), np.repeat(arrays["stroke_region"], k)
+
+
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory):
     path = build_dataset(DATASET, progress=False)
     arrays, meta = load_tactile_dataset(path)
+    X, materials, _ = _passes(arrays)
     clf = MaterialClassifier(float(arrays["tactile_fs"]), random_state=0, **CLASSIFIER)
-    clf.fit(arrays["tactile_signals"].astype(float), arrays["stroke_material"],
-            arrays["images"], arrays["image_material"])
+    clf.fit(X, materials, arrays["images"], arrays["image_material"])
     model_path = tmp_path_factory.mktemp("tactile_model") / "material_classifier.npz"
     clf.save(model_path)
     return arrays, meta, clf, model_path
@@ -72,7 +82,7 @@ def held_out_strokes(learned):
         plate = surface_plate(DATASET, surface)
         for start in LINES:
             result = run_classified_stroke(dataset_stroke(DATASET, start), plate, model_path,
-                                           robot_noise(DATASET, rng))
+                                           robot_noise(DATASET, rng, meta))
             out.append((surface, start, result))
     return out
 
@@ -82,7 +92,7 @@ def test_held_out_lines_never_touch_the_learned_tracks():
     assert len(held_out_starts(DATASET)) == DATASET.n_regions - 1
     for x, y in LINES:
         assert x == pytest.approx(-0.5 * STROKE_LENGTH)
-        # the pin tip is a 2 mm sphere: its tracks (<= 2 mm wide) are disjoint at >= 3.5 mm
+        # a region's passes span 1.2 mm; a held-out line is 2.9 mm from the nearest pass
         assert np.min(np.abs(ys_learned - y)) == pytest.approx(0.5 * DATASET.region_spacing)
 
 
@@ -131,11 +141,11 @@ def test_decisions_are_taken_on_stroke_windows_only(learned, held_out_strokes):
 @pytest.mark.slow
 def test_classifier_is_the_cross_validation_choice(learned):
     """Re-runs the selection of ``CLASSIFIER``: 5-fold cross-validation over the learned lines
-    (the 3 repeats of a line stay in one fold), 4 codebook seeds, on the learned data only."""
+    (the 3 passes of a region stay in one fold), 4 codebook seeds, on the learned data only."""
     arrays, _, _, _ = learned
-    X = arrays["tactile_signals"].astype(float)
-    means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, arrays["stroke_material"],
-                           arrays["stroke_region"], arrays["images"], arrays["image_material"],
+    X, materials, regions = _passes(arrays)
+    means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, materials, regions,
+                           arrays["images"], arrays["image_material"],
                            seeds=range(4)).mean() for params in SELECTION_GRID]
     print("\n".join(f"{m:.4f} {p}" for m, p in zip(means, SELECTION_GRID, strict=True)))
     best = max(range(len(means)), key=lambda i: (round(means[i], 6),

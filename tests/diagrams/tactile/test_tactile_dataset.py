@@ -1,4 +1,5 @@
-"""The simulated materials data set (small preset): layout, reproducibility, images, spectra."""
+"""The simulated materials data set (small preset): layout, protocol rules, robot vibration,
+reproducibility, images, spectra."""
 
 import os
 
@@ -11,10 +12,14 @@ from diagrams.tactile import (
     DatasetConfig,
     build_dataset,
     load_tactile_dataset,
+    pass_starts,
     plan_surfaces,
+    protocol_numbers,
+    robot_scales,
+    robot_vibration,
     simulate_surface,
 )
-from models.tactile import DATASET_LAYOUT
+from models.tactile import DATASET_LAYOUT, with_robot_level
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +46,9 @@ def test_layout_shapes_and_dtypes(small):
     assert set(DATASET_LAYOUT) <= set(a)
     n_surfaces = len(config.materials) + len(config.second_instances)
     n_strokes = n_surfaces * config.n_regions
-    assert a["tactile_signals"].shape == (n_strokes, config.n_stroke_samples)
+    assert a["tactile_signals"].shape == (n_strokes, config.n_region_samples)
+    assert a["tactile_texture"].shape == a["tactile_robot"].shape == a["tactile_signals"].shape
+    assert int(a["tactile_pass_samples"]) == config.n_stroke_samples
     assert a["tactile_signals"].dtype == np.float32
     assert np.all(np.isfinite(a["tactile_signals"]))
     assert float(a["tactile_fs"]) == 5000.0
@@ -61,10 +68,31 @@ def test_layout_shapes_and_dtypes(small):
     assert bool(a["synthetic"]) is False
     assert meta["material_names"] == list(config.materials)
     assert len(meta["strokes"]) == n_strokes and len(meta["images"]) == n_images
-    # the pin pressed on the plate during every stroke (~0.5 N from the 1 mm press)
-    forces = np.array([s["mean_force_n"] for s in meta["strokes"]])
-    assert np.all((forces > 0.2) & (forces < 1.5)), forces
-    assert min(s["contact_fraction"] for s in meta["strokes"]) > 0.9
+    assert all(len(s["passes"]) == config.n_passes for s in meta["strokes"])
+    # the pin pressed on the plate during every pass (~1 N from the 2 mm preload)
+    forces = np.array([q["mean_force_n"] for s in meta["strokes"] for q in s["passes"]])
+    assert np.all((forces > 0.6) & (forces < 1.5)), forces
+    # loss of contact is recorded per pass and reported; it stays rare
+    loss = np.array([q["contact_loss"] for s in meta["strokes"] for q in s["passes"]])
+    assert meta["contact_loss"]["mean"] == pytest.approx(loss.mean())
+    assert meta["contact_loss"]["mean"] < 0.1 and loss.max() < 0.25, loss
+
+
+def test_robot_vibration_follows_the_level_rule(small):
+    """At level 1 the robot's rms equals the median texture rms; the stored signal is the sum."""
+    config, _, a, meta = small
+    tex, robot = a["tactile_texture"].astype(float), a["tactile_robot"].astype(float)
+    median_rms = np.median(np.sqrt(np.mean(tex**2, axis=1)))
+    assert np.sqrt(np.mean(robot**2)) == pytest.approx(median_rms, rel=1e-3)
+    assert meta["robot_level_rule"]["texture_rms_median"] == pytest.approx(median_rms, rel=1e-5)
+    np.testing.assert_allclose(a["tactile_signals"], tex + robot, atol=1e-5)
+    for level in (0.3, 3.0):
+        x = with_robot_level(a, level)["tactile_signals"].astype(float) - tex
+        assert np.sqrt(np.mean(x**2)) == pytest.approx(level * median_rms, rel=1e-3)
+    # the hum is tied to the motion: nearly the same fundamental on every pass
+    hz = np.array([q["hum_hz_mean"] for s in meta["strokes"] for q in s["passes"]])
+    assert 100.0 < hz.min() and hz.max() < 500.0, hz
+    assert hz.std() / hz.mean() < 0.05, hz
 
 
 def test_loadable_by_the_tactile_experiments(small):
@@ -77,13 +105,16 @@ def test_loadable_by_the_tactile_experiments(small):
 
 def test_same_seed_same_arrays(small):
     """Re-simulating one surface in this process gives the data set's arrays bit for bit."""
-    config, _, a, _ = small
+    config, _, a, meta = small
     plan = plan_surfaces(config)
     assert plan == plan_surfaces(DatasetConfig.small(seed=3))
     assert plan != plan_surfaces(DatasetConfig.small(seed=4))
     sid = 0
     res = simulate_surface(config, plan[sid])
-    assert_array_equal(res["signals"], a["tactile_signals"][a["stroke_surface"] == sid])
+    assert_array_equal(res["texture"], a["tactile_texture"][a["stroke_surface"] == sid])
+    rule = meta["robot_level_rule"]
+    robot = rule["hum_scale"] * res["hum"].astype(float) + rule["noise_scale"] * res["noise"]
+    np.testing.assert_allclose(robot, a["tactile_robot"][a["stroke_surface"] == sid], atol=1e-6)
     assert_array_equal(res["images"], a["images"][a["image_surface"] == sid])
 
 
@@ -129,11 +160,66 @@ def test_instances_of_a_material_are_closer_in_touch_than_other_materials(small)
         assert same < 0.8 * min(others), (name, same, min(others))
 
 
+def test_surfaces_are_distinct_objects_and_regions_distinct_patches(small):
+    """Two surfaces of a material differ in scale, amplitude, layout and micro-grain; on a
+    periodic relief (ridges) two regions of one surface give different signals."""
+    config, _, a, meta = small
+    for name in config.second_instances:
+        s0, s1 = [s for s in meta["surfaces"] if s["material_name"] == name]
+        assert s0["object"]["scale"] != s1["object"]["scale"]
+        assert s0["params"] != s1["params"]
+        assert config.scale_range[0] <= s0["object"]["scale"] <= config.scale_range[1]
+    sid = next(s["surface"] for s in meta["surfaces"] if s["material_name"] == "ridges_2mm")
+    tex = a["tactile_texture"][a["stroke_surface"] == sid].astype(float)
+    rms = np.sqrt(np.mean(tex**2, axis=1))
+    assert np.sqrt(np.mean((tex[0] - tex[1]) ** 2)) > 0.2 * rms.min()
+
+
+def test_robot_vibration_tied_to_the_joint_speeds():
+    """A joint turning at a constant 0.5 rad/s hums at hum_hz_per_rad_s * 0.5 (and harmonics);
+    a still arm makes no vibration."""
+    config = DatasetConfig.small()
+    t = np.arange(0.0, 1.0, 0.002)
+    qdot = np.zeros((len(t), 7))
+    qdot[:, 2] = 0.5
+    hum, noise, meta = robot_vibration(config, t, qdot, 5000, 2e-4, np.random.default_rng(0))
+    spec = np.abs(np.fft.rfft(hum))
+    f = np.fft.rfftfreq(5000, 2e-4)
+    assert f[spec.argmax()] == pytest.approx(config.hum_hz_per_rad_s * 0.5, abs=1.0)
+    assert meta["hum_hz_mean"] == pytest.approx(190.0)
+    assert np.std(noise) == pytest.approx(0.5 * meta["joint_noise_level"], rel=0.05)
+    hum0, noise0, _ = robot_vibration(config, t, np.zeros_like(qdot), 5000, 2e-4,
+                                      np.random.default_rng(0))
+    assert not hum0.any() and not noise0.any()
+    h, n, tr = robot_scales(np.ones((2, 10)), np.full((2, 10), 2.0), np.full((2, 10), 4.0), 0.5)
+    assert (h, n, tr) == pytest.approx((np.sqrt(0.5) / 2, np.sqrt(0.5) / 4, 1.0))
+
+
+def test_the_full_protocol_meets_its_rules():
+    """The rules of the data-set plan's docstring, on the full configuration."""
+    config = DatasetConfig()
+    n = protocol_numbers(config)
+    assert n["median_period"] == pytest.approx(3e-3)
+    assert n["median_fundamental_hz"] >= 80.0  # 4 bins of a 50 ms segment
+    assert n["worst_follow_force_n"] <= 0.5 * n["preload_n"]
+    assert n["travel_margin"] > 0
+    assert n["segments_per_region"] == 40 and n["seconds_per_region"] > 1.7
+    starts = pass_starts(config)
+    assert len(starts) == config.n_regions and all(len(r) == config.n_passes for r in starts)
+    ys = np.array([[y for _, y in r] for r in starts])
+    assert_array_equal(np.diff(ys, axis=1) > 0, True)
+    assert (ys[1:, 0] - ys[:-1, -1]).min() > 2.5e-3  # regions are separate patches
+
+
 def test_config_checks_its_arguments():
     with pytest.raises(ValueError, match="materials must be names"):
         DatasetConfig(materials=("velvet",))
     with pytest.raises(ValueError, match="does not fit across the plate"):
         DatasetConfig(n_regions=9)
+    with pytest.raises(ValueError, match="passes"):
+        DatasetConfig(n_passes=20, pass_spacing=1e-3)
+    with pytest.raises(ValueError, match="n_passes must be an integer >= 1"):
+        DatasetConfig(n_passes=0)
     with pytest.raises(ValueError, match="second_instances must be among materials"):
         DatasetConfig(materials=("ridges_2mm",), second_instances=("studs",))
     assert DatasetConfig().key() == DatasetConfig(processes=1).key()
@@ -141,25 +227,3 @@ def test_config_checks_its_arguments():
     full = DatasetConfig()
     assert len(full.materials) >= 17
     assert len(full.materials) + len(full.second_instances) == 26
-
-
-def test_repeated_strokes_of_a_line_differ_by_the_robots_vibrations_only():
-    """``n_repeats = 2`` on one line: the two strokes share the simulated contact, so their
-    difference is the difference of two robot-vibration draws (small next to the signal, and
-    with the hum's spectral peaks), and both carry the line's region index."""
-    import dataclasses as dc
-
-    config = dc.replace(DatasetConfig.small(seed=3), n_regions=1, n_repeats=2, n_images=1)
-    assert DatasetConfig.small(seed=3).key() == dc.replace(config, n_regions=3, n_repeats=1,
-                                                            n_images=2).key()
-    assert config.key() != dc.replace(config, n_repeats=1).key()
-    res = simulate_surface(config, plan_surfaces(config)[0])
-    assert res["signals"].shape == (2, config.n_stroke_samples)
-    assert [(m["region"], m["repeat"]) for m in res["strokes"]] == [(0, 0), (0, 1)]
-    assert res["strokes"][0]["hum_hz"] != res["strokes"][1]["hum_hz"]
-    x = res["signals"].astype(float)
-    diff = x[0] - x[1]
-    rms = np.sqrt(np.mean(x * x, axis=1))
-    assert 0.05 * rms.min() < np.sqrt(np.mean(diff * diff)) < 0.6 * rms.min()
-    with pytest.raises(ValueError, match="n_repeats must be an integer >= 1"):
-        DatasetConfig(n_repeats=0)

@@ -107,3 +107,27 @@ def test_robot_vibration_added_offline_equals_the_sensor_in_the_loop():
     assert in_loop[0] == 0.0
     assert_allclose(in_loop[1:], offline[: len(in_loop) - 1], rtol=0,
                     atol=1e-9 * np.abs(offline).max())
+
+
+def test_speed_ramp_is_smooth_and_the_window_starts_at_full_speed():
+    """With ``accel_time`` the commanded pin speed rises continuously (min-jerk) from 0 to
+    ``speed``; the constant-speed window starts at the ramp's end and covers the rest."""
+    from diagrams.scenario import load_scenario
+    from diagrams.tactile import pin_offset, stroke_poses
+    from diagrams.tactile._stroke import _plate
+
+    config = StrokeConfig(plate="ridges_2mm", length=0.03, speed=0.24, accel_time=0.02,
+                          press_time=0.02, settle_time=0.02, lift_time=0.0)
+    a, b = config.stroke_window
+    assert a == pytest.approx(0.06)
+    assert b - a == pytest.approx((0.03 - 0.5 * 0.24 * 0.02) / 0.24)
+    dt = 1e-4
+    plate = _plate(load_scenario("tactile_bench"), "ridges_2mm")
+    t, poses = stroke_poses(config, plate, pin_offset("hand_sprung_pin.sdf"), dt)
+    speed = np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1) / dt
+    tm = 0.5 * (t[1:] + t[:-1])
+    assert np.max(np.abs(np.diff(speed))) < 0.24 * 3 * dt / 0.02  # no step: bounded accel.
+    assert_allclose(speed[(tm > a + 1e-3) & (tm < b - 1e-3)], 0.24, rtol=1e-6)
+    assert_allclose(speed[tm < 0.04 - 1e-3], 0.0, atol=1e-9)
+    with pytest.raises(ValueError, match="accel_time"):
+        StrokeConfig(length=0.001, speed=0.24, accel_time=0.02)

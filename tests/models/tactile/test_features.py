@@ -15,6 +15,7 @@ from models.tactile import (
     segment_signal,
     strip_histograms,
     uniform_lbp_bins,
+    word_histograms,
 )
 
 FS = 5000.0
@@ -154,3 +155,41 @@ def test_standardizer_zero_mean_unit_variance_and_constant_columns():
         s.transform(X[:, :2])
     with pytest.raises(ValueError, match="NaN"):
         FeatureStandardizer().fit(np.array([[np.nan, 1.0]]))
+
+
+def test_passes_are_segmented_apart_and_pooled():
+    """With ``pass_samples`` each pass is cut on its own (no segment straddles two passes) and a
+    signal's segments of all passes make one histogram."""
+    rng = np.random.default_rng(5)
+    fs, n = 1000.0, 200  # passes of 0.2 s: 50 ms segments, 37.5 ms hop -> 4 per pass
+    t = np.arange(n) / fs
+    passes = [np.sin(2 * np.pi * f * t) + 0.05 * rng.standard_normal(n) for f in (50, 120, 50)]
+    signal = np.concatenate(passes)
+    bag = TactileBagOfFeatures(fs, n_words=2, random_state=0, pass_samples=n)
+    feats = bag.segment_features(signal)
+    per_pass = len(segment_signal(passes[0], fs))
+    assert per_pass == 4 and feats.shape[0] == 3 * per_pass
+    np.testing.assert_allclose(feats[per_pass:2 * per_pass],
+                               TactileBagOfFeatures(fs).segment_features(passes[1]))
+    H = bag.fit_transform([signal, np.concatenate(passes[:1] * 3)])
+    np.testing.assert_allclose(H[0], word_histograms([feats], bag.codebook_)[0])
+    np.testing.assert_allclose(H[0] * 12, np.round(H[0] * 12), atol=1e-9)  # 12 pooled segments
+    with pytest.raises(ValueError, match="multiple of pass_samples"):
+        bag.segment_features(signal[:-1])
+    arrays, meta = bag.to_arrays()
+    assert TactileBagOfFeatures.from_arrays(arrays, meta).pass_samples == n
+
+
+def test_robot_level_scales_only_the_robot_part():
+    from models.tactile import with_robot_level
+
+    tex = np.arange(6.0, dtype=np.float32).reshape(2, 3)
+    robot = np.ones((2, 3), np.float32)
+    ds = {"tactile_texture": tex, "tactile_robot": robot, "tactile_signals": tex + robot}
+    np.testing.assert_allclose(with_robot_level(ds, 3.0)["tactile_signals"], tex + 3.0)
+    np.testing.assert_allclose(with_robot_level(ds, 0.0)["tactile_signals"], tex)
+    assert ds["tactile_signals"][0, 0] == 1.0  # the input is not modified
+    with pytest.raises(ValueError, match="level"):
+        with_robot_level(ds, -1.0)
+    with pytest.raises(ValueError, match="tactile_texture"):
+        with_robot_level({"tactile_signals": tex}, 1.0)
