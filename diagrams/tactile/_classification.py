@@ -10,13 +10,14 @@ the loop*) -> ``TactileClassifier`` -> loggers of ``material.label`` and ``mater
 :func:`surface_plate` rebuilds a data-set surface (:func:`diagrams.tactile.plan_surfaces`) as a
 plate, relief seed included, so a learned classifier can be tried on a line of that surface that
 was never stroked for learning (:func:`held_out_starts`; :func:`heldout_stroke_dataset` is a small
-data set for this, with the earlier slow single-stroke motion: 3 cm at 6 cm/s, 0.5 s per stroke,
-since a held-out stroke is classified on its own). :func:`robot_noise` gives the station's
-in-loop ``RobotNoise`` (one hum fundamental and white noise) the learned data set's robot
-vibration statistics (its passes' mean hum fundamental, its level rule's hum and joint-noise
-power, per-stroke spreads): an approximation of the data set's motion-tied vibration (one hum line
-instead of one per joint), which here reaches the signal in the loop instead of being added
-offline.
+data set for this, with the protocol's 0.24 m/s motion and 11.2 cm strokes, 0.46 s each, since a
+held-out stroke is classified on its own). The robot's own vibration is in the loop:
+:func:`motion_vibration` draws the learned data set's motion-tied model (a hum per joint that
+follows the simulated joint speed, joint noise, its level rule) for a
+:class:`systems.tactile.MotionVibration` fed by the station's arm velocity and added to the
+sensor's output (``robot`` argument). :func:`robot_noise` is the earlier approximation (the
+station's ``RobotNoise``: one hum line at the data set's mean frequency, white noise), kept for
+comparison: with it the held-out strokes' vibration differs from the learned strokes' one.
 
 The classifier sees exactly the segments the learning pipeline cuts from a data-set stroke: its
 ``period`` defaults to the model's segment hop (``segment_duration - overlap``) and, with the
@@ -41,7 +42,7 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
+from pydrake.systems.primitives import Adder, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.scenario import PlateConfig, Scenario, load_scenario
@@ -49,7 +50,7 @@ from diagrams.station import make_station
 from diagrams.tactile._dataset_plan import DatasetConfig, region_starts
 from diagrams.tactile._stroke import StrokeConfig, pin_offset, stroke_poses, stroke_scenario
 from models.tactile import MaterialClassifier
-from systems.tactile import TactileClassifier
+from systems.tactile import MotionVibration, TactileClassifier
 
 __all__ = [
     "ClassifiedStroke",
@@ -57,6 +58,7 @@ __all__ = [
     "dataset_stroke",
     "held_out_starts",
     "heldout_stroke_dataset",
+    "motion_vibration",
     "robot_noise",
     "run_classified_stroke",
     "stroke_signal",
@@ -104,10 +106,15 @@ class ClassifiedStroke:
 def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConfig:
     """A small data set to learn from before classifying held-out strokes in a diagram.
 
-    The small preset's 4 materials and 6 surfaces, 5 regions per surface 7 mm apart (leaving 4
+    The small preset's 4 materials and 6 surfaces, 3 regions per surface 7 mm apart (leaving 2
     held-out lines between them, :func:`held_out_starts`), each of ``n_passes`` parallel passes
-    0.6 mm apart, with the earlier slow motion (3 cm at 6 cm/s, 1 mm preload, no speed ramp):
-    every pass keeps 0.5 s, what one held-out stroke gives the classifier in the loop.
+    0.6 mm apart, with the data-set protocol's motion (``diagrams.tactile`` plan, rule 1: 0.24 m/s,
+    so the reliefs' fundamentals land at 24-160 Hz, inside what 50 ms segments resolve; rule 2: 1 N
+    preload; a 20 ms speed ramp). Rule for the length: a held-out stroke is classified on its
+    own, so every stroke keeps ~0.5 s of constant speed (what a stroke gave the classifier
+    before, about two of the full data set's 0.22 s passes), on the longest plate the bench's
+    100k-triangle collision mesh allows at the 0.25 mm grid with 3 regions across: 11.2 cm
+    strokes (0.46 s kept) on 12 x 2.5 cm plates (images 17.5 mm wide, to fit in the plate).
 
     Parameters
     ----------
@@ -125,14 +132,18 @@ def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConf
     >>> from diagrams.tactile import heldout_stroke_dataset, held_out_starts
     >>> config = heldout_stroke_dataset(n_passes=1)
     >>> config.materials, config.n_regions, config.stroke_length, config.n_stroke_samples
-    (('ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic'), 5, 0.03, 2500)
+    (('ridges_2mm', 'studs', 'sandpaper_coarse', 'mosaic'), 3, 0.112, 2283)
+    >>> config.stroke_speed, config.press_depth
+    (0.24, 0.002)
     >>> [round(y, 4) for _, y in held_out_starts(config)]  # held-out lines (plate frame, m)
-    [-0.0105, -0.0035, 0.0035, 0.0105]
+    [-0.0035, 0.0035]
     """
-    return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.03,
-                      stroke_speed=0.06, press_depth=1e-3, press_time=0.03, settle_time=0.03,
-                      accel_time=0.0, plate_size=(0.045, 0.04), n_regions=5,
-                      n_passes=n_passes)
+    full = DatasetConfig()
+    return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.112,
+                      stroke_speed=full.stroke_speed, press_depth=full.press_depth,
+                      press_time=full.press_time, settle_time=full.settle_time,
+                      accel_time=full.accel_time, plate_size=(0.12, 0.025),
+                      image_view_size=0.0175, n_regions=3, n_passes=n_passes)
 
 
 def surface_plate(config, surface: dict, xyz: tuple[float, float, float] | None = None
@@ -217,10 +228,51 @@ def robot_noise(config, rng: np.random.Generator, meta: dict) -> dict:
     }
 
 
+def motion_vibration(config, rng: np.random.Generator, meta: dict, n_joints: int = 7) -> dict:
+    """The learned data set's motion-tied robot vibration for one in-loop stroke.
+
+    The keyword arguments of :class:`systems.tactile.MotionVibration` (after ``n_joints``,
+    ``rate_hz`` and ``window_seconds``): the model of :func:`diagrams.tactile.robot_vibration`
+    (hum per joint at ``hum_hz_per_rad_s`` x its speed with ``hum_harmonics``, joint noise
+    proportional to the summed joint speed), its phases and this stroke's levels drawn with
+    ``rng`` as the data set draws them per pass (hum x U(1 -+ ``hum_level_spread``), noise x a
+    log-normal factor of spread ``joint_noise_spread``), scaled by the learned data set's level
+    rule (``meta["robot_level_rule"]``: ``hum_scale``, ``noise_scale``). Unlike
+    :func:`robot_noise` (one hum line at the data set's mean frequency) it follows the stroke's
+    simulated joint speeds, as the learned strokes' vibration does.
+
+    Parameters
+    ----------
+    config : DatasetConfig
+        The learned data set's config.
+    rng : numpy.random.Generator
+        Draws the phases, the levels and the white sequence's seed.
+    meta : dict
+        The learned data set's metadata (:func:`diagrams.tactile.load_tactile_dataset`).
+    n_joints : int
+        The arm's joints.
+
+    Returns
+    -------
+    dict
+    """
+    rule = meta["robot_level_rule"]
+    start = rng.uniform(0, 2 * np.pi, n_joints)
+    psi = np.array([rng.uniform(0, 2 * np.pi, n_joints) for _ in config.hum_harmonics])
+    hum_level = float(rng.uniform(1 - config.hum_level_spread, 1 + config.hum_level_spread))
+    noise_level = float(np.exp(config.joint_noise_spread * rng.standard_normal()))
+    return {"n_joints": int(n_joints), "hz_per_rad_s": float(config.hum_hz_per_rad_s),
+            "harmonics": tuple(float(a) for a in config.hum_harmonics),
+            "start_phases": start, "harmonic_phases": psi,
+            "hum_amplitude": float(rule["hum_scale"]) * hum_level,
+            "noise_amplitude": float(rule["noise_scale"]) * noise_level,
+            "seed": int(rng.integers(0, 2**31))}
+
+
 def build_classified_stroke(
     stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
     scenario: Scenario | str = "tactile_bench", offset: float | None = None,
-    accumulate: bool = True, period: float | None = None,
+    accumulate: bool = True, period: float | None = None, robot: dict | None = None,
 ):
     """The diagram station + stroke source + ``TactileClassifier`` + label/score loggers.
 
@@ -244,6 +296,12 @@ def build_classified_stroke(
         (``segment_duration - overlap``): with a one-segment window (the bench's) the classifier
         then accumulates exactly the learning pipeline's segments (a longer window would count
         each segment several times).
+    robot : dict, optional
+        Keyword arguments of :class:`systems.tactile.MotionVibration` (see
+        :func:`motion_vibration`) without ``rate_hz`` / ``window_seconds``: the motion-tied robot
+        vibration, fed by the station's arm velocity, added to the sensor's signal and window
+        (the sensor is linear: the same as at its input). The classifier and the signal logger
+        see the sum.
 
     Returns
     -------
@@ -279,12 +337,25 @@ def build_classified_stroke(
     classifier = builder.AddSystem(TactileClassifier(
         model, window_size=window, period=period, offset=offset,
         accumulate=accumulate))
-    builder.Connect(station.GetOutputPort("vibration.window"),
-                    classifier.GetInputPort("vibration.window"))
+    window_port = station.GetOutputPort("vibration.window")
+    signal_port = station.GetOutputPort("vibration.signal")
+    if robot is not None:
+        vib = builder.AddSystem(MotionVibration(rate_hz=v.rate_hz, window_seconds=v.window_s,
+                                                **robot))
+        builder.Connect(station.GetOutputPort(f"{sc.arms[0].name}.velocity"),
+                        vib.GetInputPort("arm.velocity"))
+        adders = []
+        for port, name in ((window_port, "robot.window"), (signal_port, "robot.signal")):
+            add = builder.AddSystem(Adder(2, port.size()))
+            builder.Connect(port, add.get_input_port(0))
+            builder.Connect(vib.GetOutputPort(name), add.get_input_port(1))
+            adders.append(add.get_output_port())
+        window_port, signal_port = adders
+    builder.Connect(window_port, classifier.GetInputPort("vibration.window"))
     # the label and scores every window_s (for plots); the signal at the sensor rate
     labels = LogVectorOutput(classifier.GetOutputPort("material.label"), builder, v.window_s)
     scores = LogVectorOutput(classifier.GetOutputPort("material.scores"), builder, v.window_s)
-    signal = LogVectorOutput(station.GetOutputPort("vibration.signal"), builder, 1.0 / v.rate_hz)
+    signal = LogVectorOutput(signal_port, builder, 1.0 / v.rate_hz)
     labels.set_name("label_logger")
     scores.set_name("scores_logger")
     signal.set_name("signal_logger")
@@ -296,7 +367,7 @@ def build_classified_stroke(
 def run_classified_stroke(
     stroke: StrokeConfig, plate: PlateConfig, model, noise: dict | None = None,
     scenario: Scenario | str = "tactile_bench", offset: float | None = None,
-    accumulate: bool = True, period: float | None = None,
+    accumulate: bool = True, period: float | None = None, robot: dict | None = None,
 ) -> ClassifiedStroke:
     """Build (:func:`build_classified_stroke`) and simulate one stroke to its end.
 
@@ -310,7 +381,7 @@ def run_classified_stroke(
     """
     wall = time.perf_counter()
     diagram, classifier, labels, scores, signal = build_classified_stroke(
-        stroke, plate, model, noise, scenario, offset, accumulate, period)
+        stroke, plate, model, noise, scenario, offset, accumulate, period, robot)
     build = time.perf_counter() - wall
     simulator = Simulator(diagram)
     base = load_scenario(scenario) if isinstance(scenario, str) else scenario

@@ -405,10 +405,10 @@ class MaterialClassifier:
             raise ValueError("MaterialClassifier is not fitted: call fit or load first")
 
     def word_counts(self, signal: np.ndarray) -> np.ndarray:
-        """Codebook word counts (n_words,) of one signal's segments (not normalised)."""
+        """Word counts (n_words,) of one signal's segments: whole numbers, not normalised."""
         self._check_fitted()
         f = self.bag_.segment_features(signal)
-        return word_histograms([f], self.bag_.codebook_)[0] * len(f)
+        return np.rint(word_histograms([f], self.bag_.codebook_)[0] * len(f))
 
     def embed_histograms(self, H: np.ndarray) -> np.ndarray:
         """Normalised histograms (n, n_words) -> projected features (n, q)."""

@@ -8,6 +8,7 @@ from systems.tactile._linear_vibration_sensor import (
     make_linear_vibration_sensor,
     make_vibration_sensor,
 )
+from systems.tactile._motion_vibration import MotionVibration
 from systems.tactile._vibration_sensor import (
     RobotNoise,
     SensorParameters,
@@ -21,6 +22,7 @@ from systems.tactile._vibration_sensor import (
 )
 
 __all__ = [
+    "MotionVibration",
     "RobotNoise",
     "SensorParameters",
     "TactileClassifier",
