@@ -47,11 +47,25 @@ BENCHMARKS = [
     ("tactile_dataset_cost.py", []),
     # synthetic stand-in -> tactile_experiments_synthetic.*
     ("tactile_experiments.py", ["--repetitions", "100"]),
-    # simulated materials (built on first use, ~16 min on 2 workers; 500 repetitions ~40 min
-    # serially) -> tactile_experiments.*
+    # simulated materials (built on first use, ~43 min on 2 workers): the thesis' features at
+    # robot level 1x, 0.3x and 3x of the level rule, the earlier settings (100 words, 45 ms
+    # overlap) as second rows, and level 0 as a diagnostic -> tactile_experiments*.*
+    *[("tactile_experiments.py",
+       ["--simulated", "--quick", "--repetitions", "100", "--robot-level", level, *extra,
+        "--name", f"tactile_experiments{stem}"])
+      for level, extra, stem in (
+          ("1", [], ""), ("0.3", [], "_robot0.3"), ("3", [], "_robot3"),
+          ("1", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot1"),
+          ("0.3", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot0.3"),
+          ("3", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot3"),
+          ("0", ["--speed-repeats", "3"], "_robot0"))],
+    # the sweep table and the whole-region spectrum diagnostic in tactile_experiments.md
     ("tactile_experiments.py",
-     ["--simulated", "--repetitions", "500", "--n-words", "100", "--overlap", "0.045",
-      "--feature-sweep-note"]),
+     ["--simulated", "--report-only", "--spectrum-diagnostic", "--name", "tactile_experiments",
+      "--sweep", "tactile_experiments", "tactile_experiments_robot0.3",
+      "tactile_experiments_robot3", "tactile_experiments_earlier_robot1",
+      "tactile_experiments_earlier_robot0.3", "tactile_experiments_earlier_robot3",
+      "tactile_experiments_robot0"]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
     # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
     ("task_sequencing.py", ["--compare-simulation"]),  # the simulation sampler: ~15 min more

@@ -231,7 +231,8 @@ def test_tactile_dataset_is_bit_identical_on_the_cluster(cluster, tmp_path, monk
 
     monkeypatch.setenv("MULTIPHASE_CACHE", str(tmp_path / "cache"))
     config = DatasetConfig(materials=("ridges_2mm", "studs"), second_instances=(),
-                           n_regions=1, plate_size=(0.04, 0.03), image_view_size=0.02,
+                           n_regions=1, n_passes=1, plate_size=(0.04, 0.03),
+                           image_view_size=0.02,
                            stroke_length=0.015, n_images=1, image_pixels=48, seed=5)
     a, ma = load_tactile_dataset(build_dataset(config, tmp_path / "serial.npz", progress=False,
                                                force=True, workers=0))
