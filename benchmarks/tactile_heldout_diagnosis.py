@@ -1,28 +1,24 @@
-"""Held-out strokes of the in-diagram tactile classifier: why its accuracy sat below the offline
-estimate, and what more learned data changed (``tests/diagrams/tactile/
-test_tactile_classifier_station.py``).
+"""Held-out strokes of the in-diagram tactile classifier: what limits their accuracy
+(``tests/diagrams/tactile/test_tactile_classifier_station.py``).
 
 Everything on the small data set the in-diagram test learns from (``diagrams.tactile.
-heldout_stroke_dataset``: 4 materials, 6 surfaces, 5 learned lines per surface, 4 held-out lines
-halfway between them), measured side by side in one run:
+heldout_stroke_dataset``: 4 materials, 6 surfaces, 3 learned regions of 3 passes per surface,
+2 held-out lines halfway between them, 0.24 m/s), measured side by side in one run:
 
 1. The relief under the pin along every learned and held-out line: the height field
    (``sdf.surfaces``, the plates' own seeds) seen by a rigid 2.5 mm-radius sphere (the pin's
-   tip) dragged along the line (the envelope ``max(h - sag)`` over the sphere's footprint); its
-   standard deviation.
-2. The held-out strokes through the data set's own pipeline (``StrokeRig`` on the noise-free
-   bench, then the robot's vibrations drawn as the data set draws them and filtered by the
-   sensor offline), ``draws`` noise draws per stroke.
-3. How much the words of a stroke change when its segments move by one sensor sample (the
-   diagram's windows were one sample late before the fix): per held-out stroke, the number of
-   its 91 segments whose word changes.
-4. For the previous model (one stroke per learned line; uMCA, 4 components, 32 words) and the
-   current one (3 strokes per learned line; uMCA, 2 components, 32 words), 3 codebook seeds:
-   the 5-fold cross-validation over learned lines (``fold_accuracy``: learned data only, how the
-   models were chosen) and the expected held-out accuracy over the noise draws, with each
-   held-out stroke's probability of being named right (diagnosis only: never used to choose).
+   tip, ``hand_sprung_pin.sdf``) dragged along the line (the envelope ``max(h - sag)`` over the
+   sphere's footprint); its standard deviation.
+2. The test's classifier (``MODEL``): leave-one-region-out cross-validation over the learned
+   regions (``fold_accuracy``: learned data only, how it was chosen).
+3. The held-out strokes through the data set's own pipeline (``StrokeRig`` on the noise-free
+   bench), then with the robot's vibration drawn ``draws`` times per stroke in three ways:
+   none; the learned data set's motion-tied model from the stroke's simulated joint velocities
+   (``robot_vibration``, what the in-loop ``MotionVibration`` computes); the earlier in-loop
+   approximation (``robot_noise``: one hum line at the data set's mean frequency plus white
+   noise). The expected held-out accuracy of each (diagnosis only: never used to choose).
 
-Usage: ``python benchmarks/tactile_heldout_diagnosis.py [--quick] [--output-dir DIR]`` (quick: 5
+Usage: ``python benchmarks/tactile_heldout_diagnosis.py [--quick] [--output-dir DIR]`` (quick: 3
 noise draws, one codebook seed); writes ``tactile_heldout_diagnosis{_quick}.{md,json,png}`` to
 ``benchmarks/results`` (or ``DIR``).
 """
@@ -51,6 +47,7 @@ from diagrams.tactile import (
     load_tactile_dataset,
     plan_surfaces,
     region_starts,
+    robot_noise,
     robot_vibration,
     surface_plate,
 )
@@ -60,12 +57,11 @@ from systems.tactile import simulate_sensor
 
 RESULTS = Path(__file__).resolve().parent / "results"
 PIN_RADIUS = 2.5e-3  # the tip sphere of hand_sprung_pin.sdf
-MODELS = {
-    "previous (1 stroke per learned line)": (1, {"method": "umca", "n_components": 4,
-                                                 "n_words": 32, "overlap": 0.045}),
-    "current (3 strokes per learned line)": (3, {"method": "umca", "n_components": 2,
-                                                "n_words": 32, "overlap": 0.045}),
-}
+RATE = 5000.0
+#: the in-diagram test's classifier (its CLASSIFIER)
+MODEL = {"method": "wmca", "n_components": 4, "n_words": 48, "overlap": 0.045}
+VARIANTS = ("no robot vibration", "motion-tied (in-loop MotionVibration's model)",
+            "earlier approximation (one hum line + white noise)")
 
 
 def relief_under_pin(config, surface: dict, ys: list[float]) -> list[float]:
@@ -89,8 +85,8 @@ def relief_under_pin(config, surface: dict, ys: list[float]) -> list[float]:
     return out
 
 
-def clean_held_out_strokes(config) -> np.ndarray:
-    """Noise-free held-out strokes (n_surfaces * n_lines, n_samples) by the data set's rig."""
+def clean_held_out_strokes(config) -> list:
+    """Noise-free held-out strokes by the data set's rig: per stroke (signal, t, qdot, first)."""
     bench = load_scenario("tactile_bench")
     out = []
     for surface in tqdm(plan_surfaces(config), desc="held-out strokes (surfaces)"):
@@ -103,44 +99,40 @@ def clean_held_out_strokes(config) -> np.ndarray:
         for stroke in strokes:
             r = rig.run(stroke)
             first = int(np.searchsorted(r.t_sensor, stroke.stroke_window[0] - 1e-9))
-            out.append(r.vibration[first:first + config.n_stroke_samples])
-    return np.array(out)
-
-
-def noise_draws(config, clean: np.ndarray, draws: int, seed: int) -> np.ndarray:
-    """``draws`` noisy copies of every clean stroke, shape (draws, n, n_samples)."""
-    rate = 5000.0
-    stroke = dataset_stroke(config, (0.0, 0.0))
-    n_log = len(np.arange(0.0, stroke.duration + 0.5 / rate, 1.0 / rate))
-    first = int(round(stroke.stroke_window[0] * rate))
-    rng = np.random.default_rng(seed)
-    out = np.empty((draws,) + clean.shape)
-    for d in range(draws):
-        for i, x in enumerate(clean):
-            force, _ = robot_vibration(config, n_log, 1.0 / rate, rng)
-            noise = np.r_[0.0, simulate_sensor(force, 1.0 / rate)[:-1]]
-            out[d, i] = x + noise[first:first + len(x)]
+            out.append((r.vibration, r.t, r.joint_velocity, first))
     return out
 
 
-def shifted_words(clf: MaterialClassifier, x: np.ndarray) -> int:
-    """Segments of ``x`` whose word changes when the segments start one sample later."""
-    a = clf.bag_.segment_features(x[:-1])
-    b = clf.bag_.segment_features(x[1:])
-    book = clf.bag_.codebook_
-    wa = ((a[:, None, :] - book[None]) ** 2).sum(-1).argmin(1)
-    wb = ((b[:, None, :] - book[None]) ** 2).sum(-1).argmin(1)
-    return int(np.sum(wa != wb))
+def with_robot(config, meta: dict, stroke, variant: int, rng: np.random.Generator) -> np.ndarray:
+    """One held-out stroke's kept signal with the robot's vibration of ``VARIANTS[variant]``."""
+    x, t, qdot, first = stroke
+    n, period = len(x), 1.0 / RATE
+    if variant == 0:
+        total = x
+    elif variant == 1:
+        rule = meta["robot_level_rule"]
+        hum, noise, _ = robot_vibration(config, t, qdot, n, period, rng)
+        u = rule["hum_scale"] * hum + rule["noise_scale"] * noise
+        total = x + np.r_[0.0, simulate_sensor(u, period)[:-1]]
+    else:
+        nz = robot_noise(config, rng, meta)
+        ts = np.arange(n) * period
+        u = sum(a * np.sin(2 * np.pi * nz["robot_hum_hz"] * (k + 1) * ts
+                           + rng.uniform(0, 2 * np.pi))
+                for k, a in enumerate(nz["robot_hum_amplitudes"]))
+        u = u + nz["robot_broadband_std"] * rng.standard_normal(n)
+        total = x + np.r_[0.0, simulate_sensor(u, period)[:-1]]
+    return total[first:first + config.n_stroke_samples]
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="5 noise draws, one codebook seed")
+    parser.add_argument("--quick", action="store_true", help="3 noise draws, one codebook seed")
     parser.add_argument("--output-dir", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
-    draws, seeds = (5, (0,)) if args.quick else (20, (0, 1, 2))
+    draws, seeds = (3, (0,)) if args.quick else (10, (0, 1, 2))
     t0 = time.perf_counter()
-    config = heldout_stroke_dataset(n_repeats=1)
+    config = heldout_stroke_dataset(n_passes=3)
     surfaces = plan_surfaces(config)
     learned_ys = [y for _, y in region_starts(config)]
     held_ys = [y for _, y in held_out_starts(config)]
@@ -148,34 +140,34 @@ def main(argv: list[str] | None = None) -> dict:
                "learned_um": [1e6 * v for v in relief_under_pin(config, s, learned_ys)],
                "held_out_um": [1e6 * v for v in relief_under_pin(config, s, held_ys)]}
               for s in surfaces]
+    arrays, meta = load_tactile_dataset(build_dataset(config, progress=True))
+    n = int(arrays["tactile_pass_samples"])
+    X = arrays["tactile_signals"].astype(float).reshape(-1, n)
+    k = X.shape[0] // len(arrays["stroke_material"])
+    labels = np.repeat(arrays["stroke_material"], k)
+    regions = np.repeat(arrays["stroke_region"], k)
+    cv = fold_accuracy(RATE, MODEL, X, labels, regions, arrays["images"],
+                       arrays["image_material"], seeds=seeds)
     clean = clean_held_out_strokes(config)
     truth = np.repeat([s["material"] for s in surfaces], len(held_ys))
-    noisy = noise_draws(config, clean, draws, seed=2024)
-    models = {}
-    for name, (n_repeats, params) in MODELS.items():
-        cfg = heldout_stroke_dataset(n_repeats=n_repeats)
-        arrays, _ = load_tactile_dataset(build_dataset(cfg, progress=True))
-        X = arrays["tactile_signals"].astype(float)
-        cv = fold_accuracy(5000.0, params, X, arrays["stroke_material"], arrays["stroke_region"],
-                           arrays["images"], arrays["image_material"], seeds=seeds)
-        per_seed, per_stroke = [], []
-        for seed in tqdm(seeds, desc=name):
-            clf = MaterialClassifier(5000.0, random_state=seed, **params).fit(
-                X, arrays["stroke_material"], arrays["images"], arrays["image_material"])
-            right = np.array([clf.predict(d) == truth for d in noisy])
-            per_seed.append(float(right.mean()))
-            per_stroke.append(right.mean(0).tolist())
-        shifts = [shifted_words(clf, x) for x in noisy[0]]
-        models[name] = {"n_repeats": n_repeats, "params": params, "cv_over_lines": cv.tolist(),
-                        "held_out_expected_accuracy": per_seed,
-                        "held_out_p_right": per_stroke,
-                        "segments_changing_word_on_one_sample_shift": shifts}
+    rng = np.random.default_rng(2024)
+    noisy = [[np.array([with_robot(config, meta, st, v, rng) for st in clean])
+              for _ in range(draws if v else 1)] for v in range(len(VARIANTS))]
+    accuracy, p_right = {}, {}
+    for seed in tqdm(seeds, desc="codebook seeds"):
+        clf = MaterialClassifier(RATE, random_state=seed, **MODEL).fit(
+            X, labels, arrays["images"], arrays["image_material"])
+        for v, name in enumerate(VARIANTS):
+            right = np.array([clf.predict(d) == truth for d in noisy[v]])
+            accuracy.setdefault(name, []).append(float(right.mean()))
+            p_right.setdefault(name, []).append(right.mean(0).tolist())
     result = {"command": "python benchmarks/tactile_heldout_diagnosis.py"
               + (" --quick" if args.quick else ""),
-              "draws": draws, "seeds": list(seeds), "learned_lines_y_mm": [1e3 * y for y in
-                                                                          learned_ys],
+              "draws": draws, "seeds": list(seeds), "model": MODEL,
+              "learned_lines_y_mm": [1e3 * y for y in learned_ys],
               "held_out_lines_y_mm": [1e3 * y for y in held_ys], "relief": relief,
-              "models": models, "wall_seconds": time.perf_counter() - t0,
+              "cv_over_regions": cv.tolist(), "held_out_expected_accuracy": accuracy,
+              "held_out_p_right": p_right, "wall_seconds": time.perf_counter() - t0,
               "load_average": os.getloadavg()[0]}
     write(result, surfaces, held_ys, "tactile_heldout_diagnosis" + ("_quick" if args.quick
                                                                      else ""), args.output_dir)
@@ -195,49 +187,38 @@ def write(result: dict, surfaces: list[dict], held_ys: list[float], name: str,
     lines = ["# Held-out strokes of the in-diagram tactile classifier: diagnosis\n",
              f"Command: `{shlex.join(result['command'].split())}` "
              f"({result['wall_seconds']:.0f} s wall, load average {result['load_average']:.1f}); "
-             f"{result['draws']} robot-noise draws per held-out stroke, codebook seeds "
-             f"{result['seeds']}.\n",
+             f"{result['draws']} robot-vibration draws per held-out stroke, codebook seeds "
+             f"{result['seeds']}; classifier {result['model']}.\n",
              f"Learned lines y = {', '.join(f'{y:g}' for y in result['learned_lines_y_mm'])} mm; "
              f"held-out lines y = {', '.join(f'{y:g}' for y in result['held_out_lines_y_mm'])} "
              "mm (halfway between).\n",
-             "## Relief under the pin (std of the 2.5 mm-sphere envelope along the line, um)\n",
+             "## Relief under the pin (std of the 2.5 mm-radius sphere envelope along the line, "
+             "um)\n",
              "| surface | material | learned lines | held-out lines |", "|---|---|---|---|"]
     for r in result["relief"]:
         lines.append(f"| {r['surface']} | {r['material']} | "
                      f"{' / '.join(f'{v:.0f}' for v in r['learned_um'])} | "
                      f"{' / '.join(f'{v:.0f}' for v in r['held_out_um'])} |")
-    lines += ["\n## Models\n",
-              "| model | CV over learned lines (per seed) | expected held-out accuracy over noise "
-              "draws (per seed) | segments changing word on a 1-sample shift (of 90; last seed) |",
-              "|---|---|---|---|"]
-    for mname, m in result["models"].items():
-        s = m["segments_changing_word_on_one_sample_shift"]
-        lines.append(f"| {mname}: {m['params']} | "
-                     f"{', '.join(f'{100 * a:.1f}%' for a in m['cv_over_lines'])} | "
-                     f"{', '.join(f'{100 * a:.1f}%' for a in m['held_out_expected_accuracy'])} | "
-                     f"median {np.median(s):.0f} (range {min(s)}-{max(s)}) |")
-    lines += ["\n## Held-out strokes named right least often (probability over noise draws, "
-              "first seed)\n", "| surface | material | line y (mm) | previous | current |",
-              "|---|---|---|---|---|"]
-    names = list(result["models"])
-    p0 = np.array(result["models"][names[0]]["held_out_p_right"][0])
-    p1 = np.array(result["models"][names[1]]["held_out_p_right"][0])
-    n_lines = len(held_ys)
-    for i in np.argsort(np.minimum(p0, p1))[:6]:
-        s = surfaces[i // n_lines]
-        lines.append(f"| {s['surface']} | {s['material_name']} | {1e3 * held_ys[i % n_lines]:g} "
-                     f"| {p0[i]:.2f} | {p1[i]:.2f} |")
+    lines += ["\n## Accuracy\n",
+              "Cross-validation over the learned regions (per seed): "
+              + ", ".join(f"{100 * a:.1f}%" for a in result["cv_over_regions"]) + ".\n",
+              "| robot vibration on the held-out strokes | expected held-out accuracy (per seed) |",
+              "|---|---|"]
+    for vname, acc in result["held_out_expected_accuracy"].items():
+        lines.append(f"| {vname} | {', '.join(f'{100 * a:.1f}%' for a in acc)} |")
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(9, 3.2))
-    idx = np.arange(len(p0))
-    ax.bar(idx - 0.2, p0, 0.4, label=names[0])
-    ax.bar(idx + 0.2, p1, 0.4, label=names[1])
+    names = list(result["held_out_p_right"])
+    idx = np.arange(len(result["held_out_p_right"][names[0]][0]))
+    n_lines = len(held_ys)
+    for j, vname in enumerate(names):
+        ax.bar(idx + 0.27 * (j - 1), result["held_out_p_right"][vname][0], 0.27, label=vname)
     ax.set_xticks(idx, [f"{surfaces[i // n_lines]['material_name']}\n{1e3 * held_ys[i % n_lines]:g}"
-                        for i in idx], fontsize=5, rotation=90)
+                        for i in idx], fontsize=6, rotation=90)
     ax.set_ylabel("P(named right)")
-    ax.set_title("Held-out strokes: probability of the right material over robot-noise draws",
+    ax.set_title("Held-out strokes: probability of the right material over robot-vibration draws",
                  fontsize=9)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=6, loc="lower left")
     fig.tight_layout()
     fig.savefig(out / f"{name}.png", dpi=120)
     plt.close(fig)
