@@ -103,7 +103,9 @@ class ClassifiedStroke:
     counts: np.ndarray
 
 
-def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConfig:
+def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2,
+                           materials: tuple[str, ...] | None = None,
+                           second_instances: tuple[str, ...] | None = None) -> DatasetConfig:
     """A small data set to learn from before classifying held-out strokes in a diagram.
 
     The small preset's 4 materials and 6 surfaces, 3 regions per surface 7 mm apart (leaving 2
@@ -122,6 +124,9 @@ def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConf
         Passes per learned region.
     processes : int
         Worker processes of :func:`diagrams.tactile.build_dataset` (does not change the data).
+    materials, second_instances : tuple of str, optional
+        Other materials (names in ``DATASET_MATERIALS``) and second instances than the small
+        preset's (e.g. all 17 materials, no second instances).
 
     Returns
     -------
@@ -139,7 +144,13 @@ def heldout_stroke_dataset(n_passes: int = 3, processes: int = 2) -> DatasetConf
     [-0.0035, 0.0035]
     """
     full = DatasetConfig()
-    return dc.replace(DatasetConfig.small(seed=0, processes=processes), stroke_length=0.112,
+    small = DatasetConfig.small(seed=0, processes=processes)
+    if materials is not None:
+        small = dc.replace(small, materials=tuple(materials),
+                           second_instances=tuple(second_instances or ()))
+    elif second_instances is not None:
+        small = dc.replace(small, second_instances=tuple(second_instances))
+    return dc.replace(small, stroke_length=0.112,
                       stroke_speed=full.stroke_speed, press_depth=full.press_depth,
                       press_time=full.press_time, settle_time=full.settle_time,
                       accel_time=full.accel_time, plate_size=(0.12, 0.025),
