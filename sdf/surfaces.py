@@ -54,7 +54,7 @@ _KINDS = {
     "layered": (heightfields.layered, True),
 }
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_FORMAT_VERSION = 1  # bump when the generated files change for the same arguments
+_FORMAT_VERSION = 2  # bump when the generated files change for the same arguments
 
 
 @dataclass(frozen=True)
@@ -192,8 +192,13 @@ def _grid_faces(nx: int, ny: int) -> np.ndarray:
 def slab_mesh(x, y, h, thickness: float) -> trimesh.Trimesh:
     """A closed slab: top surface z = h(x, y), vertical sides, flat bottom at z = -thickness.
 
-    The bottom is a fan from its centre to the boundary ring, so the slab is watertight with
-    outward normals and only ~ 2 (nx + ny) triangles more than its top.
+    The bottom is a ladder of strips across the plate's shorter side (one grid column or row
+    wide, each end closed by a fan from its neighbouring ring vertex), so the slab is watertight
+    with outward normals and only ~ 2 (nx + ny) triangles more than its top. Every bottom
+    triangle stays within a strip one grid cell wide: a fan from the bottom's centre would make
+    ~2 (nx + ny) triangles that all reach the centre, whose bounding boxes inflate the mesh's
+    bounding-volume hierarchy there, and a pin's contact query near the plate's centre several
+    times slower (the contact itself is on the top only and does not change).
 
     Parameters
     ----------
@@ -224,8 +229,7 @@ def slab_mesh(x, y, h, thickness: float) -> trimesh.Trimesh:
     n_top, n_ring = len(top), len(ring)
     bottom = top[ring].copy()
     bottom[:, 2] = -thickness
-    centre = np.array([[x.mean(), y.mean(), -thickness]])
-    vertices = np.concatenate([top, bottom, centre])
+    vertices = np.concatenate([top, bottom])
     faces = [_grid_faces(nx, ny)]
     k = np.arange(n_ring)
     k1 = (k + 1) % n_ring
@@ -233,9 +237,39 @@ def slab_mesh(x, y, h, thickness: float) -> trimesh.Trimesh:
     b0, b1 = n_top + k, n_top + k1
     faces.append(np.stack([t0, b0, b1], 1))  # sides, outward for a ccw ring
     faces.append(np.stack([t0, b1, t1], 1))
-    c = n_top + n_ring
-    faces.append(np.stack([np.full(n_ring, c), b1, b0], 1))  # bottom, facing -z
+    faces.append(_bottom_faces(nx, ny, n_top, vertices))
     return trimesh.Trimesh(vertices=vertices, faces=np.concatenate(faces), process=False)
+
+
+def _bottom_faces(nx: int, ny: int, n_top: int, vertices: np.ndarray) -> np.ndarray:
+    """Triangles of the slab's flat bottom (facing -z) on its ring vertices (``n_top`` on).
+
+    Strips one cell wide across the shorter side: ``b[i]`` / ``t[i]`` are the vertices of the
+    two long edges at column i, ``lo`` / ``hi`` those of the two short edges; the strips join
+    ``b[i], b[i+1], t[i+1], t[i]`` for the inner columns and each short edge is closed by a fan
+    from the neighbouring column's ``b`` vertex. A grid under 4 columns gets one fan.
+    """
+    n_ring = 2 * (nx - 1) + 2 * (ny - 1)
+    ring = n_top + np.arange(n_ring)
+    # the ring runs y = min (x up), x = max (y up), y = max (x down), x = min (y down)
+    edges = (ring[:nx],  # y = min, x up
+             ring[nx - 1:nx + ny - 1],  # x = max, y up
+             ring[nx + ny - 2:2 * nx + ny - 2][::-1],  # y = max, x up
+             np.r_[ring[2 * nx + ny - 3:], ring[:1]][::-1])  # x = min, y up
+    b, hi, t, lo = edges if nx >= ny else (edges[3], edges[2], edges[1], edges[0])
+    n = len(b)
+    if n < 4:
+        tris = np.stack([np.full(n_ring - 2, ring[0]), ring[1:-1], ring[2:]], 1)
+    else:
+        tris = [(b[1], lo[j], lo[j + 1]) for j in range(len(lo) - 1)] + [(b[1], t[0], t[1])]
+        for i in range(1, n - 2):
+            tris += [(b[i], b[i + 1], t[i + 1]), (b[i], t[i + 1], t[i])]
+        tris += [(b[n - 2], hi[j], hi[j + 1]) for j in range(len(hi) - 1)]
+        tris = np.array(tris + [(b[n - 2], t[n - 1], t[n - 2])])
+    p = vertices[tris]
+    flip = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] > 0  # face -z
+    tris[flip] = tris[flip][:, ::-1]
+    return tris
 
 
 def _top_grid(spec: SurfaceSpec, size, resolution: float, max_triangles: int):

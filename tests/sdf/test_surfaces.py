@@ -14,6 +14,7 @@ from sdf.surfaces import (
     SurfaceSpec,
     height_field,
     make_surface_mesh,
+    slab_mesh,
     surface_grid,
     write_surface_sdf,
 )
@@ -103,6 +104,24 @@ def test_material_meshes_are_closed_slabs(name):
     h = height_field(MATERIALS[name], x, y)
     assert_allclose(mesh.volume, size[0] * size[1] * (thickness + h.mean()), rtol=0.01)
     assert mesh.volume > 0  # outward normals
+
+
+@pytest.mark.parametrize("size", [(0.12, 0.025), (0.025, 0.12), (0.045, 0.04), (0.001, 0.003)])
+def test_slab_bottom_is_strips_one_cell_wide(size):
+    """The bottom's triangles stay one grid cell wide across the shorter side (no fan to the
+    centre, whose long triangles slow a contact query near the plate's centre), facing -z, and
+    the slab stays closed with the volume of its footprint."""
+    thickness, dx = 5e-3, 2.5e-4
+    x, y = surface_grid(size, dx)
+    h = -1e-4 * (1 + np.sin(3000 * x) * np.cos(2000 * y))
+    mesh = slab_mesh(x, y, h, thickness)
+    assert mesh.is_watertight and mesh.is_winding_consistent
+    assert_allclose(mesh.volume, size[0] * size[1] * (thickness + h.mean()), rtol=1e-9)
+    bottom = np.all(np.isclose(mesh.triangles[:, :, 2], -thickness), axis=1)
+    assert bottom.sum() == 2 * (x.shape[0] + x.shape[1]) - 6
+    extent = np.ptp(mesh.triangles[bottom][:, :, :2], axis=1)  # (n, 2): x and y widths
+    assert_allclose(extent.min(axis=1), dx, rtol=1e-6)
+    assert np.all(mesh.face_normals[bottom][:, 2] < -0.999)
 
 
 def test_write_surface_sdf_parses_as_rigid_hydroelastic(tmp_path):
