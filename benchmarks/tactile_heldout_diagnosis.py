@@ -59,7 +59,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 PIN_RADIUS = 2.5e-3  # the tip sphere of hand_sprung_pin.sdf
 RATE = 5000.0
 #: the in-diagram test's classifier (its CLASSIFIER)
-MODEL = {"method": "wmca", "n_components": 4, "n_words": 48, "overlap": 0.045}
+MODEL = {"method": "wmca", "n_components": 4, "n_words": 24, "overlap": 0.045}
 VARIANTS = ("no robot vibration", "motion-tied (in-loop MotionVibration's model)",
             "earlier approximation (one hum line + white noise)")
 

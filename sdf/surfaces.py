@@ -34,6 +34,7 @@ from models.validation import check_array, check_positive
 from sdf import cache_dir, heightfields
 
 __all__ = [
+    "FORMAT_VERSION",
     "MATERIALS",
     "SurfaceSpec",
     "height_field",
@@ -54,7 +55,10 @@ _KINDS = {
     "layered": (heightfields.layered, True),
 }
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
-_FORMAT_VERSION = 2  # bump when the generated files change for the same arguments
+#: Version of the generated files (bump when they change for the same arguments). 2: the slab's
+#: bottom as strips (:func:`slab_mesh`) instead of a fan; simulations on it differ in rounding,
+#: which contact can amplify, so data simulated on plates key on it (``diagrams.tactile``).
+FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -395,7 +399,7 @@ def write_surface_sdf(
         raise ValueError(f"color must be RGB in [0, 1], got {color.tolist()}")
     visual_max_triangles = int(check_positive(visual_max_triangles, "visual_max_triangles"))
     config = {
-        "version": _FORMAT_VERSION,
+        "version": FORMAT_VERSION,
         "spec": spec.key(),
         "size": size.tolist(),
         "resolution": float(resolution),

@@ -254,11 +254,20 @@ _TOP_LEVEL_PLANT_FIELDS = (
 
 
 def _bench_key(scenario) -> str:
-    """An 8-hex-digit hash of everything in ``scenario`` that changes the simulated data."""
+    """An 8-hex-digit hash of everything in ``scenario`` that changes the simulated data.
+
+    With it the plates' mesh format (``sdf.surfaces.FORMAT_VERSION``) from format 2 on: the
+    same plate on another mesh simulates the same contact up to rounding, which contact with
+    studs or ridges can amplify into different samples after a while.
+    """
     from pydrake.multibody.plant import MultibodyPlantConfig
     from pydrake.systems.analysis import SimulatorConfig
 
+    from sdf.surfaces import FORMAT_VERSION
+
     bench = scenario.to_dict()
+    if FORMAT_VERSION != 1:
+        bench["plate_mesh_format"] = FORMAT_VERSION
     plant, simulator = bench.pop("plant_config"), bench.pop("simulator_config")
     bench.update({k: plant.pop(k) for k in _TOP_LEVEL_PLANT_FIELDS})
     for key, fields, default in (("plant_config", plant, MultibodyPlantConfig()),

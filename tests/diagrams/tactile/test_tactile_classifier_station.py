@@ -4,7 +4,7 @@ and the ``TactileClassifier`` (fed by the station's ``vibration.window``) names 
 A small simulated data set (``DATASET``, :func:`diagrams.tactile.heldout_stroke_dataset`: the
 small preset's 4 materials and 6 surfaces, 3 regions per surface, each of ``n_passes`` = 3
 parallel passes, strokes of ``STROKE_LENGTH`` = 11.2 cm at the protocol's 0.24 m/s) is built once
-and cached (``sdf.cache_dir()``, keyed by its config and the bench), a uMCA ``MaterialClassifier``
+and cached (``sdf.cache_dir()``, keyed by its config and the bench), a ``MaterialClassifier``
 is learned from all its passes (one learning stroke each) and images and saved; then each surface
 is stroked in a new station diagram on the 2 lines halfway between the learned ones, with the
 robot's own vibration in the loop: the learned data set's motion-tied model
@@ -15,9 +15,11 @@ right for at least 90% of those strokes.
 The classifier's hyper-parameters (``CLASSIFIER``) were chosen on this data set by
 leave-one-region-out (3-fold) cross-validation over the learned regions only (``fold_accuracy``,
 regions as folds so the passes of a region stay together, 4 codebook seeds), never on the
-held-out strokes (best mean 86.1 %, WMCA, 48 words, 4 components): the grid
-``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4 components), rule: best mean, ties to
-fewer words then fewer components. The slow test below re-runs the selection.
+held-out strokes (best mean 86.6 %, WMCA, 24 words, 4 components; next WMCA 32 words 86.1 %,
+uMCA 24 words 85.6 %): the grid ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4
+components), rule: best mean, ties to fewer words then fewer components. The slow test below
+re-runs the selection. The acceptance target is the in-diagram one (>= 90 % of the held-out
+strokes); the cross-validation mean is asserted only as a regression guard of its measured value.
 
 ``benchmarks/tactile_heldout_diagnosis.py`` studies these strokes offline (relief under the pin,
 the cross-validation, and the held-out strokes without robot vibration, with the motion-tied
@@ -45,7 +47,7 @@ DATASET = heldout_stroke_dataset(n_passes=3)
 STROKE_LENGTH = DATASET.stroke_length
 LINES = held_out_starts(DATASET)  # the 2 lines halfway between the 3 learned ones
 # chosen by cross-validation over the learned regions (module docstring; slow test below)
-CLASSIFIER = {"method": "wmca", "n_components": 4, "n_words": 48, "overlap": 0.045}
+CLASSIFIER = {"method": "wmca", "n_components": 4, "n_words": 24, "overlap": 0.045}
 # the selection's grid and rule: best mean accuracy, ties to fewer words, then fewer components
 SELECTION_GRID = [{"method": m, "n_components": q, "n_words": w, "overlap": 0.045}
                   for m in ("umca", "wmca") for w in (16, 24, 32, 48) for q in (2, 4)]
@@ -143,7 +145,9 @@ def test_decisions_are_taken_on_stroke_windows_only(learned, held_out_strokes):
 def test_classifier_is_the_cross_validation_choice(learned):
     """Re-runs the selection of ``CLASSIFIER``: leave-one-region-out cross-validation over the
     learned regions (the 3 passes of a region stay in one fold), 4 codebook seeds, on the learned
-    data only."""
+    data only. The mean's bound is a regression guard just below its measured value (86.6 %;
+    each fold learns from 2 of the 3 regions of a surface), not the acceptance target, which is
+    the in-diagram test's 90 % of held-out strokes."""
     arrays, _, _, _ = learned
     X, materials, regions = _passes(arrays)
     means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, materials, regions,
@@ -154,5 +158,4 @@ def test_classifier_is_the_cross_validation_choice(learned):
                                                  -SELECTION_GRID[i]["n_words"],
                                                  -SELECTION_GRID[i]["n_components"]))
     assert SELECTION_GRID[best] == CLASSIFIER
-    # measured 0.861: each of the 3 folds learns from 2 of the 3 regions of a surface
-    assert means[best] >= 0.85
+    assert means[best] >= 0.85  # regression guard: measured 0.866
