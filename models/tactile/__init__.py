@@ -1,10 +1,15 @@
 """Material recognition: tactile and visual features, the classifier, materials."""
 
+from models.tactile._bag_of_features import (
+    TactileBagOfFeatures,
+)
 from models.tactile._classifier import (
     METHODS,
     MaterialClassifier,
-    conditional_entropy,
     fold_accuracy,
+)
+from models.tactile._embedding_metrics import (
+    conditional_entropy,
     kmeans_labels,
     loo_nn_accuracy,
     pairwise_sq_dists,
@@ -28,7 +33,6 @@ from models.tactile._synthetic_materials import (
     make_materials_dataset,
 )
 from models.tactile._touch_features import (
-    TactileBagOfFeatures,
     fit_codebook,
     power_cepstrum,
     segment_signal,

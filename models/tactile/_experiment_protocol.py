@@ -39,8 +39,9 @@ import numpy as np
 
 from models.mca import MeanMCA, WeaklyPairedMCA
 from models.persistence import UNREADABLE_FILE_ERRORS
-from models.tactile._classifier import (
-    METHODS,
+from models.tactile._bag_of_features import TactileBagOfFeatures
+from models.tactile._classifier import METHODS
+from models.tactile._embedding_metrics import (
     conditional_entropy,
     kmeans_labels,
     loo_nn_accuracy,
@@ -48,7 +49,6 @@ from models.tactile._classifier import (
 )
 from models.tactile._standardizer import FeatureStandardizer
 from models.tactile._synthetic_materials import make_materials_dataset
-from models.tactile._touch_features import TactileBagOfFeatures
 from models.tactile._visual_features import StripLBPFeatures
 from models.validation import check_scalar
 
