@@ -1,6 +1,6 @@
 """Real-time factor of the station scenarios (simulated seconds per wall second, one process).
 
-- ``bimanual_box`` at its default 1 ms step (SAP, hydroelastic_with_fallback, polygon surfaces):
+- ``bimanual_box`` at its scenario's plant step (SAP, hydroelastic_with_fallback, polygon surfaces):
   holding posture with the box resting on the table, and full scripted grasp-and-lift
   demonstrations (contacts made, squeezing, lifting); median of 5 runs each.
 - Side by side in the same run, the station as it was before the speed work (``before``):
@@ -230,6 +230,7 @@ def main() -> None:
         "bare_plant_hold_us_per_step": bare,
         "load_average": os.getloadavg()[0],
         "cpu_count": os.cpu_count(),
+        "time_step_s": float(load_scenario("bimanual_box").plant_config.time_step),
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "station_speed.json").write_text(json.dumps(result, indent=2))
@@ -242,7 +243,8 @@ def main() -> None:
     lines = [
         "# Station speed\n",
         f"Command: `{result['command']}`.\n",
-        "Real-time factor = simulated s / wall s, one process, dt = 1 ms, SAP, "
+        "Real-time factor = simulated s / wall s, one process, plant step "
+        f"{1e3 * result['time_step_s']:g} ms, SAP, "
         "hydroelastic_with_fallback, polygon surfaces. Target: bimanual_box >= 1.3x. "
         "CPU RTF = simulated s / process CPU s (robust to other processes on the machine; "
         f"1-minute load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs). "
