@@ -79,10 +79,13 @@ def policy_comparison(bundle: TaskBundle, demos: Path, executor=None) -> dict:
     sequences from the start states under each, and the cost of either sampler.
     """
     from diagrams.bimanual import Demonstration, compare_with_simulation
-    from models.phase import demonstration_sequence
+    from models.sequencing import training_sequences
 
     loaded = [Demonstration.load(f) for f in sorted(Path(demos).glob("*.npz"))]
-    first = np.array([demonstration_sequence(d.arrays)[0][0] for d in loaded])
+    # the bundle's own first states: its state, with its training sensor noise
+    sequences = training_sequences([d.arrays for d in loaded], bundle.state, bundle.noise_scale,
+                                   int(bundle.settings["random_state"]))
+    first = np.array([states[0] for states, _ in sequences])
     res = compare_with_simulation(bundle, [d.meta for d in loaded], first, executor=executor)
     out = {"prototypes": res["prototypes"], "simulated (prototype, primitive) pairs":
            res["pairs"], "simulation sampler": f"{res['simulated_s']:.0f} s simulated in "

@@ -1,7 +1,12 @@
 """Sequencing motor primitives: a library cut from demonstrations, planned on the phase model."""
 
 from models.sequencing._bundle import BUNDLE_SCHEMA, TaskBundle
-from models.sequencing._learning import DEFAULT_BANDWIDTH, learn_task_bundle, spread_start_states
+from models.sequencing._learning import (
+    DEFAULT_BANDWIDTH,
+    learn_task_bundle,
+    spread_start_states,
+    training_sequences,
+)
 from models.sequencing._library_learning import (
     TASK_PRIMITIVES,
     TRANSITION_DMP_OPTIONS,
@@ -60,5 +65,6 @@ __all__ = [
     "spread_start_states",
     "state_space",
     "task_primitive",
+    "training_sequences",
     "transition_segments",
 ]

@@ -30,7 +30,7 @@ from models.sequencing._state_spaces import state_space
 from models.sequencing._tasks import make_task
 from models.validation import check_rng
 
-__all__ = ["DEFAULT_BANDWIDTH", "learn_task_bundle", "spread_start_states"]
+__all__ = ["DEFAULT_BANDWIDTH", "learn_task_bundle", "spread_start_states", "training_sequences"]
 
 #: kernel standard deviations of the planning features (m): box position, hands relative to it
 DEFAULT_BANDWIDTH = (0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02, 0.02)
@@ -45,6 +45,36 @@ def spread_start_states(first_states: np.ndarray, n: int,
     order = np.argsort(S[:, int(box_y_column)], kind="stable")
     pick = np.unique(np.round(np.linspace(0, len(S) - 1, min(int(n), len(S)))).astype(int))
     return order[pick]
+
+
+def training_sequences(demonstrations: Sequence[Mapping[str, np.ndarray]], state: str = "phase",
+                       noise_scale: float = 1.0, random_state: int | np.random.Generator = 0
+                       ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The (states, action features) sequences :func:`learn_task_bundle` learns from.
+
+    Parameters
+    ----------
+    demonstrations : sequence of mapping
+        As :func:`learn_task_bundle`.
+    state, noise_scale, random_state
+        As :func:`learn_task_bundle`: the sensed state's noise is drawn from
+        ``numpy.random.default_rng([random_state, 4099])`` (an int), demonstration after
+        demonstration, so the same arguments give the bundle's own training states (e.g. its
+        start states, for planning again on other transitions).
+
+    Returns
+    -------
+    list of tuple
+        ``(states (T_i - FIRST_SAMPLE, ds), actions (T_i - FIRST_SAMPLE, 12))`` per
+        demonstration.
+    """
+    space = state_space(state)
+    if space.name == "phase":
+        return space.sequences(demonstrations)
+    rng = (np.random.default_rng([int(random_state), _SENSOR_STREAM])
+           if isinstance(random_state, (int, np.integer))
+           else np.random.default_rng(check_rng(random_state).integers(2**63)))
+    return space.sequences(demonstrations, noise_scale, rng)
 
 
 def learn_task_bundle(
@@ -136,12 +166,9 @@ def learn_task_bundle(
     space = state_space(state)
     rng = check_rng(random_state)
     steps = tqdm(total=3 + len(tasks), desc="learning", disable=not progress)
-    sensor_rng = None  # the phase state has no sensor noise
-    if space.name != "phase":
-        sensor_rng = (np.random.default_rng([int(random_state), _SENSOR_STREAM])
-                      if isinstance(random_state, (int, np.integer))
-                      else np.random.default_rng(rng.integers(2**63)))
-    sequences = space.sequences(demonstrations, noise_scale, sensor_rng)
+    sequences = training_sequences(demonstrations, space.name, noise_scale,
+                                   random_state if isinstance(random_state, (int, np.integer))
+                                   else rng)
     params = {**space.model_params(), "min_transition_count": min_transition_count,
               "min_phase_length": min_phase_length, "dynamics_reg": dynamics_reg}
     model = STARHMM(n_phases, **params, n_restarts=n_restarts,

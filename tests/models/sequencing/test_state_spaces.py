@@ -32,6 +32,7 @@ from models.sequencing import (
     phase_contact_patterns,
     phase_names,
     state_space,
+    training_sequences,
 )
 from models.sequencing._learning import spread_start_states
 
@@ -147,6 +148,26 @@ def test_phase_sequences_are_the_demonstration_sequences(demos):
         s0, a0 = demonstration_sequence(d)
         assert_array_equal(s, s0)
         assert_array_equal(a, a0)
+
+
+def test_training_sequences_are_the_bundles_own(demos):
+    """What learn_task_bundle learns from: the sensed state's noise from default_rng([seed,
+    4099]) for an int seed, one draw of a Generator otherwise; the phase state has none."""
+    space = state_space("sensed")
+    mine = training_sequences(demos, "sensed", 2.0, 5)
+    ref = space.sequences(demos, 2.0, np.random.default_rng([5, 4099]))
+    for (sa, aa), (sb, ab) in zip(mine, ref, strict=True):
+        assert_array_equal(sa, sb)
+        assert_array_equal(aa, ab)
+    gen = np.random.default_rng(8)
+    from_gen = training_sequences(demos, "sensed", 1.0, gen)
+    expected = space.sequences(demos, 1.0,
+                               np.random.default_rng(np.random.default_rng(8).integers(2**63)))
+    assert_array_equal(from_gen[0][0], expected[0][0])
+    phase = training_sequences(demos, "phase", 3.0, 5)
+    assert_array_equal(phase[1][0], demonstration_sequence(dict(demos[1]))[0])
+    with pytest.raises(ValueError, match="state must be one of"):
+        training_sequences(demos, "joints")
 
 
 def test_sensed_sequences_bad_input(demos):
