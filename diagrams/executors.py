@@ -31,9 +31,9 @@ import argparse
 import concurrent.futures as cf
 import contextlib
 import os
-import pickle
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from multiprocessing.reduction import ForkingPickler
 from typing import Any
 
 __all__ = [
@@ -218,9 +218,10 @@ def _worker_name() -> str:
 
 
 def _portable(exc: BaseException) -> BaseException:
-    """``exc`` if it survives pickling (to travel back from a worker), else a RuntimeError."""
+    """``exc`` if it survives the round trip that carries results back from a worker process
+    (multiprocessing's own serialiser), else a RuntimeError with its type and message."""
     try:
-        pickle.loads(pickle.dumps(exc))
+        ForkingPickler.loads(ForkingPickler.dumps(exc))
         return exc
     except Exception:
         return RuntimeError(f"{type(exc).__name__}: {exc}")
