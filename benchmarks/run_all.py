@@ -70,7 +70,8 @@ BENCHMARKS = [
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
     # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
     ("task_sequencing.py", ["--compare-simulation"]),  # the simulation sampler: ~15 min more
-    ("task_sequencing.py", ["--state", "sensed"]),  # the same system on the sensed state
+    # the same system on the sensed state, with its simulation-sampler comparison (~6 min more)
+    ("task_sequencing.py", ["--state", "sensed", "--compare-simulation"]),
     ("scale_out.py", []),  # every job serially, on 1 and on 2 Dask workers
 ]
 #: scripts whose work units take the executor options (diagrams.executors)
@@ -213,7 +214,7 @@ SECTIONS = [
             "thesis: lift 20/20, first hand on the box's side 10/10 + 9/10; push-left 20/20; "
             "learning <= 60 CPU s (30 demonstrations); >= 1.2x real time", _sequencing),
     Section("Bimanual task sequencing on the sensed state", "task_sequencing_sensed",
-            "python benchmarks/task_sequencing.py --state sensed",
+            "python benchmarks/task_sequencing.py --state sensed --compare-simulation",
             "as above, with no ground-truth-derived column in the state", _sequencing),
     Section("Station speed", "station_speed", "python benchmarks/station_speed.py",
             "bimanual_box >= 1.3x real time", _station),

@@ -406,7 +406,8 @@ def main() -> int:
     n_demos = args.demonstrations if args.demonstrations is not None else (
         16 if args.quick else 30)
     command = "python benchmarks/task_sequencing.py" + (" --quick" if args.quick else "") + (
-        f" --state {args.state}" if args.state != "phase" else "")
+        f" --state {args.state}" if args.state != "phase" else "") + (
+        " --compare-simulation" if args.compare_simulation else "")
     for flag, value, default in (("--trials", args.trials, None), ("--seed", args.seed, 0),
                                  ("--demonstrations", args.demonstrations, None)):
         if value is not None and value != default:
