@@ -24,7 +24,13 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from models.validation import check_array, check_positive
-from systems.tactile._vibration_sensor import SensorParameters, discrete_sensor_matrix
+from systems.tactile._vibration_sensor import (
+    SensorParameters,
+    discrete_sensor_matrix,
+    push_window_sample,
+    sensor_step,
+    unrolled_window,
+)
 
 __all__ = ["MotionVibration"]
 
@@ -146,25 +152,16 @@ class MotionVibration(LeafSystem):
         hum = sum(a * float(fade @ np.sin((k + 1) * phi + self._psi[k]))
                   for k, a in enumerate(self._a))
         u = self._hum * hum + self._noise * float(speed.sum()) * self._white[count]
-        xu = np.empty(self._nx + 1)
-        xu[: self._nx] = s[self._i_x: self._i_x + self._nx]
-        xu[self._nx] = u
-        out = self._M @ xu
-        y = out[self._nx]
         new[: self._J] = phi
-        new[self._i_x: self._i_x + self._nx] = out[: self._nx]
-        idx = int(s[self._i_idx])
-        new[self._i_buf + idx] = y
-        new[self._i_idx] = (idx + 1) % self._window
-        new[self._i_count] = count + 1
-        new[self._i_y] = y
+        new[self._i_x: self._i_x + self._nx], y = sensor_step(
+            self._M, s[self._i_x: self._i_x + self._nx], u)
+        push_window_sample(new, y, self._i_buf, self._i_idx, self._i_count, self._i_y,
+                           self._window)
         discrete_state.set_value(self._state, new)
 
     def _calc_signal(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._state).GetAtIndex(self._i_y))
 
     def _calc_window(self, context: Context, output: BasicVector) -> None:
-        s = context.get_discrete_state(self._state).get_value()
-        buf = s[self._i_buf: self._i_buf + self._window]
-        idx = int(s[self._i_idx])
-        output.SetFromVector(np.concatenate([buf[idx:], buf[:idx]]))
+        output.SetFromVector(unrolled_window(context.get_discrete_state(self._state).get_value(),
+                                             self._i_buf, self._i_idx, self._window))

@@ -259,6 +259,36 @@ def _noise_tables(noise: RobotNoise | None, params: SensorParameters) -> np.ndar
     return table
 
 
+def sensor_step(M: np.ndarray, x: np.ndarray, u: float) -> tuple[np.ndarray, float]:
+    """One sample of the discrete sensor: ``[x'; y] = M [x; u]``.
+
+    Returns the next filter state (nx,) and the output before any white noise."""
+    xu = np.empty(len(x) + 1)
+    xu[:-1] = x
+    xu[-1] = u
+    out = M @ xu
+    return out[:-1], float(out[-1])
+
+
+def push_window_sample(new: np.ndarray, y: float, i_buf: int, i_idx: int, i_count: int,
+                       i_y: int, window: int) -> None:
+    """Write sample ``y`` into a discrete state's ring buffer (``window`` samples from
+    ``i_buf``, write index at ``i_idx``), advance the sample count (``i_count``) and keep the
+    latest sample (``i_y``), in place."""
+    idx = int(new[i_idx])
+    new[i_buf + idx] = y
+    new[i_idx] = (idx + 1) % window
+    new[i_count] += 1
+    new[i_y] = y
+
+
+def unrolled_window(s: np.ndarray, i_buf: int, i_idx: int, window: int) -> np.ndarray:
+    """The ring buffer of :func:`push_window_sample` oldest sample first, shape (window,)."""
+    buf = s[i_buf: i_buf + window]
+    idx = int(s[i_idx])
+    return np.concatenate([buf[idx:], buf[:idx]])
+
+
 def simulate_sensor(
     force: object,
     period: float,
@@ -446,24 +476,15 @@ class VibrationSensor(LeafSystem):
         if self._noise is not None:
             t = count * self._period
             u += float(self._tables[0, j]) + sum(a * math.sin(w * t + ph) for w, ph, a in self._hum)
-        xu = np.empty(self._nx + 1)
-        xu[: self._nx] = s[: self._nx]
-        xu[self._nx] = u
-        out = self._M @ xu
-        y = out[self._nx] + (self._tables[1, j] if self._has_white else 0.0)
-        new[: self._nx] = out[: self._nx]
-        idx = int(s[self._i_idx])
-        new[self._i_buf + idx] = y
-        new[self._i_idx] = (idx + 1) % self._window
-        new[self._i_count] = count + 1
-        new[self._i_y] = y
+        new[: self._nx], y = sensor_step(self._M, s[: self._nx], u)
+        y += self._tables[1, j] if self._has_white else 0.0
+        push_window_sample(new, y, self._i_buf, self._i_idx, self._i_count, self._i_y,
+                           self._window)
         discrete_state.set_value(self._state, new)
 
     def _calc_signal(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._state).GetAtIndex(self._i_y))
 
     def _calc_window(self, context: Context, output: BasicVector) -> None:
-        s = context.get_discrete_state(self._state).get_value()
-        buf = s[self._i_buf : self._i_buf + self._window]
-        idx = int(s[self._i_idx])
-        output.SetFromVector(np.concatenate([buf[idx:], buf[:idx]]))
+        output.SetFromVector(unrolled_window(context.get_discrete_state(self._state).get_value(),
+                                             self._i_buf, self._i_idx, self._window))
