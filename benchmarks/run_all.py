@@ -48,7 +48,7 @@ BENCHMARKS = [
     ("tactile_dataset_cost.py", []),
     # synthetic stand-in -> tactile_experiments_synthetic.*
     ("tactile_experiments.py", ["--repetitions", "100"]),
-    # simulated materials (built on first use, ~43 min on 2 workers): the thesis' features at
+    # simulated materials (built on first use, ~16 min on 2 workers): the thesis' features at
     # robot level 1x, 0.3x and 3x of the level rule, the earlier settings (100 words, 45 ms
     # overlap) as second rows, and level 0 as a diagnostic -> tactile_experiments*.*
     *[("tactile_experiments.py",
@@ -68,6 +68,8 @@ BENCHMARKS = [
       "tactile_experiments_earlier_robot0.3", "tactile_experiments_earlier_robot3",
       "tactile_experiments_robot0"]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
+    # the in-diagram classifier on all 17 materials (data set built on first use, ~7 min)
+    ("tactile_in_loop.py", []),
     # 30 cached demonstrations (simulated on first use), learning, 20 + 20 closed-loop trials
     ("task_sequencing.py", ["--compare-simulation"]),  # the simulation sampler: ~15 min more
     # the same system on the sensed state, with its simulation-sampler comparison (~6 min more)
@@ -193,6 +195,20 @@ def _tactile(r: dict) -> str:
             f"{acc['pca']:.1f} / naive {acc['naive']:.1f} %; WMCA fit {wmca:.0f} ms")
 
 
+def _in_loop(r: dict) -> str:
+    acc = r["accuracy"]
+    ours = acc["in-diagram MaterialClassifier"]
+    base = max(v for k, v in acc.items() if k != "in-diagram MaterialClassifier")
+    sel = r["selection"]
+    b = sel["best"]
+    met = "met" if r["target_met"] else "not met"
+    return (f"{100 * ours:.1f} % of {r['n_held_out']} held-out strokes of {len(r['materials'])} "
+            f"materials named right in the diagram (target {met}); best rms + centroid baseline "
+            f"{100 * base:.1f} %; cross-validation "
+            f"{100 * sel['best_cv_mean_accuracy']:.1f} % ({b['method']}, {b['n_words']} words, "
+            f"{b['n_components']} components)")
+
+
 # --------------------------------------------------------------------------- the document
 @dataclass
 class Section:
@@ -263,6 +279,9 @@ SECTIONS = [
                 ("tactile_heldout_diagnosis", "why the in-diagram classifier's held-out strokes "
                                               "score as they do"),
             ]),
+    Section("Tactile classification in the diagram, all 17 materials", "tactile_in_loop",
+            "python benchmarks/tactile_in_loop.py",
+            ">= 90 % of held-out strokes over all 17 materials", _in_loop),
 ]
 
 INTRO = """# Benchmarks
@@ -368,7 +387,8 @@ def main() -> int:
         return 0
     failures = []
     demos = ROOT / ".cache" / "demos"
-    if len(list(demos.glob("*.npz"))) < 40 and not args.quick:
+    wants_demos = not args.only or "phase_estimation" in args.only
+    if wants_demos and len(list(demos.glob("*.npz"))) < 40 and not args.quick:
         # the station demonstrations the phase benchmark reads (~20 min on 2 workers)
         subprocess.call([sys.executable, "-m", "diagrams.cli", "demonstrations", str(demos),
                          "-n", "40", "--seed", "1000", *where], cwd=ROOT)

@@ -1,4 +1,4 @@
-"""The tactile bench: strokes, the material data set, camera, classification."""
+"""The tactile bench: strokes, the material data set, camera, classification and its selection."""
 
 from diagrams.tactile._classification import (
     ClassifiedStroke,
@@ -34,6 +34,10 @@ from diagrams.tactile._dataset_plan import (
     region_starts,
     surface_relief,
 )
+from diagrams.tactile._selection import (
+    CLASSIFIER_SELECTION_GRID,
+    select_classifier,
+)
 from diagrams.tactile._stroke import (
     StrokeConfig,
     StrokeResult,
@@ -50,6 +54,7 @@ from diagrams.tactile._surface_camera import (
 )
 
 __all__ = [
+    "CLASSIFIER_SELECTION_GRID",
     "CameraConfig",
     "ClassifiedStroke",
     "DATASET_KIND",
@@ -81,6 +86,7 @@ __all__ = [
     "robot_vibration",
     "run_classified_stroke",
     "run_stroke",
+    "select_classifier",
     "simulate_surface",
     "stroke_poses",
     "stroke_scenario",

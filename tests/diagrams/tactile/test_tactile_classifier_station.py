@@ -16,10 +16,12 @@ The classifier's hyper-parameters (``CLASSIFIER``) were chosen on this data set 
 leave-one-region-out (3-fold) cross-validation over the learned regions only (``fold_accuracy``,
 regions as folds so the passes of a region stay together, 4 codebook seeds), never on the
 held-out strokes (best mean 86.6 %, WMCA, 24 words, 4 components; next WMCA 32 words 86.1 %,
-uMCA 24 words 85.6 %): the grid ``SELECTION_GRID`` (uMCA/WMCA x 16/24/32/48 words x 2/4
-components), rule: best mean, ties to fewer words then fewer components. The slow test below
-re-runs the selection. The acceptance target is the in-diagram one (>= 90 % of the held-out
-strokes); the cross-validation mean is asserted only as a regression guard of its measured value.
+uMCA 24 words 85.6 %): the grid ``SELECTION_GRID`` (``diagrams.tactile.
+CLASSIFIER_SELECTION_GRID``: uMCA/WMCA x 16/24/32/48 words x 2/4 components), rule
+(``diagrams.tactile.select_classifier``): best mean, ties to fewer words then fewer components.
+The slow test below re-runs the selection. The acceptance target is the in-diagram one (>= 90 %
+of the held-out strokes); the cross-validation mean is asserted only as a regression guard of its
+measured value.
 
 ``benchmarks/tactile_heldout_diagnosis.py`` studies these strokes offline (relief under the pin,
 the cross-validation, and the held-out strokes without robot vibration, with the motion-tied
@@ -31,6 +33,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from diagrams.tactile import (
+    CLASSIFIER_SELECTION_GRID,
     build_dataset,
     dataset_stroke,
     held_out_starts,
@@ -38,19 +41,20 @@ from diagrams.tactile import (
     load_tactile_dataset,
     motion_vibration,
     run_classified_stroke,
+    select_classifier,
     stroke_signal,
     surface_plate,
 )
-from models.tactile import MaterialClassifier, fold_accuracy
+from models.tactile import MaterialClassifier
 
 DATASET = heldout_stroke_dataset(n_passes=3)
 STROKE_LENGTH = DATASET.stroke_length
 LINES = held_out_starts(DATASET)  # the 2 lines halfway between the 3 learned ones
 # chosen by cross-validation over the learned regions (module docstring; slow test below)
 CLASSIFIER = {"method": "wmca", "n_components": 4, "n_words": 24, "overlap": 0.045}
-# the selection's grid and rule: best mean accuracy, ties to fewer words, then fewer components
-SELECTION_GRID = [{"method": m, "n_components": q, "n_words": w, "overlap": 0.045}
-                  for m in ("umca", "wmca") for w in (16, 24, 32, 48) for q in (2, 4)]
+# the selection's grid (CLASSIFIER_SELECTION_GRID) and rule (select_classifier): best mean
+# accuracy, ties to fewer words, then fewer components
+SELECTION_GRID = CLASSIFIER_SELECTION_GRID
 
 
 def _passes(arrays):
@@ -150,12 +154,10 @@ def test_classifier_is_the_cross_validation_choice(learned):
     the in-diagram test's 90 % of held-out strokes."""
     arrays, _, _, _ = learned
     X, materials, regions = _passes(arrays)
-    means = [fold_accuracy(float(arrays["tactile_fs"]), params, X, materials, regions,
-                           arrays["images"], arrays["image_material"],
-                           seeds=range(4)).mean() for params in SELECTION_GRID]
+    best, means = select_classifier(float(arrays["tactile_fs"]), X, materials, regions,
+                                    arrays["images"], arrays["image_material"],
+                                    grid=SELECTION_GRID, seeds=range(4), progress=False)
     print("\n".join(f"{m:.4f} {p}" for m, p in zip(means, SELECTION_GRID, strict=True)))
-    best = max(range(len(means)), key=lambda i: (round(means[i], 6),
-                                                 -SELECTION_GRID[i]["n_words"],
-                                                 -SELECTION_GRID[i]["n_components"]))
-    assert SELECTION_GRID[best] == CLASSIFIER
-    assert means[best] >= 0.85  # regression guard: measured 0.866
+    assert means.shape == (len(SELECTION_GRID),)
+    assert best == CLASSIFIER
+    assert means[SELECTION_GRID.index(best)] >= 0.85  # regression guard: measured 0.866
