@@ -17,8 +17,6 @@ from diagrams.tactile._dataset import (
     default_path,
     load_tactile_dataset,
     plot_dataset,
-    robot_scales,
-    robot_vibration,
     simulate_surface,
 )
 from diagrams.tactile._dataset_plan import (
@@ -34,6 +32,7 @@ from diagrams.tactile._dataset_plan import (
     region_starts,
     surface_relief,
 )
+from diagrams.tactile._robot_vibration import robot_scales, robot_vibration
 from diagrams.tactile._selection import (
     CLASSIFIER_SELECTION_GRID,
     select_classifier,

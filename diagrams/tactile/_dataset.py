@@ -65,6 +65,7 @@ from diagrams.tactile._dataset_plan import (
     pass_starts,
     plan_surfaces,
 )
+from diagrams.tactile._robot_vibration import robot_scales, robot_vibration
 from models.persistence import load_model, save_model
 
 __all__ = [
@@ -72,68 +73,11 @@ __all__ = [
     "default_path",
     "load_tactile_dataset",
     "plot_dataset",
-    "robot_vibration",
     "simulate_surface",
 ]
 
 
 # --------------------------------------------------------------------------- one surface
-def robot_vibration(config: DatasetConfig, t_joint: np.ndarray, qdot: np.ndarray, n: int,
-                    period: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, dict]:
-    """The robot's own vibration of one pass, from its joint velocities (unit levels).
-
-    Per joint ``j`` a torque-ripple hum at ``f_j(t) = hum_hz_per_rad_s * |qdot_j(t)|`` (phase
-    integrated along the motion, random start phase) with harmonics of relative amplitudes
-    ``hum_harmonics``, its amplitude fading in with the joint's speed (``min(|qdot_j| / 0.05
-    rad/s, 1)``), the pass's hum level x U(1 -+ ``hum_level_spread``); and joint noise: white
-    noise times the summed joint speed (rad/s), the pass's level x a log-normal factor
-    (``joint_noise_spread``). Both are force-equivalents at the sensor input in arbitrary units:
-    the data set scales them by its level rule (:func:`diagrams.tactile.build_dataset`).
-
-    Parameters
-    ----------
-    config : DatasetConfig
-        The robot model's parameters.
-    t_joint : ndarray, shape (T,)
-        Times of the joint velocities (s).
-    qdot : ndarray, shape (T, n_joints)
-        The arm's joint velocities (rad/s) during the pass, as simulated.
-    n : int
-        Number of sensor samples.
-    period : float
-        Sensor sample period (s).
-    rng : numpy.random.Generator
-        Draws the phases, the pass's levels and the noise.
-
-    Returns
-    -------
-    hum, noise : ndarray, shape (n,)
-        Force-equivalents at the sensor input (arbitrary units).
-    meta : dict
-        ``hum_level``, ``joint_noise_level`` (the pass's factors) and ``hum_hz_mean`` (the mean
-        fundamental of the fastest joint over the pass's constant-speed part is not known here:
-        over all samples with motion).
-    """
-    t = np.arange(n) * period
-    qd = np.column_stack([np.interp(t, t_joint, qdot[:, j]) for j in range(qdot.shape[1])])
-    speed = np.abs(qd)
-    freq = config.hum_hz_per_rad_s * speed  # (n, J)
-    phase = 2 * np.pi * np.cumsum(freq, axis=0) * period + rng.uniform(0, 2 * np.pi, qd.shape[1])
-    fade = np.minimum(speed / 0.05, 1.0)
-    hum = np.zeros(n)
-    for k, a in enumerate(config.hum_harmonics):
-        extra = rng.uniform(0, 2 * np.pi, qd.shape[1])
-        hum += a * (fade * np.sin((k + 1) * phase + extra)).sum(axis=1)
-    hum_level = float(rng.uniform(1 - config.hum_level_spread, 1 + config.hum_level_spread))
-    noise_level = float(np.exp(config.joint_noise_spread * rng.standard_normal()))
-    noise = speed.sum(axis=1) * rng.standard_normal(n)
-    moving = speed.max(axis=1) > 0.05
-    f_top = freq.max(axis=1)
-    meta = {"hum_level": hum_level, "joint_noise_level": noise_level,
-            "hum_hz_mean": float(f_top[moving].mean()) if moving.any() else 0.0}
-    return hum_level * hum, noise_level * noise, meta
-
-
 def simulate_surface(config: DatasetConfig, surface: dict, scenario=None) -> dict:
     """Strokes and images of one planned surface (see :func:`plan_surfaces`).
 
@@ -349,33 +293,6 @@ def build_dataset(
             shutil.copyfile(cached, path)
         return path
     return cached
-
-
-def robot_scales(texture: np.ndarray, hum: np.ndarray, noise: np.ndarray,
-                 hum_power_share: float) -> tuple[float, float, float]:
-    """The level rule: scales of the hum and the joint noise at robot level 1.
-
-    At level 1 the robot vibration's mean power at the sensor output (over all kept samples)
-    equals the squared median over regions of the texture signal's rms; the hum carries
-    ``hum_power_share`` of it, the joint noise the rest.
-
-    Parameters
-    ----------
-    texture, hum, noise : ndarray, shape (n_regions, n_samples)
-        Noise-free sensor signals and the robot's hum and noise through the sensor (unit levels).
-    hum_power_share : float
-        In [0, 1].
-
-    Returns
-    -------
-    hum_scale, noise_scale, texture_rms : float
-    """
-    texture_rms = float(np.median(np.sqrt(np.mean(np.square(texture, dtype=float), axis=1))))
-    p_hum = float(np.mean(np.square(hum, dtype=float)))
-    p_noise = float(np.mean(np.square(noise, dtype=float)))
-    hum_scale = texture_rms * np.sqrt(hum_power_share / p_hum) if p_hum > 0 else 0.0
-    noise_scale = texture_rms * np.sqrt((1 - hum_power_share) / p_noise) if p_noise > 0 else 0.0
-    return float(hum_scale), float(noise_scale), texture_rms
 
 
 def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dict,
