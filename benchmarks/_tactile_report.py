@@ -20,7 +20,7 @@ def _best(entry: dict, key: str, qs: list[int], maximise: bool) -> tuple[float, 
     return float(mean[i]), int(qs[i]), float(sem[i])
 
 
-def _plateau(entry: dict, qs: list[int], points: float = 1.0) -> int:
+def _plateau(entry: dict, points: float = 1.0) -> int:
     """Number of q values whose mean accuracy is within ``points`` % of the best."""
     acc = 100 * np.array(entry["accuracy"]["mean"])
     return int(np.sum(acc >= acc.max() - points))
@@ -70,7 +70,7 @@ def findings(results: dict) -> tuple[list[str], list[str]]:
     ent1 = {m: _best(e, "entropy", qs, False)[0] for m, e in e1.items()}
     acc2 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e2.items()}
     acc3 = {m: _best(e, "accuracy", qs, True)[0] for m, e in e3.items()}
-    plateau = {m: _plateau(e, qs) for m, e in e1.items()}
+    plateau = {m: _plateau(e) for m, e in e1.items()}
     tail = {m: 100 * (acc1[m] - e["accuracy"]["mean"][-1]) for m, e in e1.items()}
     paired = results.get("paired_exp3_minus_exp1", {}).get("wmca")
     paired_txt = (f"; paired over {paired['repetitions']} repetitions: "
@@ -220,7 +220,7 @@ def write_markdown(results: dict, path: Path, command: str) -> None:
         lines.append(
             f"| {m} | {100 * acc:.2f} +- {200 * sa:.2f} (q={qa}) | {'-' if ta is None else ta} | "
             f"{ent:.3f} +- {2 * se:.3f} (q={qe}) | {'-' if te is None else te} | "
-            f"{_plateau(entry, e1['qs'])} | {entry['learning_ms_median']:.1f}"
+            f"{_plateau(entry)} | {entry['learning_ms_median']:.1f}"
             f"{' per q' if m == 'wmca' else ''} | {'-' if tt is None else tt} |")
     lines += ["", "(thesis WMCA accuracy: \"similar\" to uMCA's, no number given.)", "",
               "## Experiments 2 (unseen materials) and 3 (mixed groups)", "",
@@ -294,13 +294,15 @@ def dataset_summary(ds: dict) -> str:
     loss = meta.get("contact_loss", {})
     rule = meta.get("robot_level_rule", {})
     n_keep = int(ds["tactile_pass_samples"]) if "tactile_pass_samples" in ds else 0
+    fs = float(ds["tactile_fs"])
+    from diagrams.tactile._dataset_plan import PIN_STIFFNESS  # the pin's spring, N/m
     return (f"Simulated data set (protocol of diagrams/tactile/_dataset_plan.py): "
             f"{len(meta['material_names'])} materials, {len(meta['surfaces'])} surfaces (each "
             f"its own object) x {c['n_regions']} regions x {c['n_passes']} parallel passes "
             f"{1e3 * c['pass_spacing']:g} mm apart, {100 * c['stroke_length']:g} cm at "
-            f"{100 * c['stroke_speed']:g} cm/s, preload {500 * c['press_depth']:g} N; "
-            f"{n_keep / 5000.0:.3f} s kept per pass, "
-            f"{c['n_passes'] * n_keep / 5000.0:.2f} s per region pooled into one histogram; "
+            f"{100 * c['stroke_speed']:g} cm/s, preload {PIN_STIFFNESS * c['press_depth']:g} N; "
+            f"{n_keep / fs:.3f} s kept per pass, "
+            f"{c['n_passes'] * n_keep / fs:.2f} s per region pooled into one histogram; "
             f"loss of contact {100 * loss.get('mean', float('nan')):.1f} % of the kept samples "
             f"(worst pass {100 * loss.get('max_pass', float('nan')):.1f} %); robot vibration "
             f"(motion-tied hum {c['hum_hz_per_rad_s']:g} Hz per rad/s + joint noise) at level 1: "

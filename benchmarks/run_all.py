@@ -50,7 +50,8 @@ BENCHMARKS = [
     ("tactile_experiments.py", ["--repetitions", "100"]),
     # simulated materials (built on first use, ~16 min on 2 workers): the thesis' features at
     # robot level 1x, 0.3x and 3x of the level rule, the earlier settings (100 words, 45 ms
-    # overlap) as second rows, and level 0 as a diagnostic -> tactile_experiments*.*
+    # overlap) as second rows, level 0 and the two factors apart as diagnostics
+    # -> tactile_experiments*.*
     *[("tactile_experiments.py",
        ["--simulated", "--quick", "--repetitions", "100", "--robot-level", level, *extra,
         "--name", f"tactile_experiments{stem}"])
@@ -59,14 +60,18 @@ BENCHMARKS = [
           ("1", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot1"),
           ("0.3", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot0.3"),
           ("3", ["--n-words", "100", "--overlap", "0.045"], "_earlier_robot3"),
-          ("0", ["--speed-repeats", "3"], "_robot0"))],
+          ("0", ["--speed-repeats", "3"], "_robot0"),
+          # diagnostic: the two factors of the feature settings apart (words, segment overlap)
+          ("1", ["--n-words", "1000", "--overlap", "0.045"], "_1000w_45ms_robot1"),
+          ("1", ["--n-words", "100", "--overlap", "0.0125"], "_100w_12ms_robot1"))],
     # the sweep table and the whole-region spectrum diagnostic in tactile_experiments.md
     ("tactile_experiments.py",
      ["--simulated", "--report-only", "--spectrum-diagnostic", "--name", "tactile_experiments",
       "--sweep", "tactile_experiments", "tactile_experiments_robot0.3",
       "tactile_experiments_robot3", "tactile_experiments_earlier_robot1",
       "tactile_experiments_earlier_robot0.3", "tactile_experiments_earlier_robot3",
-      "tactile_experiments_robot0"]),
+      "tactile_experiments_robot0", "tactile_experiments_1000w_45ms_robot1",
+      "tactile_experiments_100w_12ms_robot1"]),
     ("tactile_heldout_diagnosis.py", []),  # the in-diagram classifier's held-out strokes
     # the in-diagram classifier on all 17 materials (data set built on first use, ~7 min)
     ("tactile_in_loop.py", []),

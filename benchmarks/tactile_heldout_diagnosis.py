@@ -41,6 +41,7 @@ from diagrams.scenario import load_scenario
 from diagrams.tactile import (
     StrokeRig,
     build_dataset,
+    dataset_passes,
     dataset_stroke,
     held_out_starts,
     heldout_stroke_dataset,
@@ -141,11 +142,7 @@ def main(argv: list[str] | None = None) -> dict:
                "held_out_um": [1e6 * v for v in relief_under_pin(config, s, held_ys)]}
               for s in surfaces]
     arrays, meta = load_tactile_dataset(build_dataset(config, progress=True))
-    n = int(arrays["tactile_pass_samples"])
-    X = arrays["tactile_signals"].astype(float).reshape(-1, n)
-    k = X.shape[0] // len(arrays["stroke_material"])
-    labels = np.repeat(arrays["stroke_material"], k)
-    regions = np.repeat(arrays["stroke_region"], k)
+    X, labels, regions = dataset_passes(arrays)
     cv = fold_accuracy(RATE, MODEL, X, labels, regions, arrays["images"],
                        arrays["image_material"], seeds=seeds)
     clean = clean_held_out_strokes(config)

@@ -46,7 +46,9 @@ from diagrams.tactile import (
     CLASSIFIER_SELECTION_GRID,
     DATASET_MATERIALS,
     build_dataset,
+    dataset_passes,
     dataset_stroke,
+    default_path,
     held_out_starts,
     heldout_stroke_dataset,
     load_tactile_dataset,
@@ -67,16 +69,7 @@ QUICK_GRID = tuple(p for p in CLASSIFIER_SELECTION_GRID
 BASELINES = ("1-NN on rms + spectral centroid", "nearest class mean on rms + spectral centroid")
 
 
-def learned_passes(arrays: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every pass a learning stroke: signals (n_regions * n_passes, n_samples), materials and
-    regions (the passes of a region consecutive), as the in-diagram test cuts them."""
-    n = int(arrays["tactile_pass_samples"])
-    X = arrays["tactile_signals"].astype(float).reshape(-1, n)
-    k = X.shape[0] // len(arrays["stroke_material"])
-    return X, np.repeat(arrays["stroke_material"], k), np.repeat(arrays["stroke_region"], k)
-
-
-def hand_features(signals: np.ndarray, fs: float) -> np.ndarray:
+def rms_centroid_features(signals: np.ndarray, fs: float) -> np.ndarray:
     """Signal rms (N) and spectral centroid (Hz) of each row: shape (n_strokes, 2)."""
     x = np.asarray(signals, float)
     x = x - x.mean(axis=1, keepdims=True)
@@ -125,17 +118,19 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--seeds must be >= 1, got {n_seeds}")
     materials = QUICK_MATERIALS if args.quick else tuple(DATASET_MATERIALS)
     grid = QUICK_GRID if args.quick else CLASSIFIER_SELECTION_GRID
-    name = "tactile_in_loop" + ("_quick" if args.quick else "")
+    name = ("tactile_in_loop" + ("_quick" if args.quick else "")
+            + (f"_seeds{args.seeds}" if args.seeds is not None else ""))
     t0, cpu0 = time.perf_counter(), time.process_time()
     load_start = os.getloadavg()
 
     config = heldout_stroke_dataset(3, processes=args.processes, materials=materials,
                                     second_instances=())
+    was_cached = default_path(config).exists()
     path = build_dataset(config, progress=True)
     arrays, meta = load_tactile_dataset(path)
     fs = float(arrays["tactile_fs"])
     names = list(meta["material_names"])
-    X, labels, regions = learned_passes(arrays)
+    X, labels, regions = dataset_passes(arrays)
     t_data = time.perf_counter() - t0
 
     t = time.perf_counter()
@@ -173,20 +168,22 @@ def main(argv: list[str] | None = None) -> dict:
 
     truth = np.array([s["material"] for s in strokes])
     named = {"in-diagram MaterialClassifier": np.array([s["named"] for s in strokes])}
-    named.update(baseline_predictions(hand_features(X, fs), labels,
-                                      hand_features(np.array([s["signal"] for s in strokes]), fs)))
+    held_out_signals = np.array([s["signal"] for s in strokes])
+    named.update(baseline_predictions(rms_centroid_features(X, fs), labels,
+                                      rms_centroid_features(held_out_signals, fs)))
     accuracy = {k: float(np.mean(v == truth)) for k, v in named.items()}
     per_material = {k: [int(np.sum((v == truth)[truth == m])) for m in range(len(names))]
                     for k, v in named.items()}
     n_per_material = [int(np.sum(truth == m)) for m in range(len(names))]
     confusion = {k: np.array([[int(np.sum((truth == i) & (v == j))) for j in range(len(names))]
                               for i in range(len(names))]).tolist() for k, v in named.items()}
-    usage = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
     in_diagram = accuracy["in-diagram MaterialClassifier"]
     result = {
         "command": "python benchmarks/tactile_in_loop.py" + (" --quick" if args.quick else "")
                    + (f" --seeds {args.seeds}" if args.seeds is not None else ""),
-        "argv": sys.argv, "quick": args.quick, "materials": names,
+        "argv": sys.argv[1:], "quick": args.quick, "materials": names,
+        "lines_per_surface": len(lines), "dataset_was_cached": was_cached,
         "dataset": {"path": path.name, "n_surfaces": len(meta["surfaces"]),
                     "n_learned_passes": int(X.shape[0]), "n_samples": int(X.shape[1]),
                     "fs_hz": fs, "cost": meta.get("cost")},
@@ -199,13 +196,14 @@ def main(argv: list[str] | None = None) -> dict:
         "per_material_right": per_material, "per_material_strokes": n_per_material,
         "confusion": confusion,
         "offline_agrees_with_diagram": int(sum(s["offline"] == s["named"] for s in strokes)),
-        "target": f">= {100 * TARGET:.0f} % of held-out strokes over all 17 materials",
+        "target": (f">= {100 * TARGET:.0f} % of held-out strokes over all "
+                   f"{len(DATASET_MATERIALS)} materials"),
         "target_met": bool(in_diagram >= TARGET and len(names) == len(DATASET_MATERIALS)),
         "seconds": {"dataset": t_data, "selection": t_select, "fit_and_save": t_fit,
                     "held_out_strokes": t_strokes},
         "wall_seconds": time.perf_counter() - t0,
         "cpu_seconds": time.process_time() - cpu0,
-        "cpu_seconds_children": usage[1].ru_utime + usage[1].ru_stime,
+        "cpu_seconds_children": children.ru_utime + children.ru_stime,
         "machine": {"node": platform.node(), "cpu": cpu_model(),
                     "cpu_count": os.cpu_count(), "python": platform.python_version()},
         "load_average_start": load_start[0], "load_average": os.getloadavg()[0],
@@ -238,7 +236,8 @@ def write(result: dict, name: str, out: Path = RESULTS) -> None:
         f"({result['machine']['cpu']}, {result['machine']['cpu_count']} cores), load average "
         f"{result['load_average_start']:.1f} at start, {result['load_average']:.1f} at end). "
         f"{len(names)} materials, one surface each; {result['dataset']['n_learned_passes']} "
-        f"learned passes; {result['n_held_out']} held-out strokes (2 lines per surface, halfway "
+        f"learned passes; {result['n_held_out']} held-out strokes ({result['lines_per_surface']} "
+        f"lines per surface, halfway "
         f"between the learned ones) named in a new station diagram each, with the motion-tied "
         f"robot vibration in the loop (seed {result['robot_seed']}){quick}.\n",
         f"**Target {result['target']}: {'met' if result['target_met'] else 'not met'}** "
@@ -275,7 +274,8 @@ def write(result: dict, name: str, out: Path = RESULTS) -> None:
                  + "; ".join(f"{p['method']} {p['n_words']} words {p['n_components']} components"
                              for p in tied) + ")" if len(tied) > 1 else "") + ".\n",
               "## Details\n",
-              f"Seconds: data set {sec['dataset']:.0f} (cached after the first run), selection "
+              f"Seconds: data set {sec['dataset']:.0f} "
+              f"({'read from the cache' if result['dataset_was_cached'] else 'built'}), selection "
               f"{sec['selection']:.0f}, fit and save {sec['fit_and_save']:.0f}, held-out strokes "
               f"{sec['held_out_strokes']:.0f}. Data set `{result['dataset']['path']}`; its "
               f"generation cost: {result['dataset']['cost']}.\n",

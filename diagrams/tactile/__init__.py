@@ -14,6 +14,7 @@ from diagrams.tactile._classification import (
 )
 from diagrams.tactile._dataset import (
     build_dataset,
+    dataset_passes,
     default_path,
     load_tactile_dataset,
     plot_dataset,
@@ -32,7 +33,7 @@ from diagrams.tactile._dataset_plan import (
     region_starts,
     surface_relief,
 )
-from diagrams.tactile._robot_vibration import robot_scales, robot_vibration
+from diagrams.tactile._robot_vibration import FADE_SPEED, robot_scales, robot_vibration
 from diagrams.tactile._selection import (
     CLASSIFIER_SELECTION_GRID,
     select_classifier,
@@ -54,6 +55,7 @@ from diagrams.tactile._surface_camera import (
 
 __all__ = [
     "CLASSIFIER_SELECTION_GRID",
+    "FADE_SPEED",
     "CameraConfig",
     "ClassifiedStroke",
     "DATASET_KIND",
@@ -67,6 +69,7 @@ __all__ = [
     "StrokeRig",
     "build_classified_stroke",
     "build_dataset",
+    "dataset_passes",
     "dataset_stroke",
     "default_path",
     "held_out_starts",

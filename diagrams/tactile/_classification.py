@@ -48,6 +48,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.scenario import PlateConfig, Scenario, load_scenario
 from diagrams.station import make_station
 from diagrams.tactile._dataset_plan import DatasetConfig, region_starts
+from diagrams.tactile._robot_vibration import FADE_SPEED
 from diagrams.tactile._stroke import StrokeConfig, pin_offset, stroke_poses, stroke_scenario
 from models.tactile import MaterialClassifier
 from systems.tactile import MotionVibration, TactileClassifier
@@ -250,7 +251,8 @@ def motion_vibration(config, rng: np.random.Generator, meta: dict, n_joints: int
     log-normal factor of spread ``joint_noise_spread``), scaled by the learned data set's level
     rule (``meta["robot_level_rule"]``: ``hum_scale``, ``noise_scale``). Unlike
     :func:`robot_noise` (one hum line at the data set's mean frequency) it follows the stroke's
-    simulated joint speeds, as the learned strokes' vibration does.
+    simulated joint speeds, as the learned strokes' vibration does, with the same fade-in speed
+    (``fade_speed``: :data:`diagrams.tactile._robot_vibration.FADE_SPEED`).
 
     Parameters
     ----------
@@ -277,7 +279,7 @@ def motion_vibration(config, rng: np.random.Generator, meta: dict, n_joints: int
             "start_phases": start, "harmonic_phases": psi,
             "hum_amplitude": float(rule["hum_scale"]) * hum_level,
             "noise_amplitude": float(rule["noise_scale"]) * noise_level,
-            "seed": int(rng.integers(0, 2**31))}
+            "seed": int(rng.integers(0, 2**31)), "fade_speed": FADE_SPEED}
 
 
 def build_classified_stroke(

@@ -70,6 +70,7 @@ from models.persistence import load_model, save_model
 
 __all__ = [
     "build_dataset",
+    "dataset_passes",
     "default_path",
     "load_tactile_dataset",
     "plot_dataset",
@@ -373,6 +374,41 @@ def _write(path: Path, config: DatasetConfig, surfaces: list[dict], results: dic
 def load_tactile_dataset(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
     """Arrays (``DATASET_LAYOUT``) and metadata of a data set written by :func:`build_dataset`."""
     return load_model(path, DATASET_KIND, SCHEMA_VERSION)
+
+
+
+def dataset_passes(arrays: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every pass of a data set as a stroke of its own.
+
+    A region's row of ``tactile_signals`` holds its passes concatenated
+    (``tactile_pass_samples`` samples each); this cuts them apart.
+
+    Parameters
+    ----------
+    arrays : dict
+        The arrays of :func:`load_tactile_dataset`.
+
+    Returns
+    -------
+    signals : numpy.ndarray, shape (n_regions * n_passes, n_pass_samples)
+        One pass per row (N), the passes of a region consecutive.
+    materials, regions : numpy.ndarray, shape (n_regions * n_passes,)
+        Each pass's material label and region index on its surface.
+
+    Raises
+    ------
+    ValueError
+        When a region's samples are not a whole number of passes.
+    """
+    n = int(arrays["tactile_pass_samples"])
+    signals = np.asarray(arrays["tactile_signals"], float)
+    n_regions = len(arrays["stroke_material"])
+    if signals.ndim != 2 or signals.shape[0] != n_regions or n < 1 or signals.shape[1] % n:
+        raise ValueError(f"arrays['tactile_signals'] must have shape (n_regions={n_regions}, "
+                         f"k * tactile_pass_samples={n}), got {signals.shape}")
+    k = signals.shape[1] // n
+    return (signals.reshape(-1, n), np.repeat(arrays["stroke_material"], k),
+            np.repeat(arrays["stroke_region"], k))
 
 
 def plot_dataset(arrays: dict, meta: dict, path: str | Path) -> Path:

@@ -35,6 +35,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from diagrams.tactile import (
     CLASSIFIER_SELECTION_GRID,
     build_dataset,
+    dataset_passes,
     dataset_stroke,
     held_out_starts,
     heldout_stroke_dataset,
@@ -57,20 +58,11 @@ CLASSIFIER = {"method": "wmca", "n_components": 4, "n_words": 24, "overlap": 0.0
 SELECTION_GRID = CLASSIFIER_SELECTION_GRID
 
 
-def _passes(arrays):
-    """Every pass a learning stroke: signals (n_regions * n_passes, n_samples), materials and
-    region lines (the passes of a region consecutive)."""
-    n = int(arrays["tactile_pass_samples"])
-    X = arrays["tactile_signals"].astype(float).reshape(-1, n)
-    k = X.shape[0] // len(arrays["stroke_material"])
-    return X, np.repeat(arrays["stroke_material"], k), np.repeat(arrays["stroke_region"], k)
-
-
 @pytest.fixture(scope="module")
 def learned(tmp_path_factory):
     path = build_dataset(DATASET, progress=False)
     arrays, meta = load_tactile_dataset(path)
-    X, materials, _ = _passes(arrays)
+    X, materials, _ = dataset_passes(arrays)
     clf = MaterialClassifier(float(arrays["tactile_fs"]), random_state=0, **CLASSIFIER)
     clf.fit(X, materials, arrays["images"], arrays["image_material"])
     model_path = tmp_path_factory.mktemp("tactile_model") / "material_classifier.npz"
@@ -153,7 +145,7 @@ def test_classifier_is_the_cross_validation_choice(learned):
     each fold learns from 2 of the 3 regions of a surface), not the acceptance target, which is
     the in-diagram test's 90 % of held-out strokes."""
     arrays, _, _, _ = learned
-    X, materials, regions = _passes(arrays)
+    X, materials, regions = dataset_passes(arrays)
     best, means = select_classifier(float(arrays["tactile_fs"]), X, materials, regions,
                                     arrays["images"], arrays["image_material"],
                                     grid=SELECTION_GRID, seeds=range(4), progress=False)

@@ -12,6 +12,7 @@ from diagrams.tactile import (
     DatasetConfig,
     build_dataset,
     load_tactile_dataset,
+    motion_vibration,
     pass_starts,
     plan_surfaces,
     protocol_numbers,
@@ -19,7 +20,9 @@ from diagrams.tactile import (
     robot_vibration,
     simulate_surface,
 )
+from diagrams.tactile._robot_vibration import FADE_SPEED
 from models.tactile import DATASET_LAYOUT, with_robot_level
+from systems.tactile import MotionVibration
 
 
 @pytest.fixture(scope="module")
@@ -195,6 +198,77 @@ def test_robot_vibration_tied_to_the_joint_speeds():
     assert (h, n, tr) == pytest.approx((np.sqrt(0.5) / 2, np.sqrt(0.5) / 4, 1.0))
 
 
+def test_robot_hum_fades_in_up_to_fade_speed():
+    """Below FADE_SPEED a joint hums at a fraction of its full amplitude and does not count as
+    moving (hum_hz_mean 0); above it the hum is full and hum_hz_mean its fundamental."""
+    config = DatasetConfig.small()
+    t = np.arange(0.0, 1.0, 0.002)
+    amplitude, hz = [], []
+    for speed in (0.5 * FADE_SPEED, 2 * FADE_SPEED, 4 * FADE_SPEED):
+        qdot = np.zeros((len(t), 7))
+        qdot[:, 3] = speed
+        hum, _, meta = robot_vibration(config, t, qdot, 5000, 2e-4, np.random.default_rng(1))
+        amplitude.append(np.std(hum) / meta["hum_level"])
+        hz.append(meta["hum_hz_mean"])
+    assert hz == pytest.approx([0.0, config.hum_hz_per_rad_s * 2 * FADE_SPEED,
+                                config.hum_hz_per_rad_s * 4 * FADE_SPEED])
+    assert amplitude[0] == pytest.approx(0.5 * amplitude[1], rel=0.05)
+    assert amplitude[2] == pytest.approx(amplitude[1], rel=0.05)
+
+
+def _pass(n_t=50, n_joints=7):
+    t = np.linspace(0.0, 0.1, n_t)
+    return t, np.full((n_t, n_joints), 0.2)
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"qdot": np.full(50, 0.2)}, "qdot must have 2 dimension"),
+    ({"qdot": np.zeros((50, 0))}, "qdot must have at least one joint"),
+    ({"qdot": np.full((50, 7), np.nan)}, "qdot contains NaN"),
+    ({"t_joint": np.linspace(0.0, 0.1, 49)}, r"t_joint must have shape \(50\)"),
+    ({"t_joint": np.zeros((50, 1))}, r"t_joint must have shape \(50\)"),
+    ({"n": 0}, "n must be >= 1"),
+    ({"n": 2.5}, "n must be an integer"),
+    ({"period": 0.0}, "period must be > 0"),
+    ({"period": np.nan}, "period must be finite"),
+])
+def test_robot_vibration_bad_input_names_the_argument(change, match):
+    t, qdot = _pass()
+    args = {"t_joint": t, "qdot": qdot, "n": 100, "period": 2e-4}
+    args.update(change)
+    with pytest.raises(ValueError, match=match):
+        robot_vibration(DatasetConfig.small(), rng=np.random.default_rng(0), **args)
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"texture": np.ones(10)}, "texture must have 2 dimension"),
+    ({"hum": np.ones((2, 9))}, r"hum must have the shape of texture \(2, 10\)"),
+    ({"noise": np.ones((3, 10))}, r"noise must have the shape of texture \(2, 10\)"),
+    ({"noise": np.full((2, 10), np.inf)}, "noise contains NaN"),
+    ({"hum_power_share": 1.5}, "hum_power_share must be <= 1"),
+    ({"hum_power_share": -0.1}, "hum_power_share must be >= 0"),
+])
+def test_robot_scales_bad_input_names_the_argument(change, match):
+    args = {"texture": np.ones((2, 10)), "hum": np.ones((2, 10)), "noise": np.ones((2, 10)),
+            "hum_power_share": 0.5}
+    args.update(change)
+    with pytest.raises(ValueError, match=match):
+        robot_scales(**args)
+
+
+def test_robot_scales_are_zero_for_a_silent_input():
+    h, n, tr = robot_scales(np.ones((2, 10)), np.zeros((2, 10)), np.full((2, 10), 2.0), 0.5)
+    assert (h, n, tr) == pytest.approx((0.0, np.sqrt(0.5) / 2, 1.0))
+
+
+def test_robot_motion_vibration_fades_in_as_the_data_set():
+    """The in-loop model's fade-in speed is the data set's, and MotionVibration accepts it."""
+    meta = {"robot_level_rule": {"hum_scale": 0.02, "noise_scale": 0.01}}
+    robot = motion_vibration(DatasetConfig.small(), np.random.default_rng(0), meta)
+    assert robot["fade_speed"] == FADE_SPEED
+    MotionVibration(rate_hz=5000.0, window_seconds=0.05, **robot)
+
+
 def test_the_full_protocol_meets_its_rules():
     """The rules of the data-set plan's docstring, on the full configuration."""
     config = DatasetConfig()
@@ -227,3 +301,17 @@ def test_config_checks_its_arguments():
     full = DatasetConfig()
     assert len(full.materials) >= 17
     assert len(full.materials) + len(full.second_instances) == 26
+
+
+def test_dataset_passes_cuts_every_region_into_its_passes():
+    from diagrams.tactile import dataset_passes
+
+    arrays = {"tactile_pass_samples": np.array(3), "stroke_material": np.array([4, 7]),
+              "stroke_region": np.array([0, 1]),
+              "tactile_signals": np.arange(12, dtype=np.float32).reshape(2, 6)}
+    X, materials, regions = dataset_passes(arrays)
+    np.testing.assert_array_equal(X, [[0, 1, 2], [3, 4, 5], [6, 7, 8], [9, 10, 11]])
+    np.testing.assert_array_equal(materials, [4, 4, 7, 7])
+    np.testing.assert_array_equal(regions, [0, 0, 1, 1])
+    with pytest.raises(ValueError, match="tactile_signals"):
+        dataset_passes({**arrays, "tactile_pass_samples": np.array(4)})
