@@ -286,7 +286,9 @@ SECTIONS = [
             ]),
     Section("Tactile classification in the diagram, all 17 materials", "tactile_in_loop",
             "python benchmarks/tactile_in_loop.py",
-            ">= 90 % of held-out strokes over all 17 materials", _in_loop),
+            ">= 90 % of held-out strokes over all 17 materials", _in_loop,
+            related=[("tactile_in_loop_seeds4", "the same with 4 codebook seeds in the selection "
+                                                "(`--seeds 4`)")]),
 ]
 
 INTRO = """# Benchmarks
