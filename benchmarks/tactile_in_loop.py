@@ -38,7 +38,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 import diagrams.station  # noqa: F401  (pydrake import order)
 import sdf
@@ -46,17 +45,15 @@ from diagrams.tactile import (
     CLASSIFIER_SELECTION_GRID,
     DATASET_MATERIALS,
     build_dataset,
+    classify_held_out_lines,
     dataset_passes,
     dataset_stroke,
     default_path,
     held_out_starts,
     heldout_stroke_dataset,
     load_tactile_dataset,
-    motion_vibration,
-    run_classified_stroke,
     select_classifier,
     stroke_signal,
-    surface_plate,
 )
 from models.tactile import MaterialClassifier
 
@@ -146,24 +143,16 @@ def main(argv: list[str] | None = None) -> dict:
     t_fit = time.perf_counter() - t
 
     lines = held_out_starts(config)
-    rng = np.random.default_rng(ROBOT_SEED)
-    strokes = []
     t = time.perf_counter()
-    bar = tqdm(total=len(meta["surfaces"]) * len(lines), desc="held-out strokes (in diagram)")
-    for surface in meta["surfaces"]:
-        plate = surface_plate(config, surface)
-        for start in lines:
-            stroke = dataset_stroke(config, start)
-            r = run_classified_stroke(stroke, plate, model_path,
-                                      robot=motion_vibration(config, rng, meta))
-            x = stroke_signal(r, stroke, config.n_stroke_samples)
-            strokes.append({"surface": int(surface["surface"]),
-                            "material": int(surface["material"]), "line_y_mm": 1e3 * start[1],
-                            "named": int(r.material),
-                            "offline": int(clf.predict([x])[0]), "signal": x,
-                            "wall_s": r.wall_time, "build_s": r.build_time})
-            bar.update()
-    bar.close()
+    strokes = []
+    for surface, start, r in classify_held_out_lines(config, meta, model_path, ROBOT_SEED,
+                                                     progress=True):
+        x = stroke_signal(r, dataset_stroke(config, start), config.n_stroke_samples)
+        strokes.append({"surface": int(surface["surface"]),
+                        "material": int(surface["material"]), "line_y_mm": 1e3 * start[1],
+                        "named": int(r.material),
+                        "offline": int(clf.predict([x])[0]), "signal": x,
+                        "wall_s": r.wall_time, "build_s": r.build_time})
     t_strokes = time.perf_counter() - t
 
     truth = np.array([s["material"] for s in strokes])

@@ -3,6 +3,7 @@
 from diagrams.tactile._classification import (
     ClassifiedStroke,
     build_classified_stroke,
+    classify_held_out_lines,
     dataset_stroke,
     held_out_starts,
     heldout_stroke_dataset,
@@ -69,6 +70,7 @@ __all__ = [
     "StrokeRig",
     "build_classified_stroke",
     "build_dataset",
+    "classify_held_out_lines",
     "dataset_passes",
     "dataset_stroke",
     "default_path",

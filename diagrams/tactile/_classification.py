@@ -56,6 +56,7 @@ from systems.tactile import MotionVibration, TactileClassifier
 __all__ = [
     "ClassifiedStroke",
     "build_classified_stroke",
+    "classify_held_out_lines",
     "dataset_stroke",
     "held_out_starts",
     "heldout_stroke_dataset",
@@ -413,6 +414,49 @@ def run_classified_stroke(
         wall_time=wall, build_time=build, t_signal=vlog.sample_times(), signal=vlog.data()[0],
         counts=classifier.word_counts(cctx),
     )
+
+
+def classify_held_out_lines(config, meta: dict, model, robot_seed: int = 61,
+                            progress: bool = False) -> list[tuple[dict, tuple, ClassifiedStroke]]:
+    """Every surface of a learned data set stroked on its held-out lines, each in a new diagram.
+
+    The surfaces of ``meta`` in order, on the lines of :func:`held_out_starts` in order, each
+    run by :func:`run_classified_stroke` with the learned data set's motion-tied robot vibration
+    in the loop (:func:`motion_vibration`, all drawn from one generator seeded ``robot_seed``).
+
+    Parameters
+    ----------
+    config : DatasetConfig
+        The learned data set's config (e.g. :func:`heldout_stroke_dataset`).
+    meta : dict
+        Its metadata (:func:`diagrams.tactile.load_tactile_dataset`).
+    model : MaterialClassifier or str or Path
+        The learned classifier, or the path of its saved file.
+    robot_seed : int
+        Seed of the robot-vibration draws.
+    progress : bool
+        A ``tqdm`` bar over the strokes.
+
+    Returns
+    -------
+    list of (surface, start, ClassifiedStroke)
+        ``surface`` a ``meta["surfaces"]`` entry, ``start`` the line's start (plate frame, m).
+    """
+    from tqdm import tqdm
+
+    lines = held_out_starts(config)
+    rng = np.random.default_rng(robot_seed)
+    out = []
+    with tqdm(total=len(meta["surfaces"]) * len(lines), desc="held-out strokes (in diagram)",
+              disable=not progress) as bar:
+        for surface in meta["surfaces"]:
+            plate = surface_plate(config, surface)
+            for start in lines:
+                result = run_classified_stroke(dataset_stroke(config, start), plate, model,
+                                               robot=motion_vibration(config, rng, meta))
+                out.append((surface, start, result))
+                bar.update()
+    return out
 
 
 def stroke_signal(result: ClassifiedStroke, stroke: StrokeConfig, n_samples: int) -> np.ndarray:

@@ -35,16 +35,14 @@ from numpy.testing import assert_allclose, assert_array_equal
 from diagrams.tactile import (
     CLASSIFIER_SELECTION_GRID,
     build_dataset,
+    classify_held_out_lines,
     dataset_passes,
     dataset_stroke,
     held_out_starts,
     heldout_stroke_dataset,
     load_tactile_dataset,
-    motion_vibration,
-    run_classified_stroke,
     select_classifier,
     stroke_signal,
-    surface_plate,
 )
 from models.tactile import MaterialClassifier
 
@@ -74,15 +72,7 @@ def learned(tmp_path_factory):
 def held_out_strokes(learned):
     """Every surface stroked on every held-out line, in a new diagram each."""
     _, meta, _, model_path = learned
-    rng = np.random.default_rng(61)
-    out = []
-    for surface in meta["surfaces"]:
-        plate = surface_plate(DATASET, surface)
-        for start in LINES:
-            result = run_classified_stroke(dataset_stroke(DATASET, start), plate, model_path,
-                                           robot=motion_vibration(DATASET, rng, meta))
-            out.append((surface, start, result))
-    return out
+    return classify_held_out_lines(DATASET, meta, model_path, robot_seed=61)
 
 
 def test_held_out_lines_never_touch_the_learned_tracks():
