@@ -55,7 +55,7 @@ from diagrams.tactile import (
     select_classifier,
     stroke_signal,
 )
-from models.tactile import MaterialClassifier
+from models.tactile import FeatureStandardizer, MaterialClassifier, pairwise_sq_dists
 
 RESULTS = Path(__file__).resolve().parent / "results"
 TARGET = 0.9
@@ -78,15 +78,12 @@ def rms_centroid_features(signals: np.ndarray, fs: float) -> np.ndarray:
 
 def baseline_predictions(train: np.ndarray, labels: np.ndarray, test: np.ndarray) -> dict:
     """1-NN and nearest-class-mean labels of ``test`` features (standardised on ``train``)."""
-    mu, sd = train.mean(0), train.std(0)
-    sd[sd == 0] = 1.0
-    a, b = (train - mu) / sd, (test - mu) / sd
-    d = ((b[:, None, :] - a[None, :, :]) ** 2).sum(-1)
+    std = FeatureStandardizer().fit(train)
+    a, b = std.transform(train), std.transform(test)
     classes = np.unique(labels)
     means = np.array([a[labels == c].mean(0) for c in classes])
-    dm = ((b[:, None, :] - means[None, :, :]) ** 2).sum(-1)
-    return {BASELINES[0]: labels[np.argmin(d, axis=1)],
-            BASELINES[1]: classes[np.argmin(dm, axis=1)]}
+    return {BASELINES[0]: labels[np.argmin(pairwise_sq_dists(b, a), axis=1)],
+            BASELINES[1]: classes[np.argmin(pairwise_sq_dists(b, means), axis=1)]}
 
 
 def cpu_model() -> str:

@@ -44,6 +44,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
+from tqdm import tqdm
 
 from diagrams.scenario import PlateConfig, Scenario, load_scenario
 from diagrams.station import make_station
@@ -442,8 +443,6 @@ def classify_held_out_lines(config, meta: dict, model, robot_seed: int = 61,
     list of (surface, start, ClassifiedStroke)
         ``surface`` a ``meta["surfaces"]`` entry, ``start`` the line's start (plate frame, m).
     """
-    from tqdm import tqdm
-
     lines = held_out_starts(config)
     rng = np.random.default_rng(robot_seed)
     out = []
