@@ -16,6 +16,7 @@ import dataclasses as dc
 import fcntl
 import hashlib
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -49,15 +50,21 @@ DEFAULT_DEMONSTRATIONS = 30
 _EVALUATION_STREAM = 7919  # the evaluation boxes' generator: np.random.default_rng([seed, this])
 
 
+#: an XML comment: the models' notes, which the physics does not read
+_XML_COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
+
+
 def _scenario_text(name_or_path: str) -> str:
     """What a demonstration's physics depends on besides its config: the loaded scenario (so an
-    edited time step or box is a new set) and the hand-written models it is built from."""
+    edited time step or box is a new set) and the hand-written models it is built from, without
+    their XML comments (a note edited in a model is the same set)."""
     try:
         text = yaml_dump_typed(load_scenario(name_or_path), schema=Scenario)
     except (OSError, ValueError):  # the demonstrations themselves will report it, seed by seed
         text = f"unloadable scenario {name_or_path}"
     models = Path(sdf.__file__).parent
-    return text + "".join(f.read_text() for f in sorted(models.glob("*.sdf")))
+    return text + "".join(_XML_COMMENT.sub("", f.read_text())
+                          for f in sorted(models.glob("*.sdf")))
 
 
 def _config_key(n: int, seed: int, config: DemonstrationConfig) -> str:

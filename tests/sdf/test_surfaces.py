@@ -95,7 +95,7 @@ def test_material_meshes_are_closed_slabs(name):
     mesh = make_surface_mesh(MATERIALS[name], size=size, thickness=thickness)
     assert mesh.is_watertight
     assert mesh.is_winding_consistent
-    assert len(mesh.faces) < 70_000  # DRAKE_NOTES: keep hydroelastic meshes small
+    assert len(mesh.faces) < 70_000  # docs/drake_notes.md: keep hydroelastic meshes small
     lo, hi = mesh.bounds
     assert_allclose(lo, [-0.03, -0.0075, -thickness], atol=1e-12)
     assert_allclose(hi, [0.03, 0.0075, 0.0], atol=1e-12)

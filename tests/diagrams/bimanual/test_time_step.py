@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -33,6 +34,29 @@ def test_a_changed_scenario_is_a_new_demonstration_set(tmp_path):
     # two files that differ only in the step: the step alone changes the key
     assert _config_key(4, 0, same) != _config_key(4, 0, finer)
     assert _config_key(4, 0, same) == _config_key(4, 0, dc.replace(same))
+
+
+def test_the_key_reads_the_models_but_not_their_comments(tmp_path, monkeypatch):
+    """A note edited in a model's XML comment keeps the demonstrations; a changed value not."""
+    import types
+
+    import sdf
+    from diagrams.bimanual import _task_jobs
+
+    models = Path(sdf.__file__).parent
+    for f in models.glob("*.sdf"):
+        (tmp_path / f.name).write_text(f.read_text())
+    config = DemonstrationConfig()
+    before = _config_key(4, 0, config)
+    monkeypatch.setattr(_task_jobs, "sdf", types.SimpleNamespace(__file__=str(tmp_path / "x")))
+    assert _config_key(4, 0, config) == before
+    arm = tmp_path / "arm.sdf"
+    text = arm.read_text()
+    assert "<!--" in text
+    arm.write_text(text.replace("<!--", "<!-- an edited note\n", 1))
+    assert _config_key(4, 0, config) == before
+    arm.write_text(text.replace("<mass>", "<mass>1", 1))
+    assert _config_key(4, 0, config) != before
 
 
 @pytest.mark.slow
