@@ -54,6 +54,14 @@ def in_loop_lines(in_loop: dict, offline_data: str | None) -> list[str]:
 
 
 
+def _selection(row: dict) -> dict:
+    """The rollout settings' training-split shares, ``"ridge/scale"`` keys (older results:
+    the scale alone, at ridge 0)."""
+    if "rollout_selection" in row:
+        return row["rollout_selection"]
+    return {f"0/{k}": v for k, v in row.get("state_noise_selection", {}).items()}
+
+
 def _pct(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:.1f} %"
 
@@ -121,10 +129,11 @@ def write_markdown(summary: dict, path: Path) -> None:
             f"{100 * (star - best_hmm):+.1f} points; rollouts in the demonstrated order "
             f"{_pct(res['STARHMM']['rollout_order'])} +- {_pct(_order_se(res['STARHMM']))}"
             " (standard error; target >= 95 %: "
-            f"{'met' if res['STARHMM']['rollout_order'] >= 0.95 else 'NOT met'}; state noise"
-            f" scale {res['STARHMM']['state_noise_scale']:g}, chosen on the training split:"
-            " order share per candidate " + ", ".join(
-                f"{k}: {_pct(v)}" for k, v in res['STARHMM']['state_noise_selection'].items())
+            f"{'met' if res['STARHMM']['rollout_order'] >= 0.95 else 'NOT met'}; persistence"
+            f" ridge {res['STARHMM'].get('dynamics_reg', 0.0):g} and state noise scale"
+            f" {res['STARHMM']['state_noise_scale']:g}, chosen on the training split:"
+            " order share per ridge / scale " + ", ".join(
+                f"{k}: {_pct(v)}" for k, v in _selection(res['STARHMM']).items())
             + ").")
     first = next(iter(summary["results"].values()))["threshold rule"]["params"]
     lines += [
@@ -160,9 +169,14 @@ def write_markdown(summary: dict, path: Path) -> None:
         " sequence. \"rollouts\" columns: the auto-regressed columns' sampled dynamics noise"
         " scaled by `state_noise_scale` (the residual of the measured states is mostly white"
         " sensor noise, which a rollout would integrate into a random walk; docstring of"
-        " `rollout`), chosen per split on its training demonstrations (fit on the first 18,"
-        " best order share on the last 6; STARHMM's choice used for every row); \"unscaled\":"
-        " the fitted noise as it is (`state_noise_scale=1`, what `STARHMM.sample` draws).",
+        " `rollout`), chosen per split on its training demonstrations together with the"
+        " autoregression's persistence ridge (`dynamics_reg`: sensor noise on the regressors"
+        " attenuates a hand position's fitted self-coefficient below 1, so that a sampled hand"
+        " drifts towards its phase's mean position; the ridge pulls it towards 1): fit on the"
+        " first 18, best order share on the last 6 over every ridge / scale pair; STARHMM's"
+        " choice used for every row (every model fitted with the chosen ridge);"
+        " \"unscaled\": the fitted noise as it is (`state_noise_scale=1`, what `STARHMM.sample`"
+        " draws).",
         "- dynamax LinearAutoregressiveHMM (peer, if installed): one lag, k-means init, EM on"
         " standardised states (+ N(0, 1e-3) jitter: exact zeros made its covariance update"
         " NaN) cut to the shortest training sequence (dynamax batches equal"

@@ -80,6 +80,10 @@ STAR_TRANSITION_FEATURES = "dynamic"
 #: the rollout sampler's ``state_noise_scale`` values tried on the training demonstrations
 #: (0, the mean state under sampled phases, is not a sample of the model's state: not tried)
 STATE_NOISE_CANDIDATES = (1.0, 0.5, 0.35, 0.25, 0.15, 0.1)
+#: the autoregression's persistence ridge (``STARHMM(dynamics_reg=...)``) values tried with them:
+#: sensor noise on a regressor attenuates a hand position's fitted self-coefficient below 1 (a
+#: sampled hand then drifts towards its phase's mean position), the ridge pulls it back to 1
+DYNAMICS_REG_CANDIDATES = (0.0, 0.1, 1.0, 10.0)
 #: rollouts per held-out (and validation) start: 300 per row, a share's standard error about
 #: 1.3 points at 95 %
 N_ROLLOUTS = 50
@@ -196,15 +200,17 @@ def dynamax_rollouts(fitted, test: list, phases: list, mapping: np.ndarray, n_sa
             "n_rollouts": len(final)}
 
 
-def make_models(quick: bool, seed: int, n_train: int) -> dict:
+def make_models(quick: bool, seed: int, n_train: int, dynamics_reg: float = 0.0) -> dict:
     """STARHMM and ARHMM, each from the sensed contact patterns (tactile areas and lift > 0.5
     units, ``sensed_model_params``) and from ``init="auto"`` (the best training likelihood
     over k-means, segments, random blocks, the ARHMM's labels and the contact patterns).
     Neither reads the ground truth. The STARHMM rows use the proposed transition features
     (``transition_features="dynamic"``); "(default features)" is ``sensed_model_params()``
-    as it is. The ARHMM has no transition features, so both give it the same model."""
+    as it is. The ARHMM has no transition features, so both give it the same model. Every
+    model gets the same autoregression (``dynamics_reg``: its persistence ridge)."""
     run = dict(n_restarts=1, max_iter=30 if quick else 60, tol=1e-6,
-               reg=1e-6, random_state=seed, min_transition_count=max(2, n_train // 5))
+               reg=1e-6, random_state=seed, min_transition_count=max(2, n_train // 5),
+               dynamics_reg=float(dynamics_reg))
     star = sensed_model_params(transition_features=STAR_TRANSITION_FEATURES)
     default = sensed_model_params()
     plain = {k: v for k, v in default.items() if k not in ("transition_actions", "feature_map")}
@@ -216,24 +222,27 @@ def make_models(quick: bool, seed: int, n_train: int) -> dict:
             "ARHMM (auto init)": lambda: ARHMM(N_PHASES, **{**plain, **auto}, **run)}
 
 
-def select_state_noise_scale(make, train: list, z_train: list, n_samples: int, seed: int
-                             ) -> tuple[float, dict]:
-    """The rollout sampler's ``state_noise_scale`` chosen on the TRAINING demonstrations only:
-    fit on all but the last ``N_TEST`` of them, match on those ``N_TEST`` and score their
-    rollouts at every :data:`STATE_NOISE_CANDIDATES` entry; the best phase-order share wins
-    (ties: the larger scale, nearer the fitted model). Returns ``(scale, {scale: share})``."""
+def select_rollout_settings(make, train: list, z_train: list, n_samples: int, seed: int
+                            ) -> tuple[float, float, dict]:
+    """The persistence ridge and the rollout sampler's ``state_noise_scale``, chosen on the
+    TRAINING demonstrations only: for every :data:`DYNAMICS_REG_CANDIDATES` entry fit
+    ``make(dynamics_reg)`` on all but the last ``N_TEST`` of them, match on those ``N_TEST``
+    and score their rollouts at every :data:`STATE_NOISE_CANDIDATES` entry; the best
+    phase-order share wins (ties: the larger scale, nearer the fitted noise, then the smaller
+    ridge, nearer least squares). Returns ``(dynamics_reg, scale, {"reg/scale": share})``."""
     fit, val, z_val = train[:-N_TEST], train[-N_TEST:], z_train[-N_TEST:]
-    model = make().fit(fit)
     true = np.concatenate(z_val)
-    mapping = match_phases(true, np.concatenate([model.predict(s, a) for s, a in val]),
-                           N_PHASES, N_PHASES)
     shares = {}
-    for scale in STATE_NOISE_CANDIDATES:
-        gen = np.random.default_rng([seed, int(round(100 * scale))])
-        shares[scale] = rollout_scores(model, val, z_val, mapping, n_samples, gen,
-                                       state_noise_scale=scale)["rollout_order"]
-    best = max(STATE_NOISE_CANDIDATES, key=lambda c: (shares[c], c))
-    return float(best), {f"{k:g}": v for k, v in shares.items()}
+    for dreg in DYNAMICS_REG_CANDIDATES:
+        model = make(dreg).fit(fit)
+        mapping = match_phases(true, np.concatenate([model.predict(s, a) for s, a in val]),
+                               N_PHASES, N_PHASES)
+        for scale in STATE_NOISE_CANDIDATES:
+            gen = np.random.default_rng([seed, int(round(100 * scale))])
+            shares[dreg, scale] = rollout_scores(model, val, z_val, mapping, n_samples, gen,
+                                                 state_noise_scale=scale)["rollout_order"]
+    best = max(shares, key=lambda k: (shares[k], k[1], -k[0]))
+    return float(best[0]), float(best[1]), {f"{r:g}/{c:g}": v for (r, c), v in shares.items()}
 
 
 def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, dict]:
@@ -287,13 +296,14 @@ def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, 
             **transition_scores(z_test, [mapping[c] for c in causal], dt),
             **dynamax_rollouts(fitted, test, z_test, mapping,
                                2 if args.quick else N_ROLLOUTS, args.seed)}
-    # ARHMM, STARHMM; the rollout sampler's state noise scale chosen on the training split
-    models = make_models(args.quick, args.seed, len(train))
+    # ARHMM, STARHMM; the persistence ridge and the rollout noise scale chosen on the training split
     n_roll = 2 if args.quick else N_ROLLOUTS
     t0 = time.process_time()
-    scale, shares = select_state_noise_scale(models["STARHMM"], train, z_train, n_roll,
-                                             args.seed)
+    dreg, scale, shares = select_rollout_settings(
+        lambda r: make_models(args.quick, args.seed, len(train), r)["STARHMM"](),
+        train, z_train, n_roll, args.seed)
     select_cpu = time.process_time() - t0
+    models = make_models(args.quick, args.seed, len(train), dreg)
     for name, make in models.items():
         t0 = time.process_time()
         model = make().fit(train)
@@ -314,7 +324,8 @@ def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, 
             "transition_mask": model.transition_mask_.astype(int).tolist(),
             "mapping": mapping.tolist()}
         if name == "STARHMM":
-            out[name].update(state_noise_selection=shares, selection_cpu_s=select_cpu)
+            out[name].update(rollout_selection=shares, selection_cpu_s=select_cpu)
+        out[name]["dynamics_reg"] = dreg
         traces[name] = mapping[vit[0]]
     traces["true"] = z_test[0]
     return out, traces

@@ -190,6 +190,38 @@ def test_dynamics_reg_prior_follows_the_regressor_columns(linear_data):
     assert_allclose(model.A_[0, :, 0], [0.0, 1.0], atol=1e-3)
 
 
+def test_dynamics_reg_undoes_the_attenuation_of_a_noisily_sensed_integrator():
+    """A position driven by a velocity command, p' = p + 0.01 v, sensed with 5 mm white noise:
+    least squares on the sensed positions attenuates the self-coefficient to about
+    1 - sigma^2 / var(p) (errors in the regressor), so the model's open-loop prediction under
+    the true commands drifts towards the mean; the persistence ridge pulls it back."""
+    rng = np.random.default_rng(3)
+    sigma, seqs, truth = 5e-3, [], []
+    for _ in range(6):
+        v = np.repeat(rng.normal(0.0, 0.5, (10, 1)), 30, axis=0)
+        p = rng.uniform(-0.1, 0.1) + np.r_[0.0, np.cumsum(0.01 * v[:-1, 0])][:, None]
+        seqs.append((p + sigma * rng.standard_normal(p.shape), v))
+        truth.append(p)
+    sensed = np.vstack([s[:-1] for s, _ in seqs])
+
+    def drift(model):
+        a, b, c = model.A_[0, 0, 0], model.B_[0, 0, 0], model.c_[0, 0]
+        errors = []
+        for (_, v), p in zip(seqs, truth, strict=True):
+            x = p[0, 0]
+            for t in range(len(p) - 1):
+                x = a * x + b * v[t, 0] + c
+            errors.append(abs(x - p[-1, 0]))
+        return float(np.mean(errors))
+
+    plain, ridge = _one_phase(seqs, 0.0), _one_phase(seqs, 10.0)
+    assert_allclose(1.0 - plain.A_[0, 0, 0], sigma ** 2 / sensed.var(), rtol=0.1)
+    assert abs(1.0 - ridge.A_[0, 0, 0]) < 0.1 * (1.0 - plain.A_[0, 0, 0])
+    assert drift(plain) > 0.01  # m, after 299 steps
+    assert drift(ridge) < 0.2 * drift(plain)
+    assert_allclose(ridge.B_[0, 0, 0], 0.01, rtol=0.01)
+
+
 @pytest.mark.parametrize(("name", "value"), [("dynamics_reg", -0.1), ("min_phase_length", 0)])
 def test_bad_options_raise(linear_data, name, value):
     with pytest.raises(ValueError, match=name):
