@@ -2,19 +2,21 @@
 
 Usage::
 
-    python benchmarks/phase_estimation.py [--quick] [--data DIR] [--seed N]
+    python benchmarks/phase_estimation.py [--quick] [--data DIR | --station] [--seed N]
 
 Without ``--data`` it runs on SYNTHETIC stand-in demonstrations (kinematic simulation of
 ``models/phase/_demonstration_data.py``); with ``--data DIR`` it loads the station's
-``*.npz`` demonstrations. Every model gets the same states (16 numbers per step, see
-``models.phase.STATE_NAMES``) and the same number of phases (5). Ground-truth phases
-are used only to score: per-step accuracy after Hungarian matching (Viterbi and causal
-filter), transition detection delay of the causal filter, held-out log-likelihood, fit time
-(one core: ``OPENBLAS_NUM_THREADS=1``), the final phase reached by rolling the learned model
-with the demonstrated actions, and the ``PhaseEstimator`` update time.
+``*.npz`` demonstrations, with ``--station`` the 30 cached station demonstrations
+(``diagrams.bimanual.cached_demonstrations(30, seed=0)``, simulated on first use). Every
+model gets the same states (16 numbers per step, see ``models.phase.STATE_NAMES``) and the
+same number of phases (5). Ground-truth phases are used only to score: per-step accuracy
+after Hungarian matching (Viterbi and causal filter), transition detection delay of the causal
+filter, held-out log-likelihood, fit time (one core: ``OPENBLAS_NUM_THREADS=1``), the final
+phase reached by rolling the learned model with the demonstrated actions, and the
+``PhaseEstimator`` update time.
 
 Writes ``benchmarks/results/phase_estimation.{md,json,png}`` (synthetic) or
-``benchmarks/results/phase_estimation_station.{md,json,png}`` (``--data``).
+``benchmarks/results/phase_estimation_station.{md,json,png}`` (``--data`` or ``--station``).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ from models.phase import (  # noqa: E402
 )
 
 RESULTS = Path(__file__).resolve().parent / "results"
+ROOT = RESULTS.parent.parent
 N_PHASES = 5
 N_SAMPLES = 3  # model rollouts per held-out demonstration
 
@@ -239,13 +242,27 @@ def plot(results, demo_states, demo_phase, viterbi, causal, ghmm, dt, path):
     plt.close(fig)
 
 
+def _shown(path: Path) -> str:
+    """A path as written into the results: relative to the repository when inside it."""
+    path = path.resolve()
+    return path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small data, one restart")
     parser.add_argument("--data", type=Path, default=None, help="directory of demo .npz files")
+    parser.add_argument("--station", action="store_true",
+                        help="the 30 cached station demonstrations (cached_demonstrations(30))")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
+    if args.station:
+        if args.data is not None:
+            parser.error("--station and --data are exclusive")
+        from diagrams.bimanual import cached_demonstrations
+
+        args.data = cached_demonstrations(30, seed=0)
     rng = np.random.default_rng(args.seed)
     if args.data is None:
         n_train, n_test, n_steps = (8, 4, 1200) if args.quick else (30, 10, 2000)
@@ -256,7 +273,7 @@ def main(argv: list[str] | None = None) -> dict:
         demos = load_demonstrations(args.data)
         n_test = max(1, len(demos) // 4)
         n_train = len(demos) - n_test
-        source = f"{args.data} ({n_train} train + {n_test} held-out)"
+        source = f"{_shown(Path(args.data))} ({n_train} train + {n_test} held-out)"
     dt = float(np.median(np.diff(demos[0]["t"])))
     seqs = [demonstration_sequence(d) for d in demos]
     train, test = seqs[:n_train], seqs[n_train:]
@@ -291,7 +308,8 @@ def main(argv: list[str] | None = None) -> dict:
          ghmm_map[fitted["GaussianHMM"].predict(s0)], dt, args.out / f"{name}.png")
     summary = {
         "command": "python benchmarks/phase_estimation.py" + (" --quick" if args.quick else "")
-        + ("" if args.data is None else f" --data {args.data}"),
+        + (" --station" if args.station else "" if args.data is None
+           else f" --data {_shown(Path(args.data))}"),
         "data": source, "synthetic": args.data is None, "dt_s": dt, "n_phases": N_PHASES,
         "n_train": n_train, "n_test": n_test,
         "steps_per_demo": int(np.mean([len(s) for s, _ in seqs])),

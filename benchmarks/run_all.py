@@ -38,7 +38,7 @@ BENCHMARKS = [
     ("contact_extraction.py", []),
     ("dmp_benchmark.py", []),
     ("phase_estimation.py", []),  # synthetic stand-in
-    ("phase_estimation.py", ["--data", ".cache/demos"]),  # station demonstrations (see README)
+    ("phase_estimation.py", ["--station"]),  # the 30 cached station demonstrations
     ("phase_initialisation.py", []),  # STARHMM init="auto" against single kinds
     ("phase_sensing.py", ["--splits", "2"]),  # the sensed state, no ground-truth columns
     ("phase_sensing_errors.py", []),  # where those estimators err (reads phase_sensing.json)
@@ -123,8 +123,12 @@ def _sensing(r: dict) -> str:
     parts = []
     for split, models in r["results"].items():
         star, rule = models["STARHMM"], models["threshold rule"]
+        arhmm = models.get("ARHMM", {})
         parts.append(f"{split}: STARHMM {100 * star['accuracy_viterbi']:.1f} %, rule "
-                     f"{100 * rule['accuracy_viterbi']:.1f} %")
+                     f"{100 * rule['accuracy_viterbi']:.1f} %, ARHMM "
+                     f"{100 * arhmm.get('accuracy_viterbi', float('nan')):.1f} %; rollouts in"
+                     f" order STARHMM {100 * star.get('rollout_order', float('nan')):.1f} %,"
+                     f" ARHMM {100 * arhmm.get('rollout_order', float('nan')):.1f} %")
     return "; ".join(parts)
 
 
@@ -246,7 +250,7 @@ SECTIONS = [
             "dmp_benchmark", "python benchmarks/dmp_benchmark.py",
             "1000 rollouts <= 0.5 s; >= 10x faster than movement_primitives", _dmp),
     Section("Phase estimation: STARHMM vs ARHMM vs GaussianHMM", "phase_estimation_station",
-            "python benchmarks/phase_estimation.py --data .cache/demos",
+            "python benchmarks/phase_estimation.py --station",
             "STARHMM 10 points above GaussianHMM and the plain ARHMM", _phase,
             related=[("phase_estimation", "the same comparison on the synthetic kinematic "
                                           "stand-in (`python benchmarks/phase_estimation.py`)")]),
@@ -393,12 +397,6 @@ def main() -> int:
         print(assemble())
         return 0
     failures = []
-    demos = ROOT / ".cache" / "demos"
-    wants_demos = not args.only or "phase_estimation" in args.only
-    if wants_demos and len(list(demos.glob("*.npz"))) < 40 and not args.quick:
-        # the station demonstrations the phase benchmark reads (~20 min on 2 workers)
-        subprocess.call([sys.executable, "-m", "diagrams.cli", "demonstrations", str(demos),
-                         "-n", "40", "--seed", "1000", *where], cwd=ROOT)
     for script, extra in BENCHMARKS:
         stem = Path(script).stem
         if args.only and stem not in args.only:
