@@ -5,7 +5,8 @@ speed over rigid trimesh plates (ridges of 2 mm and 4 mm period, 30 um amplitude
 texture of 3 mm + 7.5 mm ridges); the pin's contact force goes through the sensor model (pin
 resonance 1 kHz, membrane 3 kHz, 20 Hz high-pass). Reported: the spectral peak against ``v / p``,
 the spectral correlation between textures (magnitude spectra 0-500 Hz, Pearson), and the wall
-time per simulated second. The gantry rig is the one of the vibration-sensor tests.
+time per simulated second. The gantry rig is ``diagrams.tactile.gantry_stroke``, as in the
+vibration-sensor tests.
 
 Usage: ``python benchmarks/vibration_spectra.py [--quick] [--output-dir DIR]``; writes
 ``vibration_spectra.{md,json,png}`` to ``benchmarks/results`` (or ``DIR``).
@@ -25,149 +26,21 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-import trimesh  # noqa: E402
-from pydrake.multibody.parsing import Parser  # noqa: E402
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig  # noqa: E402
-from pydrake.systems.analysis import Simulator  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder  # noqa: E402
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource  # noqa: E402
-from pydrake.trajectories import PiecewisePolynomial  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from systems.contact import PinContactForce  # noqa: E402
-from systems.tactile import RobotNoise, VibrationSensor  # noqa: E402
+import diagrams.station  # noqa: E402, F401  (pydrake import order)
+from diagrams.tactile import gantry_stroke, sinusoidal_ridges  # noqa: E402
+from models.tactile import magnitude_spectrum, spectral_correlation, spectral_peak  # noqa: E402
+from systems.tactile import RobotNoise  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-# ------------------------------------------------------------------ the gantry rig and spectra
-def spectrum(t, y, t_start):
-    """Hann-windowed magnitude spectrum (16x zero-padded) of y(t >= t_start), mean removed."""
-    y = y[t >= t_start]
-    y = y - y.mean()
-    fs = 1.0 / np.median(np.diff(t))
-    nfft = 16 * int(2 ** np.ceil(np.log2(len(y))))
-    S = np.abs(np.fft.rfft(y * np.hanning(len(y)), nfft))
-    return np.fft.rfftfreq(nfft, 1.0 / fs), S
-
-
-def spectral_peak(f, S, fmin=5.0, fmax=1000.0):
-    """Frequency of the largest magnitude in [fmin, fmax]."""
-    band = (f >= fmin) & (f <= fmax)
-    return f[np.argmax(np.where(band, S, 0.0))]
-
-
-def spectral_correlation(f, S1, S2, fmax=500.0):
-    """Pearson correlation of two magnitude spectra below fmax."""
-    band = f <= fmax
-    return float(np.corrcoef(S1[band], S2[band])[0, 1])
-
-
-def ridge_plate(path: Path, heights, length=0.05, width=0.004, dx=5e-5, thickness=0.005) -> Path:
-    """A watertight rigid plate whose top is z = heights(x) (ridges along y), written as OBJ."""
-    x = np.linspace(-length / 2, length / 2, int(round(length / dx)) + 1)
-    y = np.array([-width / 2, 0.0, width / 2])
-    X, Y = np.meshgrid(x, y, indexing="ij")
-    nx, ny = X.shape
-    top = np.column_stack([X.ravel(), Y.ravel(), heights(X).ravel()])
-    bottom = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, -thickness)])
-    idx = np.arange(nx * ny).reshape(nx, ny)
-    off = nx * ny
-    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    faces = [np.column_stack([a, b, c]), np.column_stack([a, c, d]),
-             np.column_stack([a, c, b]) + off, np.column_stack([a, d, c]) + off]
-    for edge in (idx[:, 0], idx[::-1, -1], idx[0, ::-1], idx[-1, :]):
-        e0, e1 = edge[:-1], edge[1:]
-        faces += [np.column_stack([e0, e0 + off, e1 + off]), np.column_stack([e0, e1 + off, e1])]
-    mesh = trimesh.Trimesh(np.vstack([top, bottom]), np.vstack(faces), process=True)
-    trimesh.repair.fix_normals(mesh)
-    if not mesh.is_watertight:
-        raise ValueError("heights must give a watertight plate")
-    mesh.export(path)
-    return path
-
-
-def gantry_sdf(plate_uri: str, pin_radius: float, pin_mass: float) -> str:
-    """A rigid textured plate and an xyz gantry: x, y PD-actuated, z free (the pin's weight loads
-    it). The pin tip is a compliant hydroelastic sphere (modulus 1e7 Pa, as sdf/hand.sdf)."""
-    inertial = ("<inertial><mass>{m}</mass><inertia><ixx>{i}</ixx><iyy>{i}</iyy><izz>{i}</izz>"
-                "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>")
-    mu = "<drake:mu_dynamic>0.3</drake:mu_dynamic><drake:mu_static>0.3</drake:mu_static>"
-    pd = '<drake:controller_gains p="5000" d="200"/>'
-    return f"""<?xml version="1.0"?>
-<sdf version="1.9"><model name="gantry">
- <link name="plate"><collision name="c"><geometry><mesh><uri>{plate_uri}</uri></mesh></geometry>
-  <drake:proximity_properties><drake:rigid_hydroelastic/>{mu}</drake:proximity_properties>
- </collision></link>
- <joint name="plate_weld" type="fixed"><parent>world</parent><child>plate</child></joint>
- <link name="x_carriage">{inertial.format(m=0.5, i=1e-4)}</link>
- <link name="y_carriage">{inertial.format(m=0.5, i=1e-4)}</link>
- <link name="pin">{inertial.format(m=pin_mass, i=1e-6)}
-  <collision name="tip"><geometry><sphere><radius>{pin_radius}</radius></sphere></geometry>
-   <drake:proximity_properties><drake:compliant_hydroelastic/>
-    <drake:hydroelastic_modulus>1e7</drake:hydroelastic_modulus>
-    <drake:mesh_resolution_hint>{pin_radius}</drake:mesh_resolution_hint>
-    <drake:relaxation_time>0.001</drake:relaxation_time>{mu}
-   </drake:proximity_properties></collision></link>
- <joint name="x" type="prismatic"><parent>world</parent><child>x_carriage</child>
-  <axis><xyz>1 0 0</xyz><limit><effort>100</effort></limit></axis>{pd}</joint>
- <joint name="y" type="prismatic"><parent>x_carriage</parent><child>y_carriage</child>
-  <axis><xyz>0 1 0</xyz><limit><effort>100</effort></limit></axis>{pd}</joint>
- <joint name="z" type="prismatic"><parent>y_carriage</parent><child>pin</child>
-  <axis><xyz>0 0 1</xyz><limit><effort>0</effort></limit><dynamics><damping>0.2</damping>
-  </dynamics></axis></joint>
-</model></sdf>"""
-
-
-def stroke(tmp_path, name, heights, *, speed=0.1, dt=2e-4, rate=5000.0, duration=0.4,
-           settle=0.05, pin_radius=0.001, pin_mass=0.05, robot_noise=None):
-    """Drag the pin across the plate at constant speed; return (t, signal, force (3, n))."""
-    # the plate spans the stroke plus 5 mm at each end
-    plate = ridge_plate(tmp_path / f"{name}.obj", heights, length=speed * duration + 0.01)
-    sdf_path = tmp_path / f"{name}.sdf"
-    sdf_path.write_text(gantry_sdf(plate.name, pin_radius, pin_mass))
-    builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=dt,
-        discrete_contact_approximation="sap",
-        contact_model="hydroelastic_with_fallback",
-        contact_surface_representation="polygon",
-    )
-    plant, _ = AddMultibodyPlant(config, builder)
-    model = Parser(plant).AddModels(str(sdf_path))[0]
-    plant.Finalize()
-    x0 = -0.5 * speed * duration
-    knots = np.array([[x0, x0, x0 + speed * duration], [0, 0, 0], [0, speed, speed], [0, 0, 0]])
-    source = builder.AddSystem(TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold([0.0, settle, settle + duration], knots)))
-    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
-    pin_force = builder.AddSystem(PinContactForce(plant, "pin"))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    pin_force.get_contact_results_input_port())
-    sensor = builder.AddSystem(VibrationSensor(rate, robot_noise=robot_noise))
-    builder.Connect(pin_force.get_output_port(), sensor.GetInputPort("pin.contact_force"))
-    signal_log = LogVectorOutput(sensor.GetOutputPort("vibration.signal"), builder, 1.0 / rate)
-    force_log = LogVectorOutput(pin_force.get_output_port(), builder, 1.0 / rate)
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    root = sim.get_mutable_context()
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(root), model,
-                       [x0, 0.0, pin_radius + float(np.max(heights(np.array([0.0]))))])
-    sim.AdvanceTo(settle + duration)
-    t = signal_log.FindLog(root).sample_times()
-    return t, signal_log.FindLog(root).data()[0], force_log.FindLog(root).data()
-
-
-def ridges(period, amplitude=3e-5):
-    """Height field z(x) of sinusoidal ridges along y (period and amplitude in m)."""
-    return lambda x: amplitude * np.cos(2 * np.pi * x / period)
-
-
 TEXTURES = {
-    "ridges 2 mm": (ridges(0.002), 0.002),
-    "ridges 4 mm": (ridges(0.004), 0.004),
-    "two-scale 3 + 7.5 mm": (lambda x: ridges(0.003, 2e-5)(x) + ridges(0.0075, 2e-5)(x), None),
+    "ridges 2 mm": (sinusoidal_ridges(0.002), 0.002),
+    "ridges 4 mm": (sinusoidal_ridges(0.004), 0.004),
+    "two-scale 3 + 7.5 mm": (lambda x: sinusoidal_ridges(0.003, 2e-5)(x)
+                             + sinusoidal_ridges(0.0075, 2e-5)(x), None),
 }
 
 
@@ -186,11 +59,11 @@ def main() -> None:
         for label, (heights, period) in tqdm(TEXTURES.items(), desc="strokes"):
             for with_noise in (False, True):
                 t0 = time.perf_counter()
-                t, y, F = stroke(Path(tmp), f"plate{len(rows)}", heights, speed=speed, dt=dt,
+                t, y, F = gantry_stroke(Path(tmp), f"plate{len(rows)}", heights, speed=speed, dt=dt,
                                  rate=rate, duration=duration, settle=settle,
                                  robot_noise=noise if with_noise else None)
                 wall = time.perf_counter() - t0
-                f, S = spectrum(t, y, t_start=settle + 0.05)
+                f, S = magnitude_spectrum(t, y, t_start=settle + 0.05)
                 peak = spectral_peak(f, S, fmax=150.0 if with_noise else 1000.0)
                 key = label + (" + robot noise" if with_noise else "")
                 spectra[key] = S

@@ -34,6 +34,7 @@ from diagrams.tactile._dataset_plan import (
     region_starts,
     surface_relief,
 )
+from diagrams.tactile._gantry import gantry_sdf, gantry_stroke, ridge_plate, sinusoidal_ridges
 from diagrams.tactile._robot_vibration import FADE_SPEED, robot_scales, robot_vibration
 from diagrams.tactile._selection import (
     CLASSIFIER_SELECTION_GRID,
@@ -74,6 +75,8 @@ __all__ = [
     "dataset_passes",
     "dataset_stroke",
     "default_path",
+    "gantry_sdf",
+    "gantry_stroke",
     "held_out_starts",
     "heldout_stroke_dataset",
     "load_tactile_dataset",
@@ -84,6 +87,7 @@ __all__ = [
     "protocol_numbers",
     "region_starts",
     "render_plate_images",
+    "ridge_plate",
     "motion_vibration",
     "robot_noise",
     "robot_scales",
@@ -92,6 +96,7 @@ __all__ = [
     "run_stroke",
     "select_classifier",
     "simulate_surface",
+    "sinusoidal_ridges",
     "stroke_poses",
     "stroke_scenario",
     "stroke_signal",

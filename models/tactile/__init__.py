@@ -25,6 +25,11 @@ from models.tactile._experiment_protocol import (
     split_rng,
     with_robot_level,
 )
+from models.tactile._spectra import (
+    magnitude_spectrum,
+    spectral_correlation,
+    spectral_peak,
+)
 from models.tactile._standardizer import (
     FeatureStandardizer,
 )
@@ -63,6 +68,7 @@ __all__ = [
     "lbp_codes",
     "load_materials_dataset",
     "loo_nn_accuracy",
+    "magnitude_spectrum",
     "make_materials_dataset",
     "make_split",
     "paired_drop",
@@ -71,6 +77,8 @@ __all__ = [
     "power_cepstrum",
     "run_experiment",
     "segment_signal",
+    "spectral_correlation",
+    "spectral_peak",
     "split_rng",
     "strip_histograms",
     "uniform_lbp_bins",

@@ -1,19 +1,15 @@
 """VibrationSensor: the discrete filter against its continuous model, the window and noise, and
-stroking ridged plates (made here with trimesh) with a compliant pin on an xyz gantry."""
-
-from pathlib import Path
+stroking ridged plates with a compliant pin on an xyz gantry
+(``diagrams.tactile.gantry_stroke``)."""
 
 import numpy as np
 import pytest
-import trimesh
 from numpy.testing import assert_allclose
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.tactile import gantry_stroke, sinusoidal_ridges
+from models.tactile import magnitude_spectrum, spectral_correlation, spectral_peak
 from systems.contact import PinContactForce
 from systems.tactile import (
     RobotNoise,
@@ -47,26 +43,6 @@ def amplitude_at(signal, period, f):
     y = signal[len(signal) // 2 :]
     t = np.arange(len(y)) * period
     return 2 * np.abs(np.mean(y * np.exp(-2j * np.pi * f * t)))
-
-
-def spectrum(t, y, t_start):
-    """Hann-windowed magnitude spectrum (16x zero-padded) of y(t >= t_start), mean removed."""
-    y = y[t >= t_start]
-    y = y - y.mean()
-    fs = 1.0 / np.median(np.diff(t))
-    nfft = 16 * int(2 ** np.ceil(np.log2(len(y))))
-    S = np.abs(np.fft.rfft(y * np.hanning(len(y)), nfft))
-    return np.fft.rfftfreq(nfft, 1.0 / fs), S
-
-
-def spectral_peak(f, S, fmin=5.0, fmax=1000.0):
-    band = (f >= fmin) & (f <= fmax)
-    return f[np.argmax(np.where(band, S, 0.0))]
-
-
-def spectral_correlation(f, S1, S2, fmax=500.0):
-    band = f <= fmax
-    return float(np.corrcoef(S1[band], S2[band])[0, 1])
 
 
 # ------------------------------------------------------------------ the filter
@@ -159,7 +135,7 @@ def test_robot_noise_is_deterministic_and_hums_at_its_fundamental():
     assert_allclose(ya, yb, rtol=0, atol=0)
     assert not np.allclose(ya, yc)
     t = np.arange(2000) / 5000.0
-    f, S = spectrum(t, ya, 0.1)
+    f, S = magnitude_spectrum(t, ya, 0.1)
     assert spectral_peak(f, S) == pytest.approx(120.0, rel=0.01)
     assert amplitude_at(ya, 1 / 5000.0, 120.0) == pytest.approx(0.05, rel=0.1)
     # the hum function itself: amplitude and period
@@ -201,107 +177,8 @@ def test_bad_parameters():
 
 
 # ------------------------------------------------------------------ stroking textures
-def ridge_plate(path: Path, heights, length=0.05, width=0.004, dx=5e-5, thickness=0.005) -> Path:
-    """A watertight rigid plate whose top is z = heights(x) (ridges along y), written as OBJ."""
-    x = np.linspace(-length / 2, length / 2, int(round(length / dx)) + 1)
-    y = np.array([-width / 2, 0.0, width / 2])
-    X, Y = np.meshgrid(x, y, indexing="ij")
-    nx, ny = X.shape
-    top = np.column_stack([X.ravel(), Y.ravel(), heights(X).ravel()])
-    bottom = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, -thickness)])
-    idx = np.arange(nx * ny).reshape(nx, ny)
-    off = nx * ny
-    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    faces = [np.column_stack([a, b, c]), np.column_stack([a, c, d]),
-             np.column_stack([a, c, b]) + off, np.column_stack([a, d, c]) + off]
-    for edge in (idx[:, 0], idx[::-1, -1], idx[0, ::-1], idx[-1, :]):
-        e0, e1 = edge[:-1], edge[1:]
-        faces += [np.column_stack([e0, e0 + off, e1 + off]), np.column_stack([e0, e1 + off, e1])]
-    mesh = trimesh.Trimesh(np.vstack([top, bottom]), np.vstack(faces), process=True)
-    trimesh.repair.fix_normals(mesh)
-    assert mesh.is_watertight
-    mesh.export(path)
-    return path
-
-
-def gantry_sdf(plate_uri: str, pin_radius: float, pin_mass: float) -> str:
-    """A rigid textured plate and an xyz gantry: x, y PD-actuated, z free (the pin's weight loads
-    it). The pin tip is a compliant hydroelastic sphere (modulus 1e7 Pa, as sdf/hand.sdf)."""
-    inertial = ("<inertial><mass>{m}</mass><inertia><ixx>{i}</ixx><iyy>{i}</iyy><izz>{i}</izz>"
-                "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>")
-    mu = "<drake:mu_dynamic>0.3</drake:mu_dynamic><drake:mu_static>0.3</drake:mu_static>"
-    pd = '<drake:controller_gains p="5000" d="200"/>'
-    return f"""<?xml version="1.0"?>
-<sdf version="1.9"><model name="gantry">
- <link name="plate"><collision name="c"><geometry><mesh><uri>{plate_uri}</uri></mesh></geometry>
-  <drake:proximity_properties><drake:rigid_hydroelastic/>{mu}</drake:proximity_properties>
- </collision></link>
- <joint name="plate_weld" type="fixed"><parent>world</parent><child>plate</child></joint>
- <link name="x_carriage">{inertial.format(m=0.5, i=1e-4)}</link>
- <link name="y_carriage">{inertial.format(m=0.5, i=1e-4)}</link>
- <link name="pin">{inertial.format(m=pin_mass, i=1e-6)}
-  <collision name="tip"><geometry><sphere><radius>{pin_radius}</radius></sphere></geometry>
-   <drake:proximity_properties><drake:compliant_hydroelastic/>
-    <drake:hydroelastic_modulus>1e7</drake:hydroelastic_modulus>
-    <drake:mesh_resolution_hint>{pin_radius}</drake:mesh_resolution_hint>
-    <drake:relaxation_time>0.001</drake:relaxation_time>{mu}
-   </drake:proximity_properties></collision></link>
- <joint name="x" type="prismatic"><parent>world</parent><child>x_carriage</child>
-  <axis><xyz>1 0 0</xyz><limit><effort>100</effort></limit></axis>{pd}</joint>
- <joint name="y" type="prismatic"><parent>x_carriage</parent><child>y_carriage</child>
-  <axis><xyz>0 1 0</xyz><limit><effort>100</effort></limit></axis>{pd}</joint>
- <joint name="z" type="prismatic"><parent>y_carriage</parent><child>pin</child>
-  <axis><xyz>0 0 1</xyz><limit><effort>0</effort></limit><dynamics><damping>0.2</damping>
-  </dynamics></axis></joint>
-</model></sdf>"""
-
-
-def stroke(tmp_path, name, heights, *, speed=0.1, dt=2e-4, rate=5000.0, duration=0.4,
-           settle=0.05, pin_radius=0.001, pin_mass=0.05, robot_noise=None):
-    """Drag the pin across the plate at constant speed; return (t, signal, force (3, n))."""
-    # the plate spans the stroke plus 5 mm at each end
-    plate = ridge_plate(tmp_path / f"{name}.obj", heights, length=speed * duration + 0.01)
-    sdf_path = tmp_path / f"{name}.sdf"
-    sdf_path.write_text(gantry_sdf(plate.name, pin_radius, pin_mass))
-    builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=dt,
-        discrete_contact_approximation="sap",
-        contact_model="hydroelastic_with_fallback",
-        contact_surface_representation="polygon",
-    )
-    plant, _ = AddMultibodyPlant(config, builder)
-    model = Parser(plant).AddModels(str(sdf_path))[0]
-    plant.Finalize()
-    x0 = -0.5 * speed * duration
-    knots = np.array([[x0, x0, x0 + speed * duration], [0, 0, 0], [0, speed, speed], [0, 0, 0]])
-    source = builder.AddSystem(TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold([0.0, settle, settle + duration], knots)))
-    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
-    pin_force = builder.AddSystem(PinContactForce(plant, "pin"))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    pin_force.get_contact_results_input_port())
-    sensor = builder.AddSystem(VibrationSensor(rate, robot_noise=robot_noise))
-    builder.Connect(pin_force.get_output_port(), sensor.GetInputPort("pin.contact_force"))
-    signal_log = LogVectorOutput(sensor.GetOutputPort("vibration.signal"), builder, 1.0 / rate)
-    force_log = LogVectorOutput(pin_force.get_output_port(), builder, 1.0 / rate)
-    diagram = builder.Build()
-    sim = Simulator(diagram)
-    root = sim.get_mutable_context()
-    plant.SetPositions(plant.GetMyMutableContextFromRoot(root), model,
-                       [x0, 0.0, pin_radius + float(np.max(heights(np.array([0.0]))))])
-    sim.AdvanceTo(settle + duration)
-    t = signal_log.FindLog(root).sample_times()
-    return t, signal_log.FindLog(root).data()[0], force_log.FindLog(root).data()
-
-
-def ridges(period, amplitude=3e-5):
-    return lambda x: amplitude * np.cos(2 * np.pi * x / period)
-
-
 def test_pin_contact_force_and_unknown_body(tmp_path):
-    t, _, F = stroke(tmp_path, "flat", lambda x: 0.0 * x, duration=0.1)
+    t, _, F = gantry_stroke(tmp_path, "flat", lambda x: 0.0 * x, duration=0.1)
     steady = t > 0.1
     assert np.mean(F[2, steady]) == pytest.approx(0.05 * 9.81, rel=0.05)  # the pin's weight
     # sliding friction opposes the +x stroke: -mu N
@@ -318,8 +195,9 @@ def test_ridges_give_spectral_peak_at_speed_over_period_and_textures_separate(tm
     speed = 0.1
     spectra = {}
     for period in (0.002, 0.004):
-        t, y, _ = stroke(tmp_path, f"ridges_{period * 1e3:.0f}mm", ridges(period), speed=speed)
-        f, S = spectrum(t, y, t_start=0.1)
+        t, y, _ = gantry_stroke(tmp_path, f"ridges_{period * 1e3:.0f}mm",
+                                sinusoidal_ridges(period), speed=speed)
+        f, S = magnitude_spectrum(t, y, t_start=0.1)
         spectra[period] = S
         assert spectral_peak(f, S) == pytest.approx(speed / period, rel=0.03)
     assert spectral_correlation(f, spectra[0.002], spectra[0.004]) < 0.8
@@ -330,16 +208,18 @@ def test_textures_at_10khz_with_robot_noise(tmp_path):
     """Slow variant: dt = 1e-4 s, 10 kHz, two speeds, a two-scale texture and robot noise."""
     noise = RobotNoise(hum_fundamental_hz=170.0, hum_amplitudes=(0.005, 0.002), seed=1)
     textures = {
-        "ridges_2mm": ridges(0.002),
-        "ridges_4mm": ridges(0.004),
-        "two_scale": lambda x: ridges(0.003, 2e-5)(x) + ridges(0.0075, 2e-5)(x),
+        "ridges_2mm": sinusoidal_ridges(0.002),
+        "ridges_4mm": sinusoidal_ridges(0.004),
+        "two_scale": lambda x: sinusoidal_ridges(0.003, 2e-5)(x)
+        + sinusoidal_ridges(0.0075, 2e-5)(x),
     }
     for speed in (0.06, 0.1):
         spectra = {}
         for name, h in textures.items():
-            t, y, _ = stroke(tmp_path, f"{name}_{speed}", h, speed=speed, dt=1e-4, rate=10000.0,
+            t, y, _ = gantry_stroke(tmp_path, f"{name}_{speed}", h, speed=speed, dt=1e-4,
+                                    rate=10000.0,
                              duration=0.5, robot_noise=noise)
-            f, S = spectrum(t, y, t_start=0.1)
+            f, S = magnitude_spectrum(t, y, t_start=0.1)
             spectra[name] = S
             if name.startswith("ridges"):
                 period = 0.002 if name == "ridges_2mm" else 0.004
