@@ -13,6 +13,7 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -348,11 +349,21 @@ def main(argv: list[str] | None = None) -> int:
     the arguments and the paths a command writes are checked before it starts any work.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv
     args = build_parser().parse_args([a for a in argv if a != "--debug"])
-    try:
+
+    def command() -> int:
         _check_args(args)
         return int(args.func(args))
+
+    return run_reporting_errors(command, debug="--debug" in argv)
+
+
+def run_reporting_errors(command: Callable[[], int], debug: bool = False) -> int:
+    """Run ``command()`` and return its exit status; an error prints one line
+    ``error: <message> (<type>; --debug shows the traceback)`` on stderr and returns 2, an
+    interrupt ``error: interrupted`` and 130. With ``debug`` both are raised instead."""
+    try:
+        return int(command())
     except KeyboardInterrupt:
         if debug:
             raise

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from diagrams.cli import _check_output, _number
+from diagrams.cli import _check_output, _number, run_reporting_errors
 
 
 def _check_args(argv: list[str]) -> None:
@@ -37,24 +37,14 @@ def run(argv: list[str] | None = None) -> int:
     from diagrams.tactile._dataset import main
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in argv
-    argv = [a for a in argv if a != "--debug"]
-    try:
-        _check_args(argv)
-        main(argv)
+    kept = [a for a in argv if a != "--debug"]
+
+    def command() -> int:
+        _check_args(kept)
+        main(kept)
         return 0
-    except KeyboardInterrupt:
-        if debug:
-            raise
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # one line for the user; --debug shows where it came from
-        if debug:
-            raise
-        message = " ".join(str(exc).split()) or type(exc).__name__
-        print(f"error: {message} ({type(exc).__name__}; --debug shows the traceback)",
-              file=sys.stderr)
-        return 2
+
+    return run_reporting_errors(command, debug="--debug" in argv)
 
 
 if __name__ == "__main__":
