@@ -17,6 +17,11 @@ the station diagram (the all-material version of
    centroid, standardised on the learned passes) with 1-NN and with the nearest class mean,
    learned on the learned passes only and applied to the held-out strokes' logged signals
    (``stroke_signal``, the samples the in-loop classifier accumulated).
+5. What the signal itself carries: 1-NN on each stroke's whole log power spectrum
+   (``models.tactile.LogSpectrumNearestNeighbor``, no codebook, projection or vision), its Welch
+   segment length chosen by the same leave-one-region-out cross-validation over the learned
+   regions (``SPECTRUM_NPERSEG``, ties to the shorter), learned on the learned passes and applied
+   to the same logged held-out signals.
 
 Target: >= 90 % of the held-out strokes over all 17 materials named right in the diagram.
 
@@ -55,7 +60,13 @@ from diagrams.tactile import (
     select_classifier,
     stroke_signal,
 )
-from models.tactile import FeatureStandardizer, MaterialClassifier, pairwise_sq_dists
+from models.tactile import (
+    FeatureStandardizer,
+    LogSpectrumNearestNeighbor,
+    MaterialClassifier,
+    leave_one_fold_out_spectrum_accuracy,
+    pairwise_sq_dists,
+)
 
 RESULTS = Path(__file__).resolve().parent / "results"
 TARGET = 0.9
@@ -64,6 +75,8 @@ QUICK_MATERIALS = ("ridges_2mm", "studs", "mosaic")
 QUICK_GRID = tuple(p for p in CLASSIFIER_SELECTION_GRID
                    if p["n_words"] in (16, 24) and p["n_components"] == 4)
 BASELINES = ("1-NN on rms + spectral centroid", "nearest class mean on rms + spectral centroid")
+SPECTRUM_BASELINE = "1-NN on the whole-stroke log power spectrum"
+SPECTRUM_NPERSEG = (128, 256, 512, 1024)  # Welch segment lengths tried (samples)
 
 
 def rms_centroid_features(signals: np.ndarray, fs: float) -> np.ndarray:
@@ -84,6 +97,17 @@ def baseline_predictions(train: np.ndarray, labels: np.ndarray, test: np.ndarray
     means = np.array([a[labels == c].mean(0) for c in classes])
     return {BASELINES[0]: labels[np.argmin(pairwise_sq_dists(b, a), axis=1)],
             BASELINES[1]: classes[np.argmin(pairwise_sq_dists(b, means), axis=1)]}
+
+
+def spectrum_selection(fs: float, signals: np.ndarray, labels: np.ndarray,
+                       regions: np.ndarray) -> tuple[int, list[float]]:
+    """The Welch segment length of best leave-one-region-out 1-NN accuracy (ties: shorter).
+
+    Returns the chosen ``nperseg`` and the accuracy of every ``SPECTRUM_NPERSEG`` entry.
+    """
+    cv = [leave_one_fold_out_spectrum_accuracy(fs, signals, labels, regions, nperseg=n)
+          for n in SPECTRUM_NPERSEG]
+    return SPECTRUM_NPERSEG[int(np.argmax(cv))], cv
 
 
 def cpu_model() -> str:
@@ -157,6 +181,9 @@ def main(argv: list[str] | None = None) -> dict:
     held_out_signals = np.array([s["signal"] for s in strokes])
     named.update(baseline_predictions(rms_centroid_features(X, fs), labels,
                                       rms_centroid_features(held_out_signals, fs)))
+    spectrum_nperseg, spectrum_cv = spectrum_selection(fs, X, labels, regions)
+    named[SPECTRUM_BASELINE] = LogSpectrumNearestNeighbor(fs, spectrum_nperseg).fit(
+        X, labels).predict(held_out_signals)
     accuracy = {k: float(np.mean(v == truth)) for k, v in named.items()}
     per_material = {k: [int(np.sum((v == truth)[truth == m])) for m in range(len(names))]
                     for k, v in named.items()}
@@ -176,6 +203,8 @@ def main(argv: list[str] | None = None) -> dict:
         "selection": {"grid": [dict(p) for p in grid], "seeds": list(range(n_seeds)),
                       "cv_mean_accuracy": means.tolist(), "best": best,
                       "best_cv_mean_accuracy": float(means[list(grid).index(best)])},
+        "spectrum_selection": {"nperseg": list(SPECTRUM_NPERSEG), "cv_accuracy": spectrum_cv,
+                               "best": spectrum_nperseg},
         "robot_seed": ROBOT_SEED,
         "held_out": [{k: v for k, v in s.items() if k != "signal"} for s in strokes],
         "n_held_out": len(strokes), "accuracy": accuracy,
@@ -242,9 +271,19 @@ def write(result: dict, name: str, out: Path = RESULTS) -> None:
     lines.append(f"| **all** | {result['n_held_out']} | "
                  + " | ".join(f"{round(result['accuracy'][k] * result['n_held_out'])} "
                               f"({100 * result['accuracy'][k]:.1f} %)" for k in methods) + " |")
-    lines += ["\nThe baselines use two hand-made features of the same signals (rms and spectral "
-              "centroid, standardised on the learned passes), learned on the learned passes "
-              "only.\n",
+    lines += ["\nThe rule baselines use two hand-made features of the same signals (rms and "
+              "spectral centroid, standardised on the learned passes), learned on the learned "
+              "passes only.\n"]
+    spec = result.get("spectrum_selection")
+    if spec:
+        lines += [f"{SPECTRUM_BASELINE}: what the stroke's power spectrum alone separates (no "
+                  f"codebook, projection or vision); Welch segments of {spec['best']} samples "
+                  f"({result['dataset']['fs_hz'] / spec['best']:.1f} Hz lines), chosen by "
+                  "leave-one-region-out cross-validation over the learned regions ("
+                  + ", ".join(f"{n}: {100 * a:.1f} %" for n, a in
+                              zip(spec["nperseg"], spec["cv_accuracy"], strict=True))
+                  + "), learned on the learned passes only.\n"]
+    lines += [
               f"![confusion matrices]({name}.png)\n",
               "## Cross-validation over the learned regions\n",
               "| method | words | components | mean accuracy |", "|---|---|---|---|"]
@@ -271,7 +310,7 @@ def write(result: dict, name: str, out: Path = RESULTS) -> None:
                      f"{names[s['named']] if s['named'] >= 0 else '-'} | {s['wall_s']:.1f} |")
     (out / f"{name}.md").write_text("\n".join(lines) + "\n")
 
-    shown = methods[:2]
+    shown = [methods[0]] + [k for k in (SPECTRUM_BASELINE, BASELINES[0]) if k in methods][:1]
     fig, axes = plt.subplots(1, len(shown), figsize=(5.2 * len(shown), 4.8))
     for ax, k in zip(np.atleast_1d(axes), shown, strict=True):
         c = np.array(result["confusion"][k])

@@ -26,9 +26,14 @@ from models.tactile._experiment_protocol import (
     with_robot_level,
 )
 from models.tactile._spectra import (
+    log_power_spectra,
     magnitude_spectrum,
     spectral_correlation,
     spectral_peak,
+)
+from models.tactile._spectrum_baseline import (
+    LogSpectrumNearestNeighbor,
+    leave_one_fold_out_spectrum_accuracy,
 )
 from models.tactile._standardizer import (
     FeatureStandardizer,
@@ -54,6 +59,7 @@ from models.tactile._visual_features import (
 __all__ = [
     "DATASET_LAYOUT",
     "FeatureStandardizer",
+    "LogSpectrumNearestNeighbor",
     "METHODS",
     "MaterialClassifier",
     "StripLBPFeatures",
@@ -66,7 +72,9 @@ __all__ = [
     "fold_accuracy",
     "kmeans_labels",
     "lbp_codes",
+    "leave_one_fold_out_spectrum_accuracy",
     "load_materials_dataset",
+    "log_power_spectra",
     "loo_nn_accuracy",
     "magnitude_spectrum",
     "make_materials_dataset",

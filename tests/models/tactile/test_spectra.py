@@ -29,13 +29,17 @@ def test_correlation_of_alike_and_unlike_spectra():
 
 
 @pytest.mark.parametrize(("call", "match"), [
-    (lambda: magnitude_spectrum(np.arange(10.0), np.zeros(9)), "y"),
+    (lambda: magnitude_spectrum(np.arange(10.0), np.zeros(9)), r"^y must have shape"),
+    (lambda: magnitude_spectrum(np.zeros(10), np.zeros(10)), "t must increase"),
+    (lambda: magnitude_spectrum(np.arange(10.0)[::-1], np.zeros(10)), "t must increase"),
     (lambda: magnitude_spectrum(np.arange(10.0), np.zeros(10), t_start=5.0), ">= 8 samples"),
     (lambda: magnitude_spectrum(np.arange(10.0), np.zeros(10), zero_padding=0), "zero_padding"),
     (lambda: spectral_peak(np.arange(10.0), np.zeros(10), fmin=20.0, fmax=30.0), "fmin, fmax"),
     (lambda: spectral_correlation(np.arange(10.0), np.zeros(10), np.zeros(10), fmax=0.5),
      "fewer than 2"),
-    (lambda: spectral_correlation(np.arange(10.0), np.zeros(10), np.zeros(3)), "second"),
+    (lambda: spectral_correlation(np.arange(10.0), np.zeros(10), np.zeros(3)), "^second"),
+    (lambda: spectral_correlation(np.arange(10.0), np.zeros(10), np.arange(10.0)),
+     "first is constant"),
 ])
 def test_bad_input_names_the_argument(call, match):
     with pytest.raises(ValueError, match=match):
