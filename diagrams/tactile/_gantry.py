@@ -21,6 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from models.validation import check_positive_scalar, check_scalar
 from systems.contact import PinContactForce
 from systems.tactile import RobotNoise, VibrationSensor
 
@@ -53,12 +54,25 @@ def ridge_plate(path: Path, heights: Callable[[np.ndarray], np.ndarray], length:
     -------
     Path
         ``path``.
+
+    Raises
+    ------
+    ValueError
+        If a size is not positive or the relief reaches down to the bottom.
     """
+    for arg, value in (("length", length), ("width", width), ("dx", dx),
+                       ("thickness", thickness)):
+        check_positive_scalar(value, arg)
     x = np.linspace(-length / 2, length / 2, int(round(length / dx)) + 1)
     y = np.array([-width / 2, 0.0, width / 2])
     X, Y = np.meshgrid(x, y, indexing="ij")
     nx, ny = X.shape
-    top = np.column_stack([X.ravel(), Y.ravel(), heights(X).ravel()])
+    z = np.asarray(heights(X), float)
+    if z.shape != X.shape or not np.all(np.isfinite(z)) or z.min() <= -thickness:
+        raise ValueError(f"heights must map the (nx, 3) grid to finite heights above the bottom "
+                         f"at -thickness = {-thickness} m, got shape {z.shape}, lowest "
+                         f"{np.nanmin(z) if z.size else float('nan')} m")
+    top = np.column_stack([X.ravel(), Y.ravel(), z.ravel()])
     bottom = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, -thickness)])
     idx = np.arange(nx * ny).reshape(nx, ny)
     off = nx * ny
@@ -121,8 +135,9 @@ def gantry_stroke(directory: Path, name: str, heights: Callable[[np.ndarray], np
     The plate and its model are written to ``directory`` as ``<name>.obj`` / ``<name>.sdf``;
     the plant (SAP, hydroelastic with fallback, polygons, step ``dt``) feeds the pin's contact
     force (:class:`systems.contact.PinContactForce`) to a
-    :class:`systems.tactile.VibrationSensor` at ``rate`` (Hz). The pin rests ``settle`` s, then
-    moves along +x at ``speed`` (m/s) for ``duration`` s.
+    :class:`systems.tactile.VibrationSensor` at ``rate`` (Hz). The pin starts just above the
+    plate's highest point and rests ``settle`` s (the carriage commanded to stand still), then
+    is commanded along +x at ``speed`` (m/s) for ``duration`` s.
 
     Returns
     -------
@@ -132,10 +147,22 @@ def gantry_stroke(directory: Path, name: str, heights: Callable[[np.ndarray], np
         The sensor's ``vibration.signal``.
     force : ndarray, shape (3, n)
         The pin's contact force, N (world frame).
+
+    Raises
+    ------
+    ValueError
+        If ``speed``, ``dt``, ``rate``, ``duration``, ``pin_radius`` or ``pin_mass`` is not
+        positive or ``settle`` is negative.
     """
+    for arg, value in (("speed", speed), ("dt", dt), ("rate", rate), ("duration", duration),
+                       ("pin_radius", pin_radius), ("pin_mass", pin_mass)):
+        check_positive_scalar(value, arg)
+    check_scalar(settle, "settle", low=0.0)
     directory = Path(directory)
     # the plate spans the stroke plus 5 mm at each end
-    plate = ridge_plate(directory / f"{name}.obj", heights, length=speed * duration + 0.01)
+    length = speed * duration + 0.01
+    plate = ridge_plate(directory / f"{name}.obj", heights, length=length)
+    grid = np.linspace(-length / 2, length / 2, 2001)
     sdf_path = directory / f"{name}.sdf"
     sdf_path.write_text(gantry_sdf(plate.name, pin_radius, pin_mass))
     builder = DiagramBuilder()
@@ -149,9 +176,11 @@ def gantry_stroke(directory: Path, name: str, heights: Callable[[np.ndarray], np
     model = Parser(plant).AddModels(str(sdf_path))[0]
     plant.Finalize()
     x0 = -0.5 * speed * duration
-    knots = np.array([[x0, x0, x0 + speed * duration], [0, 0, 0], [0, speed, speed], [0, 0, 0]])
+    # desired [x, y] and their derivative: at rest until `settle`, then `speed` along x
+    knots = np.array([[x0, x0, x0 + speed * duration], [0.0, 0.0, 0.0]])
     source = builder.AddSystem(TrajectorySource(
-        PiecewisePolynomial.FirstOrderHold([0.0, settle, settle + duration], knots)))
+        PiecewisePolynomial.FirstOrderHold([0.0, settle, settle + duration], knots),
+        output_derivative_order=1))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
     pin_force = builder.AddSystem(PinContactForce(plant, "pin"))
     builder.Connect(plant.get_contact_results_output_port(),
@@ -164,7 +193,7 @@ def gantry_stroke(directory: Path, name: str, heights: Callable[[np.ndarray], np
     sim = Simulator(diagram)
     root = sim.get_mutable_context()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(root), model,
-                       [x0, 0.0, pin_radius + float(np.max(heights(np.array([0.0]))))])
+                       [x0, 0.0, pin_radius + float(np.max(heights(grid)))])
     sim.AdvanceTo(settle + duration)
     t = signal_log.FindLog(root).sample_times()
     return t, signal_log.FindLog(root).data()[0], force_log.FindLog(root).data()

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.tactile import gantry_stroke, sinusoidal_ridges
+from diagrams.tactile import gantry_stroke, ridge_plate, sinusoidal_ridges
 from models.tactile import magnitude_spectrum, spectral_correlation, spectral_peak
 from systems.contact import PinContactForce
 from systems.tactile import (
@@ -188,6 +188,30 @@ def test_pin_contact_force_and_unknown_body(tmp_path):
     plant.Finalize()
     with pytest.raises(ValueError, match="'tactile_pin'"):
         PinContactForce(plant, "tactile_pin")
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"speed": 0.0}, "speed"), ({"dt": -1e-4}, "dt"), ({"rate": 0.0}, "rate"),
+    ({"duration": 0.0}, "duration"), ({"settle": -0.01}, "settle"),
+    ({"pin_radius": 0.0}, "pin_radius"), ({"pin_mass": -1.0}, "pin_mass"),
+])
+def test_gantry_stroke_bad_input_names_the_argument(tmp_path, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gantry_stroke(tmp_path, "bad", sinusoidal_ridges(0.002), **kwargs)
+
+
+def test_ridge_plate_is_watertight_and_refuses_relief_through_its_bottom(tmp_path):
+    import trimesh
+
+    path = ridge_plate(tmp_path / "ok.obj", sinusoidal_ridges(0.002), length=0.01)
+    mesh = trimesh.load(path, force="mesh")
+    assert mesh.is_watertight
+    assert_allclose(mesh.bounds, [[-0.005, -0.002, -0.005], [0.005, 0.002, 3e-5]], atol=1e-9)
+    with pytest.raises(ValueError, match="above the bottom"):
+        ridge_plate(tmp_path / "deep.obj", sinusoidal_ridges(0.002, amplitude=0.006),
+                    length=0.01)
+    with pytest.raises(ValueError, match="dx"):
+        ridge_plate(tmp_path / "dx.obj", sinusoidal_ridges(0.002), dx=0.0)
 
 
 def test_ridges_give_spectral_peak_at_speed_over_period_and_textures_separate(tmp_path):
