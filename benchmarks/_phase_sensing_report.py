@@ -40,13 +40,22 @@ def in_loop_lines(in_loop: dict, offline_data: str | None) -> list[str]:
             f"{'met' if star >= 0.95 else 'NOT met'}; per run {per_run} %), the rule "
             f"{_pct(rule)}; every run lifted and held the box: "
             f"{all(r['succeeded'] for r in res['runs'])}.")
+    from diagrams.scenario import load_scenario
+
+    step_ms = 1e3 * load_scenario("bimanual_box").plant_config.time_step
     lines += [
         "- The online state equals the offline `sensed_states` fed the same noise except the"
         " first 9 samples' height reference and the carried load's inertial term one sample"
         " late (docs/sensing.md); its noise comes from the system's own seeded draws, not the"
-        " offline generator. The diagram's updates read the station one 2 ms plant step after"
-        " the log the ground truth (and the offline rows) are computed from: a negative delay"
-        " is a switch one control step before the logged ground truth's."]
+        " offline generator. The diagram's updates read the station one plant step"
+        f" ({step_ms:g} ms) after the log the ground truth (and the offline rows) are computed"
+        " from: a negative delay is a switch one control step before the logged ground"
+        " truth's.",
+        "- The in-loop STARHMM is `fit_sensed_tracking`'s: `sensed_model_params()` as it is"
+        " (the held-out table's \"STARHMM (default features)\" settings, no persistence"
+        " ridge), one EM run on all the training demonstrations; per step it scores as the"
+        " held-out table's STARHMM rows, whose transition features matter for rollouts, not"
+        " for filtering."]
     if offline_data is not None and offline_data != in_loop["data"]:
         lines.append(f"- The held-out rows above were computed from another demonstration set"
                      f" ({offline_data}): re-run without `--in-loop-only` for both on one set.")

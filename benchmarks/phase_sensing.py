@@ -300,7 +300,7 @@ def evaluate_split(demos, train_idx, test_idx, noise, args, rng) -> tuple[dict, 
     n_roll = 2 if args.quick else N_ROLLOUTS
     t0 = time.process_time()
     dreg, scale, shares = select_rollout_settings(
-        lambda r: make_models(args.quick, args.seed, len(train), r)["STARHMM"](),
+        lambda r: make_models(args.quick, args.seed, len(train) - N_TEST, r)["STARHMM"](),
         train, z_train, n_roll, args.seed)
     select_cpu = time.process_time() - t0
     models = make_models(args.quick, args.seed, len(train), dreg)

@@ -8,7 +8,8 @@ Usage::
 The cells of ``benchmarks/phase_sensing.py`` (split x sensor noise 1x / 3x, held-out
 demonstrations) rebuilt with that script's own pieces: its data (``cached_demonstrations(30,
 seed=0)`` unless ``--data``), its sensing (``SensorModel`` and ``sensed_sequence`` with the same
-generator seeding), its model settings (``make_models``), fitting, Hungarian matching and the
+generator seeding), its model settings (``make_models``, with the persistence ridge its table
+chose for the cell, read from its JSON), fitting, Hungarian matching and the
 grid-searched threshold rule, so the accuracies are those of its table (checked against
 ``benchmarks/results/phase_sensing.json`` in the report). Per cell and estimator (threshold rule;
 STARHMM and ARHMM, Viterbi and causal filter, labels matched to the true phases):
@@ -163,7 +164,8 @@ def lift_crossings(model, mapping: np.ndarray, test: list, truths: list, labels:
             "n_within_1_step": int(same), "n": len(cross)}
 
 
-def evaluate_cell(demos, train_idx, test_idx, noise, args) -> tuple[dict, dict]:
+def evaluate_cell(demos, train_idx, test_idx, noise, args, dynamics_reg: float = 0.0
+                  ) -> tuple[dict, dict]:
     seqs, phases = sensed_cell(demos, noise, args.seed)
     train, test = [seqs[i] for i in train_idx], [seqs[i] for i in test_idx]
     z_train, z_test = [phases[i] for i in train_idx], [phases[i] for i in test_idx]
@@ -171,7 +173,7 @@ def evaluate_cell(demos, train_idx, test_idx, noise, args) -> tuple[dict, dict]:
     rule = ps.ThresholdPhaseRule().fit([s for s, _ in train], z_train)
     labels = {"threshold rule": [rule.predict(s) for s, _ in test]}
     fitted, cpu = {}, {}
-    models = ps.make_models(args.quick, args.seed, len(train))
+    models = ps.make_models(args.quick, args.seed, len(train), dynamics_reg)
     for name in HMMS:
         t0 = time.process_time()
         model = models[name]().fit(train)
@@ -182,7 +184,8 @@ def evaluate_cell(demos, train_idx, test_idx, noise, args) -> tuple[dict, dict]:
         labels[f"{name}, Viterbi"] = [mapping[v] for v in vit]
         labels[f"{name}, filter"] = [mapping[c] for c in causal]
         fitted[name] = (model, mapping)
-    out = {"fit_cpu_s": cpu, "test_demos": list(test_idx), "estimators": {}}
+    out = {"fit_cpu_s": cpu, "test_demos": list(test_idx), "dynamics_reg": float(dynamics_reg),
+           "estimators": {}}
     for name in ESTIMATORS:
         lab = labels[name]
         out["estimators"][name] = {
@@ -215,6 +218,13 @@ def reference_accuracies(path: Path) -> dict:
     return {(cell, name): rows[name.split(",")[0]][
         "accuracy_filter" if name.endswith("filter") else "accuracy_viterbi"]
         for cell, rows in res.items() for name in ESTIMATORS if name.split(",")[0] in rows}
+
+
+def reference_dynamics_reg(path: Path) -> dict:
+    """The persistence ridge the phase_sensing table chose per cell (its ``STARHMM`` row)."""
+    res = json.loads(path.read_text())["results"] if path.exists() else {}
+    return {cell: float(rows["STARHMM"]["dynamics_reg"]) for cell, rows in res.items()
+            if "dynamics_reg" in rows.get("STARHMM", {})}
 
 
 def plot(trace: dict, key: str, path: Path) -> None:
@@ -391,10 +401,14 @@ def main(argv: list[str] | None = None) -> dict:
     noises = ps.NOISE_SCALES[-1:] if args.quick else ps.NOISE_SCALES
     jobs = [(s, noise) for s in splits for noise in noises]
     ref = reference_accuracies(args.reference)
+    ridges = reference_dynamics_reg(args.reference)
     results, trace, t_start = {}, None, time.process_time()
     for (label, tr, te), noise in tqdm(jobs, desc="splits x noise", unit="cell"):
         key = f"{label}, noise {noise:g}x"
-        results[key], cell_trace = evaluate_cell(demos, tr, te, noise, args)
+        if key not in ridges:
+            parser.error(f"{args.reference} has no persistence ridge for '{key}': run "
+                         "benchmarks/phase_sensing.py (same --seed and --splits) first")
+        results[key], cell_trace = evaluate_cell(demos, tr, te, noise, args, ridges[key])
         for name, r in results[key]["estimators"].items():
             r["reference_accuracy"] = ref.get((key, name))
             r["matches_reference"] = (r["reference_accuracy"] is not None
