@@ -40,6 +40,7 @@ from models.phase import (  # noqa: E402
     FIRST_SAMPLE,
     PHASE_NAMES,
     STARHMM,
+    STATE_NAMES,
     demonstration_sequence,
     detection_delays,
     load_demonstrations,
@@ -311,7 +312,7 @@ def main(argv: list[str] | None = None) -> dict:
         + (" --station" if args.station else "" if args.data is None
            else f" --data {_shown(Path(args.data))}"),
         "data": source, "synthetic": args.data is None, "dt_s": dt, "n_phases": N_PHASES,
-        "n_train": n_train, "n_test": n_test,
+        "n_train": n_train, "n_test": n_test, "state_size": int(seqs[0][0].shape[1]),
         "steps_per_demo": int(np.mean([len(s) for s, _ in seqs])),
         "models": results, "em_single_run_s": em_single_s, "em_single_run_cpu_s": em_single_cpu_s,
         "em_single_run_iters": single.n_iter_,
@@ -331,8 +332,8 @@ def write_markdown(summary: dict, path: Path, figure: str) -> None:
         "",
         f"Command: `{summary['command']}` (one core, `OPENBLAS_NUM_THREADS=1`).",
         f"Data: {summary['data']}; dt = {summary['dt_s'] * 1e3:.1f} ms;"
-        f" {summary['n_phases']} phases; ground truth only scores. Same 14-number states for"
-        " every model.",
+        f" {summary['n_phases']} phases; ground truth only scores. Same"
+        f" {summary.get('state_size', len(STATE_NAMES))}-number states for every model.",
         "",
         "| model | fit CPU [s] (wall) | acc. Viterbi | acc. filter | max delay [ms] |"
         " median delay [ms] | <= 50 ms | held-out log-lik / step | final phase by `sample` |",

@@ -6,12 +6,12 @@ Usage::
 
 On the SYNTHETIC systems of :data:`models.phase.SYNTHETIC_SYSTEMS` (known phases: 2-4 phases,
 1-3 D, state-triggered left-to-right transitions, different noise; several data draws each)
-and on the station demonstrations (``--data DIR``, default: the first cached demonstration
-folder with >= 30 files under ``.cache/models/demonstrations``), it fits the STARHMM with
-``init="auto"`` and with each single kind of initialisation (same EM settings, same seed),
-and scores the held-out Viterbi labels against the true phases (per-step accuracy after the
-Hungarian matching). The rule-based baseline labels each held-out step by k-means on the
-standardised states (fitted on the training states). It also reports how often each kind
+and on the station demonstrations (``--data DIR``, default: the first 18 of
+``diagrams.bimanual.cached_demonstrations(30, seed=0)``, simulated on first use), it fits the
+STARHMM with ``init="auto"`` and with each single kind of initialisation (same EM settings,
+same seed), and scores the held-out Viterbi labels against the true phases (per-step accuracy
+after the Hungarian matching). The rule-based baseline labels each held-out step by k-means on
+the standardised states (fitted on the training states). It also reports how often each kind
 wins inside ``init="auto"`` (``init_kind_``) and the per-kind training log-likelihoods.
 
 Writes ``benchmarks/results/phase_initialisation.{json,md}``.
@@ -49,7 +49,6 @@ from models.phase import (  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
-DEMO_CACHE = ROOT / ".cache" / "models" / "demonstrations"
 BASELINE = "k-means on states (rule)"
 
 
@@ -124,11 +123,23 @@ def station(data: Path, quick: bool) -> dict:
             "n_train": n_train, "n_test": n_test, "rows": rows}
 
 
-def default_data() -> Path | None:
-    for folder in sorted(DEMO_CACHE.glob("*")):
-        if len(list(folder.glob("*.npz"))) >= 30:
-            return folder
-    return None
+def default_data() -> Path:
+    """The 30 cached station demonstrations (the other phase benchmarks' data)."""
+    from diagrams.bimanual import cached_demonstrations
+
+    return cached_demonstrations(30, seed=0)
+
+
+def likelihood_ranking(rows: dict, kinds: list[str]) -> str:
+    """Whether the single kinds' training log-likelihood ranks their held-out accuracy first."""
+    by_lik = max(kinds, key=lambda n: rows[n]["train_loglik"])
+    by_acc = max(kinds, key=lambda n: rows[n]["accuracy"])
+    if rows[by_acc]["accuracy"] > rows[by_lik]["accuracy"]:
+        return (f"the training likelihood does not always rank held-out accuracy (here {by_lik}"
+                f" has the highest likelihood and {100 * rows[by_lik]['accuracy']:.2f} % held"
+                f" out, {by_acc} {100 * rows[by_acc]['accuracy']:.2f} %)")
+    return (f"here the highest training likelihood ({by_lik}) is also the best held-out"
+            " accuracy")
 
 
 def write_markdown(summary: dict, path: Path) -> None:
@@ -194,10 +205,9 @@ def write_markdown(summary: dict, path: Path) -> None:
                   f" log-likelihoods: {per_kind}). The single-kind rows draw their random"
                   " initialisations from `random_state` itself, `auto` from a stream spawned"
                   " per kind, so a stochastic kind (k-means, random) can land elsewhere in the"
-                  " two; the training likelihood does not always rank held-out accuracy (here"
-                  " segments: lower likelihood, higher accuracy)."]
+                  f" two; {likelihood_ranking(r, [n for n in snames if n != 'auto'])}."]
     else:
-        lines += ["", "Station demonstrations: not found (no cached folder), not run."]
+        lines += ["", "Station demonstrations: not run (`--no-station`)."]
     path.write_text("\n".join(lines) + "\n")
 
 

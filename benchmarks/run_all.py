@@ -81,6 +81,10 @@ BENCHMARKS = [
     ("task_sequencing.py", ["--state", "sensed", "--compare-simulation"]),
     ("scale_out.py", []),  # every job serially, on 1 and on 2 Dask workers
 ]
+#: scripts that read the 30 cached station demonstrations: they are simulated once, on the
+#: executor, before the first of them runs (each script alone would simulate them serially)
+DEMONSTRATION_SCRIPTS = {"phase_estimation.py", "phase_initialisation.py", "phase_sensing.py",
+                         "phase_sensing_errors.py", "task_sequencing.py"}
 #: scripts whose work units take the executor options (diagrams.executors)
 EXECUTOR_SCRIPTS = {"npdp_table51.py", "tactile_experiments.py"}
 
@@ -207,15 +211,18 @@ def _tactile(r: dict) -> str:
 def _in_loop(r: dict) -> str:
     acc = r["accuracy"]
     ours = acc["in-diagram MaterialClassifier"]
-    base = max(v for k, v in acc.items() if k != "in-diagram MaterialClassifier")
+    base = max(v for k, v in acc.items() if "rms + spectral centroid" in k)
+    spectrum = next((v for k, v in acc.items() if "log power spectrum" in k), None)
     sel = r["selection"]
     b = sel["best"]
     met = "met" if r["target_met"] else "not met"
     return (f"{100 * ours:.1f} % of {r['n_held_out']} held-out strokes of {len(r['materials'])} "
             f"materials named right in the diagram (target {met}); best rms + centroid baseline "
-            f"{100 * base:.1f} %; cross-validation "
-            f"{100 * sel['best_cv_mean_accuracy']:.1f} % ({b['method']}, {b['n_words']} words, "
-            f"{b['n_components']} components)")
+            f"{100 * base:.1f} %"
+            + (f"; 1-NN on the whole-stroke log power spectrum {100 * spectrum:.1f} %"
+               if spectrum is not None else "")
+            + f"; cross-validation {100 * sel['best_cv_mean_accuracy']:.1f} % ({b['method']}, "
+            f"{b['n_words']} words, {b['n_components']} components)")
 
 
 # --------------------------------------------------------------------------- the document
@@ -379,6 +386,15 @@ def assemble() -> Path:
     return out
 
 
+def build_demonstrations(workers: int, scheduler: str | None) -> int:
+    """``cached_demonstrations(30, seed=0)`` on the executor, in a subprocess; its exit code."""
+    call = (f"cached_demonstrations(30, seed=0, scheduler={scheduler!r})" if scheduler
+            else f"cached_demonstrations(30, seed=0, workers={int(workers)})")
+    cmd = [sys.executable, "-c", f"from diagrams.bimanual import cached_demonstrations; {call}"]
+    print(f"[run] {call}", flush=True)
+    return subprocess.call(cmd, cwd=ROOT)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="pass --quick to every script")
@@ -397,10 +413,12 @@ def main() -> int:
         print(assemble())
         return 0
     failures = []
-    for script, extra in BENCHMARKS:
-        stem = Path(script).stem
-        if args.only and stem not in args.only:
-            continue
+    selected = [(script, extra) for script, extra in BENCHMARKS
+                if not args.only or Path(script).stem in args.only]
+    if any(script in DEMONSTRATION_SCRIPTS for script, _ in selected) and build_demonstrations(
+            args.workers, args.scheduler):
+        failures.append("cached_demonstrations(30, seed=0)")
+    for script, extra in selected:
         if not (HERE / script).exists():
             print(f"[skip] {script}: not present")
             continue

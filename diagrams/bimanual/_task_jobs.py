@@ -38,6 +38,7 @@ __all__ = [
     "DEFAULT_DEMONSTRATIONS",
     "cached_bundle",
     "cached_demonstrations",
+    "demonstrations_directory",
     "learning_code_key",
     "default_bundle_path",
     "evaluate",
@@ -73,6 +74,22 @@ def _config_key(n: int, seed: int, config: DemonstrationConfig) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def demonstrations_directory(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
+                             config: DemonstrationConfig | None = None,
+                             root: Path | None = None) -> Path:
+    """Where :func:`cached_demonstrations` keeps this set, whether or not it was generated.
+
+    Examples
+    --------
+    >>> from diagrams.bimanual import demonstrations_directory
+    >>> demonstrations_directory(30, seed=0).name.startswith("bimanual_")
+    True
+    """
+    config = config or DemonstrationConfig()
+    base = Path(root) if root is not None else cache_dir() / "demonstrations"
+    return base / f"bimanual_{_config_key(n, seed, config)}"
+
+
 def cached_demonstrations(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
                           config: DemonstrationConfig | None = None,
                           processes: int | None = None, root: Path | None = None, *,
@@ -88,9 +105,9 @@ def cached_demonstrations(n: int = DEFAULT_DEMONSTRATIONS, seed: int = 0,
     the former name of ``workers``) choose where the demonstrations run
     (:func:`generate_demonstrations`); serial by default.
     """
+    out = demonstrations_directory(n, seed, config, root)
+    base = out.parent
     config = config or DemonstrationConfig()
-    base = Path(root) if root is not None else cache_dir() / "demonstrations"
-    out = base / f"bimanual_{_config_key(n, seed, config)}"
     if out.is_dir() and len(list(out.glob("*.npz"))) == n:
         return out
     base.mkdir(parents=True, exist_ok=True)
