@@ -37,6 +37,7 @@ from sdf._slab_mesh import slab_mesh
 __all__ = [
     "FORMAT_VERSION",
     "MATERIALS",
+    "MAX_PLATE_TRIANGLES",
     "SurfaceSpec",
     "height_field",
     "make_surface_mesh",
@@ -186,6 +187,11 @@ def height_field(spec: SurfaceSpec, x, y) -> np.ndarray:
     return h - h.max()
 
 
+#: Default cap on a plate's triangles: rigid hydroelastic registration takes ~0.7 s per 67k
+#: triangles, so ~2 s at the cap (a 12 x 4.5 cm plate at 0.25 mm has 177k).
+MAX_PLATE_TRIANGLES = 200_000
+
+
 def _top_grid(spec: SurfaceSpec, size, resolution: float, max_triangles: int):
     """Grid and relief of a plate's top, refusing meshes over ``max_triangles``."""
     nx, ny, dx = _grid_shape(size, resolution)
@@ -205,7 +211,7 @@ def make_surface_mesh(
     size=(0.06, 0.015),
     resolution: float = 2.5e-4,
     thickness: float = 5e-3,
-    max_triangles: int = 100_000,
+    max_triangles: int = MAX_PLATE_TRIANGLES,
 ) -> trimesh.Trimesh:
     """The plate of a texture as a closed watertight slab.
 
@@ -220,7 +226,8 @@ def make_surface_mesh(
     thickness : float
         Slab thickness below the highest point, m.
     max_triangles : int
-        Refuse larger meshes (registration cost grows with size, docs/drake_notes.md).
+        Refuse larger meshes (registration cost grows with size, docs/drake_notes.md; the
+        default :data:`MAX_PLATE_TRIANGLES` registers in about 2 s).
 
     Returns
     -------
@@ -268,7 +275,7 @@ def write_surface_sdf(
     albedo_variation: float = 0.25,
     texture_seed: int = 0,
     directory: str | Path | None = None,
-    max_triangles: int = 100_000,
+    max_triangles: int = MAX_PLATE_TRIANGLES,
     name: str | None = None,
 ) -> Path:
     """Generate (or reuse) a plate's meshes and SDF in the cache; return the SDF path.

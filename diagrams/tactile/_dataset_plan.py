@@ -39,11 +39,18 @@ Protocol (the thesis' features: 50 ms segments, 12.5 ms overlaps, 1000 words, [1
    travel. The loss of contact (kept samples with no contact
    force) is recorded per pass and reported (``contact_loss`` in the metadata).
 3. **Signal per region**: ``n_passes`` = 8 parallel passes, ``pass_spacing`` = 0.6 mm apart
-   (within one 4.2 mm band: the region), each 5.5 cm long; after a 20 ms minimum-jerk speed ramp
-   the 0.219 s of constant speed are kept, 1.75 s per region, pooled into one histogram (40
-   segments of 50 ms). Rule: as many passes as the generation budget (30 min wall on 2 cores,
-   rule 5) allows at the measured ~10 CPU s per simulated second; this is below the thesis' ~17 s
-   per region (450 segments), which a Drake simulation at the sensor rate cannot afford here.
+   (within one 4.2 mm band: the region), each 11.2 cm long on 12 x 4.5 cm plates; after a 20 ms
+   minimum-jerk speed ramp the 0.457 s of constant speed are kept, 3.65 s per region, pooled
+   into one histogram (88 segments of 50 ms). Rule: as much signal per region as the generation
+   budget (30 min wall on 2 cores, rule 5) and the plate layout allow: a region's band holds 8
+   tracks, and 12 cm is the longest plate under the mesh cap at the 0.25 mm grid
+   (``sdf.surfaces.MAX_PLATE_TRIANGLES``: 177k triangles, ~2 s to register); at the ~2.1 CPU s
+   per simulated second measured on 2 unshared cores (the in-diagram set's build) its strokes
+   cost about a third of the budget. This is still below the thesis' ~17 s per region
+   (450 segments), which would take ~45 min on 2 cores. (Revision: the first two protocols had
+   5.5 cm passes, 1.75 s per region, the number the budget paid for at the ~10 CPU s per
+   simulated second measured then on a loaded machine; the passes were lengthened when the cost
+   was measured again, before any classification was run on the longer passes.)
 4. **Robot vibration** (:func:`diagrams.tactile.robot_vibration`), from the arm's simulated joint
    velocities, as a real arm's motors and gears make it: per joint a torque-ripple hum whose
    frequency follows the joint's speed (``hum_hz_per_rad_s`` cycles per radian: gear ratio 100 x 4
@@ -181,9 +188,9 @@ class DatasetConfig:
     region_spacing: float = 7e-3
     n_passes: int = 8
     pass_spacing: float = 6e-4
-    plate_size: tuple[float, float] = (0.065, 0.045)
+    plate_size: tuple[float, float] = (0.12, 0.045)
     plate_resolution: float = 2.5e-4
-    stroke_length: float = 0.055
+    stroke_length: float = 0.112
     stroke_speed: float = 0.24
     press_depth: float = 2e-3
     approach_height: float = 3e-4
@@ -432,7 +439,7 @@ def protocol_numbers(config: DatasetConfig) -> dict:
     >>> from diagrams.tactile import DatasetConfig, protocol_numbers
     >>> n = protocol_numbers(DatasetConfig())
     >>> round(n["median_fundamental_hz"]), n["preload_n"], n["segments_per_region"]
-    (80, 1.0, 40)
+    (80, 1.0, 88)
     >>> bool(n["worst_follow_force_n"] <= 0.5 * n["preload_n"])
     True
     """

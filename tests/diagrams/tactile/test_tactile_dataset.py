@@ -277,7 +277,7 @@ def test_the_full_protocol_meets_its_rules():
     assert n["median_fundamental_hz"] >= 80.0  # 4 bins of a 50 ms segment
     assert n["worst_follow_force_n"] <= 0.5 * n["preload_n"]
     assert n["travel_margin"] > 0
-    assert n["segments_per_region"] == 40 and n["seconds_per_region"] > 1.7
+    assert n["segments_per_region"] == 88 and n["seconds_per_region"] > 3.6
     starts = pass_starts(config)
     assert len(starts) == config.n_regions and all(len(r) == config.n_passes for r in starts)
     ys = np.array([[y for _, y in r] for r in starts])
