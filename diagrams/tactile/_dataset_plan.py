@@ -46,7 +46,8 @@ Protocol (the thesis' features: 50 ms segments, 12.5 ms overlaps, 1000 words, [1
    tracks, and 12 cm is the longest plate under the mesh cap at the 0.25 mm grid
    (``sdf.surfaces.MAX_PLATE_TRIANGLES``: 177k triangles, ~2 s to register); at the ~2.1 CPU s
    per simulated second measured on 2 unshared cores (the in-diagram set's build) its strokes
-   cost about a third of the budget. This is still below the thesis' ~17 s per region
+   cost about a third of the budget (measured whole afterwards: 16.0 min wall, 3.1 CPU s per
+   simulated second on 2 cores shared with short jobs). This is still below the thesis' ~17 s per region
    (450 segments), which would take ~45 min on 2 cores. (Revision: the first two protocols had
    5.5 cm passes, 1.75 s per region, the number the budget paid for at the ~10 CPU s per
    simulated second measured then on a loaded machine; the passes were lengthened when the cost
