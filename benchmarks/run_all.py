@@ -165,8 +165,8 @@ def _dataset_cost(r: dict) -> str:
     rig, g = r["stroke_rig"], r.get("generation")
     text = f"{rig['cpu_s_per_simulated_s']:.1f} CPU s per simulated second of stroke"
     if g:
-        text += (f"; the full set ({g['n_strokes']} strokes) in {g['wall_seconds'] / 60:.0f} min "
-                 f"wall on {g['processes']} processes")
+        text += (f"; the full set ({g['n_strokes']} regions of pooled passes) in "
+                 f"{g['wall_seconds'] / 60:.0f} min wall on {g['processes']} processes")
     return text
 
 

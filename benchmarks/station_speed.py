@@ -1,6 +1,7 @@
 """Real-time factor of the station scenarios (simulated seconds per wall second, one process).
 
-- ``bimanual_box`` at its scenario's plant step (SAP, hydroelastic_with_fallback, polygon surfaces):
+- ``bimanual_box`` at its scenario's plant step and contact approximation (lagged, solved by SAP;
+  hydroelastic_with_fallback, polygon surfaces):
   holding posture with the box resting on the table, and full scripted grasp-and-lift
   demonstrations (contacts made, squeezing, lifting); median of 5 runs each.
 - Side by side in the same run, the station as it was before the speed work (``before``):
@@ -231,6 +232,8 @@ def main() -> None:
         "load_average": os.getloadavg()[0],
         "cpu_count": os.cpu_count(),
         "time_step_s": float(load_scenario("bimanual_box").plant_config.time_step),
+        "contact_approximation": str(
+            load_scenario("bimanual_box").plant_config.discrete_contact_approximation),
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "station_speed.json").write_text(json.dumps(result, indent=2))
@@ -244,7 +247,8 @@ def main() -> None:
         "# Station speed\n",
         f"Command: `{result['command']}`.\n",
         "Real-time factor = simulated s / wall s, one process, plant step "
-        f"{1e3 * result['time_step_s']:g} ms, SAP, "
+        f"{1e3 * result['time_step_s']:g} ms, "
+        f"{result.get('contact_approximation', 'sap')} contact approximation (SAP solver), "
         "hydroelastic_with_fallback, polygon surfaces. Target: bimanual_box >= 1.3x. "
         "CPU RTF = simulated s / process CPU s (robust to other processes on the machine; "
         f"1-minute load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs). "

@@ -56,8 +56,8 @@ def _scenario(resolution: float = 2.5e-4, sensor: bool = True, hand_model: str |
     if contact_results:  # the pin force summed from the contact results in Python
         sc.vibration = dc.replace(sc.vibration, sensing_joint="")
     sc.plates = [PlateConfig(name="surface", kind="mosaic", params={"tile_size": 5e-3}, seed=1,
-                             size=[0.06, 0.04], xyz=list(sc.plates[0].xyz),
-                             resolution=resolution)]
+                             size=list(DatasetConfig().plate_size), xyz=list(sc.plates[0].xyz),
+                             resolution=resolution)]  # the data set's plate: its stroke fits
     sc.contact_pairs = []
     if not sensor:
         sc.vibration = None

@@ -40,16 +40,16 @@ Protocol (the thesis' features: 50 ms segments, 12.5 ms overlaps, 1000 words, [1
    force) is recorded per pass and reported (``contact_loss`` in the metadata).
 3. **Signal per region**: ``n_passes`` = 8 parallel passes, ``pass_spacing`` = 0.6 mm apart
    (within one 4.2 mm band: the region), each 11.2 cm long on 12 x 4.5 cm plates; after a 20 ms
-   minimum-jerk speed ramp the 0.457 s of constant speed are kept, 3.65 s per region, pooled
-   into one histogram (88 segments of 50 ms). Rule: as much signal per region as the generation
-   budget (30 min wall on 2 cores, rule 5) and the plate layout allow: a region's band holds 8
-   tracks, and 12 cm is the longest plate under the mesh cap at the 0.25 mm grid
+   minimum-jerk speed ramp the 0.457 s of constant speed are kept, 3.65 s per region, pooled into
+   one histogram (88 segments of 50 ms). Rule: as much signal per region as the generation budget
+   (30 min wall on 2 cores, rule 5) and the plate layout allow: a region's band holds 8 tracks,
+   and 12 cm is the longest plate under the mesh cap at the 0.25 mm grid
    (``sdf.surfaces.MAX_PLATE_TRIANGLES``: 177k triangles, ~2 s to register); at the ~2.1 CPU s
    per simulated second measured on 2 unshared cores (the in-diagram set's build) its strokes
    cost about a third of the budget (measured whole afterwards: 16.0 min wall, 3.1 CPU s per
-   simulated second on 2 cores shared with short jobs). This is still below the thesis' ~17 s per region
-   (450 segments), which would take ~45 min on 2 cores. (Revision: the first two protocols had
-   5.5 cm passes, 1.75 s per region, the number the budget paid for at the ~10 CPU s per
+   simulated second on 2 cores shared with short jobs). This is still below the thesis' ~17 s per
+   region (450 segments), which would take ~45 min on 2 cores. (Revision: the first two protocols
+   had 5.5 cm passes, 1.75 s per region, the number the budget paid for at the ~10 CPU s per
    simulated second measured then on a loaded machine; the passes were lengthened when the cost
    was measured again, before any classification was run on the longer passes.)
 4. **Robot vibration** (:func:`diagrams.tactile.robot_vibration`), from the arm's simulated joint
