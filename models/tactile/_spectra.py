@@ -144,8 +144,8 @@ def log_power_spectra(signals: np.ndarray, fs: float, nperseg: int = 512) -> np.
     Raises
     ------
     ValueError
-        If ``signals`` is not 2-D with at least ``nperseg`` columns, or ``fs`` / ``nperseg``
-        are out of range.
+        If ``signals`` is not 2-D with at least one row and ``nperseg`` columns, or ``fs`` /
+        ``nperseg`` are out of range.
 
     Examples
     --------
@@ -158,7 +158,7 @@ def log_power_spectra(signals: np.ndarray, fs: float, nperseg: int = 512) -> np.
     """
     nperseg = check_scalar(nperseg, "nperseg", kind=int, low=8)
     fs = check_positive_scalar(fs, "fs")
-    x = check_array(signals, "signals", ndim=2)
+    x = check_array(signals, "signals", ndim=2, min_rows=1)
     if x.shape[1] < nperseg:
         raise ValueError(f"signals must have shape (n, >= nperseg = {nperseg}), got {x.shape}")
     _, psd = welch(x, fs=fs, nperseg=nperseg, axis=1)

@@ -14,12 +14,7 @@ import numpy as np
 
 from models.tactile._embedding_metrics import pairwise_sq_dists
 from models.tactile._spectra import log_power_spectra
-from models.validation import (
-    check_array,
-    check_label_array,
-    check_positive_scalar,
-    check_scalar,
-)
+from models.validation import check_array, check_label_array
 
 __all__ = ["LogSpectrumNearestNeighbor", "leave_one_fold_out_spectrum_accuracy"]
 
@@ -57,11 +52,8 @@ class LogSpectrumNearestNeighbor:
         self.fs = fs
         self.nperseg = nperseg
 
-    def _spectra(self, signals: np.ndarray, name: str) -> np.ndarray:
-        fs = check_positive_scalar(self.fs, "fs")
-        nperseg = check_scalar(self.nperseg, "nperseg", kind=int, low=8)
-        x = check_array(signals, name, ndim=2, min_rows=1)
-        return log_power_spectra(x, fs, nperseg)
+    def _spectra(self, signals: np.ndarray) -> np.ndarray:
+        return log_power_spectra(signals, self.fs, self.nperseg)  # checks all three
 
     def fit(self, signals: np.ndarray, labels: np.ndarray) -> LogSpectrumNearestNeighbor:
         """Learn the strokes.
@@ -77,7 +69,7 @@ class LogSpectrumNearestNeighbor:
         -------
         self
         """
-        self.spectra_ = self._spectra(signals, "signals")
+        self.spectra_ = self._spectra(signals)
         self.labels_ = check_label_array(labels, "labels", self.spectra_.shape[0])
         return self
 
@@ -95,7 +87,7 @@ class LogSpectrumNearestNeighbor:
         """
         if not hasattr(self, "spectra_"):
             raise ValueError("LogSpectrumNearestNeighbor is not fitted: call fit first")
-        d = pairwise_sq_dists(self._spectra(signals, "signals"), self.spectra_)
+        d = pairwise_sq_dists(self._spectra(signals), self.spectra_)
         return self.labels_[np.argmin(d, axis=1)]
 
     def score(self, signals: np.ndarray, labels: np.ndarray) -> float:

@@ -58,6 +58,7 @@ def test_nearest_spectrum_names_tones_across_folds_and_fails_on_one_spectrum():
 
 @pytest.mark.parametrize(("call", "match"), [
     (lambda: log_power_spectra(np.zeros(100), FS), "signals"),
+    (lambda: log_power_spectra(np.zeros((0, 600)), FS), "signals"),
     (lambda: log_power_spectra(np.zeros((2, 100)), FS, nperseg=128), "nperseg = 128"),
     (lambda: log_power_spectra(np.zeros((2, 100)), -1.0, nperseg=64), "fs"),
     (lambda: log_power_spectra(np.zeros((2, 100)), FS, nperseg=4), "nperseg"),
