@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from models.persistence import load_model, meta_choice, meta_scalar, save_model
 from models.phase._features import FORCE_SCALE
 from models.phase._sensing import SENSED_FORCE_COLUMNS, SENSED_STATE_NAMES
 from models.validation import check_array
@@ -98,7 +99,20 @@ class ThresholdPhaseRule:
         Lift hysteresis (m for height, N for load).
     train_accuracy_ : float
         Per-step training accuracy of the kept thresholds.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from models.phase import ThresholdPhaseRule
+    >>> states = np.zeros((6, 22))
+    >>> states[2:, 6] = 0.1  # the left wrist senses 1 N from step 2 on (units of 10 N)
+    >>> rule = ThresholdPhaseRule(cues=("load",)).fit([states], [np.array([0, 0, 1, 1, 1, 1])])
+    >>> rule.predict(states)
+    array([0, 0, 1, 1, 1, 1])
     """
+
+    _KIND = "ThresholdPhaseRule"
+    _SCHEMA = 1
 
     def __init__(self, force_grid: Sequence[float] | None = None,
                  height_grid: Sequence[float] | None = None,
@@ -197,6 +211,36 @@ class ThresholdPhaseRule:
         self.lift_cue_, self.lift_on_, self.lift_off_ = best[1]
         self.train_accuracy_ = best[0] / sum(len(z) for z in Z)
         return self
+
+    def save(self, path: str) -> None:
+        """Write the kept thresholds to one npz (JSON metadata; the grids are not kept)."""
+        if not hasattr(self, "on_force_"):
+            raise ValueError("this ThresholdPhaseRule is not fitted yet: call fit first")
+        save_model(path, self._KIND, self._SCHEMA, {}, {
+            "on_force": self.on_force_, "off_force": self.off_force_, "lift_cue": self.lift_cue_,
+            "lift_on": self.lift_on_, "lift_off": self.lift_off_,
+            "train_accuracy": self.train_accuracy_})
+
+    @classmethod
+    def load(cls, path: str) -> ThresholdPhaseRule:
+        """Read a rule written by :meth:`save`; it can ``predict`` at once (refitting uses the
+        default grids).
+
+        Raises
+        ------
+        ValueError
+            Naming the file: another kind of file or invalid metadata.
+        """
+        _, meta = load_model(path, cls._KIND, cls._SCHEMA)
+        rule = cls()
+        rule.on_force_ = float(meta_scalar(meta, "on_force", path))
+        rule.off_force_ = float(meta_scalar(meta, "off_force", path))
+        rule.lift_cue_ = str(meta_choice(meta, "lift_cue", path, CUES))
+        rule.lift_on_ = float(meta_scalar(meta, "lift_on", path))
+        rule.lift_off_ = float(meta_scalar(meta, "lift_off", path))
+        rule.train_accuracy_ = float(meta_scalar(meta, "train_accuracy", path, low=0.0,
+                                                 high=1.0))
+        return rule
 
     def predict(self, states: np.ndarray) -> np.ndarray:
         """Phases (T,) of one sensed sequence (T, 22), causal.

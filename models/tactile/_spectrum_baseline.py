@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.persistence import load_model, meta_scalar, require_arrays, save_model
 from models.tactile._embedding_metrics import pairwise_sq_dists
 from models.tactile._spectra import log_power_spectra
 from models.validation import check_array, check_label_array
@@ -94,6 +95,36 @@ class LogSpectrumNearestNeighbor:
         """Fraction of ``signals`` labelled ``labels``."""
         predicted = self.predict(signals)
         return float(np.mean(predicted == check_label_array(labels, "labels", len(predicted))))
+
+    _KIND = "LogSpectrumNearestNeighbor"
+    _SCHEMA = 1
+
+    def save(self, path: str) -> None:
+        """Write the learned spectra and labels to one npz (+ JSON metadata: ``fs``,
+        ``nperseg``)."""
+        if not hasattr(self, "spectra_"):
+            raise ValueError("LogSpectrumNearestNeighbor is not fitted: call fit first")
+        save_model(path, self._KIND, self._SCHEMA,
+                   {"spectra": self.spectra_, "labels": self.labels_},
+                   {"fs": float(self.fs), "nperseg": int(self.nperseg)})
+
+    @classmethod
+    def load(cls, path: str) -> LogSpectrumNearestNeighbor:
+        """Read a model written by :meth:`save`; it can ``predict`` at once.
+
+        Raises
+        ------
+        ValueError
+            Naming the file: another kind of file, invalid metadata, or spectra whose length
+            is not ``nperseg // 2 + 1`` or whose rows disagree with the labels.
+        """
+        arrays, meta = load_model(path, cls._KIND, cls._SCHEMA)
+        obj = cls(fs=meta_scalar(meta, "fs", path, low=0.0, low_inclusive=False),
+                  nperseg=meta_scalar(meta, "nperseg", path, kind=int, low=8))
+        require_arrays(arrays, path, {"spectra": (None, obj.nperseg // 2 + 1)})
+        require_arrays(arrays, path, {"labels": (arrays["spectra"].shape[0],)}, finite=False)
+        obj.spectra_, obj.labels_ = arrays["spectra"], arrays["labels"]
+        return obj
 
 
 def leave_one_fold_out_spectrum_accuracy(fs: float, signals: np.ndarray, labels: np.ndarray,

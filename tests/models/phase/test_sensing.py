@@ -182,7 +182,7 @@ def test_hysteresis_grid_switches_on_above_and_off_below():
     assert_array_equal(out[:, 1], [False, True, True, False, False, True])
 
 
-def test_rule_fit_recovers_a_separating_threshold():
+def test_rule_fit_recovers_a_separating_threshold(tmp_path):
     rng = np.random.default_rng(2)
     train = [_synthetic_rule_case(rng) for _ in range(3)]
     rule = ThresholdPhaseRule(cues=("height",)).fit([s for s, _ in train], [z for _, z in train])
@@ -194,6 +194,15 @@ def test_rule_fit_recovers_a_separating_threshold():
     pred = rule.predict(s)
     assert pred.dtype == np.int64
     assert np.mean(pred == z) > 0.99
+    # saved and loaded, the rule predicts the same phases
+    path = tmp_path / "rule.npz"
+    rule.save(path)
+    loaded = ThresholdPhaseRule.load(path)
+    assert (loaded.lift_cue_, loaded.on_force_, loaded.lift_off_) == (
+        rule.lift_cue_, rule.on_force_, rule.lift_off_)
+    np.testing.assert_array_equal(loaded.predict(s), pred)
+    with pytest.raises(ValueError, match="not fitted"):
+        ThresholdPhaseRule().save(tmp_path / "unfitted.npz")
 
 
 def test_rule_bad_inputs():

@@ -56,6 +56,21 @@ def test_nearest_spectrum_names_tones_across_folds_and_fails_on_one_spectrum():
     assert clf.predict(_strokes(rng, [255.0], n_samples=900))[0] == 2
 
 
+def test_saved_and_loaded_it_names_the_same_strokes(tmp_path):
+    rng = np.random.default_rng(4)
+    freqs = np.tile([80.0, 150.0, 260.0], 2)
+    x, labels = _strokes(rng, freqs), np.array(["felt", "wood", "tile"] * 2)
+    clf = LogSpectrumNearestNeighbor(FS, nperseg=128).fit(x, labels)
+    clf.save(tmp_path / "spectra.npz")
+    loaded = LogSpectrumNearestNeighbor.load(tmp_path / "spectra.npz")
+    assert (loaded.fs, loaded.nperseg) == (FS, 128)
+    test = _strokes(rng, [150.0, 80.0])
+    assert_array_equal(loaded.predict(test), clf.predict(test))
+    assert_array_equal(loaded.predict(test), ["wood", "felt"])
+    with pytest.raises(ValueError, match="not fitted"):
+        LogSpectrumNearestNeighbor(FS).save(tmp_path / "unfitted.npz")
+
+
 @pytest.mark.parametrize(("call", "match"), [
     (lambda: log_power_spectra(np.zeros(100), FS), "signals"),
     (lambda: log_power_spectra(np.zeros((0, 600)), FS), "signals"),
