@@ -212,17 +212,20 @@ def evaluate_cell(demos, train_idx, test_idx, noise, args, dynamics_reg: float =
     return out, trace
 
 
-def reference_accuracies(path: Path) -> dict:
+def reference_results(path: Path) -> dict:
+    """The cells of the phase_sensing table (its JSON's ``results``; empty if not run)."""
+    return json.loads(path.read_text())["results"] if path.exists() else {}
+
+
+def reference_accuracies(res: dict) -> dict:
     """Viterbi / filter accuracies of the phase_sensing table, per (cell, estimator)."""
-    res = json.loads(path.read_text())["results"] if path.exists() else {}
     return {(cell, name): rows[name.split(",")[0]][
         "accuracy_filter" if name.endswith("filter") else "accuracy_viterbi"]
         for cell, rows in res.items() for name in ESTIMATORS if name.split(",")[0] in rows}
 
 
-def reference_dynamics_reg(path: Path) -> dict:
+def reference_dynamics_reg(res: dict) -> dict:
     """The persistence ridge the phase_sensing table chose per cell (its ``STARHMM`` row)."""
-    res = json.loads(path.read_text())["results"] if path.exists() else {}
     return {cell: float(rows["STARHMM"]["dynamics_reg"]) for cell, rows in res.items()
             if "dynamics_reg" in rows.get("STARHMM", {})}
 
@@ -400,8 +403,8 @@ def main(argv: list[str] | None = None) -> dict:
         splits.append(("hold out first 6", list(range(ps.N_TEST, n)), list(range(ps.N_TEST))))
     noises = ps.NOISE_SCALES[-1:] if args.quick else ps.NOISE_SCALES
     jobs = [(s, noise) for s in splits for noise in noises]
-    ref = reference_accuracies(args.reference)
-    ridges = reference_dynamics_reg(args.reference)
+    table = reference_results(args.reference)
+    ref, ridges = reference_accuracies(table), reference_dynamics_reg(table)
     results, trace, t_start = {}, None, time.process_time()
     for (label, tr, te), noise in tqdm(jobs, desc="splits x noise", unit="cell"):
         key = f"{label}, noise {noise:g}x"

@@ -219,6 +219,7 @@ def main() -> None:
     bare = bare_plant_us_per_step()
     med = {k: (float(np.median([w for w, _ in v])), float(np.median([c for _, c in v])))
            for k, v in rows.items()}
+    plant_config = load_scenario("bimanual_box").plant_config
     result = {
         "command": "python benchmarks/station_speed.py" + (" --quick" if args.quick else ""),
         "runs": runs,
@@ -231,9 +232,8 @@ def main() -> None:
         "bare_plant_hold_us_per_step": bare,
         "load_average": os.getloadavg()[0],
         "cpu_count": os.cpu_count(),
-        "time_step_s": float(load_scenario("bimanual_box").plant_config.time_step),
-        "contact_approximation": str(
-            load_scenario("bimanual_box").plant_config.discrete_contact_approximation),
+        "time_step_s": float(plant_config.time_step),
+        "contact_approximation": str(plant_config.discrete_contact_approximation),
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "station_speed.json").write_text(json.dumps(result, indent=2))

@@ -153,9 +153,10 @@ def leave_one_fold_out_spectrum_accuracy(fs: float, signals: np.ndarray, labels:
     values = np.unique(folds)
     if len(values) < 2:
         raise ValueError(f"folds must hold at least two distinct values, got {values.tolist()}")
+    spectra = log_power_spectra(x, fs, nperseg)  # once: a row's spectrum is the row's alone
     right = 0
-    for f in values:
+    for f in values:  # the 1-NN of LogSpectrumNearestNeighbor, learned without fold f
         test = folds == f
-        clf = LogSpectrumNearestNeighbor(fs, nperseg).fit(x[~test], labels[~test])
-        right += int(np.sum(clf.predict(x[test]) == labels[test]))
+        nearest = np.argmin(pairwise_sq_dists(spectra[test], spectra[~test]), axis=1)
+        right += int(np.sum(labels[~test][nearest] == labels[test]))
     return right / x.shape[0]
